@@ -1,0 +1,81 @@
+//! Scene parameters of the bonded-particle DEM (seed 001, Table 2; Scholtès & Donzé 2013).
+
+use super::Validator;
+use serde::{Deserialize, Serialize};
+
+/// How bonds are created at setup: `D_eq ≤ γ_int·(R_x + R_y)` (seed 001, eq. 1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Interaction {
+    /// A given interaction range γ_int (≥ 1).
+    Range(f64),
+    /// Solve γ_int so the mean coordination (bonds per particle) reaches this N.
+    Coordination(f64),
+}
+
+/// Micro-parameters of the bonded law (SI units).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DemConfig {
+    /// Equivalent elastic modulus Y (Pa): k_n = 2Y·R_xR_y/(R_x+R_y) (eq. 3).
+    pub young: f64,
+    /// Stiffness ratio P = k_s/k_n, in (0, 1].
+    pub stiffness_ratio: f64,
+    /// Interparticle tensile strength t (Pa): F_n,max = t·A_int.
+    pub tensile_strength: f64,
+    /// Cohesion c (Pa): F_s,max = c·A_int + F_n·tan φ (eq. 5).
+    pub cohesion: f64,
+    /// Bond friction angle φ (degrees).
+    pub friction_deg: f64,
+    /// Friction angle of broken bonds and new contacts (degrees); defaults to `friction_deg`
+    /// (Yade JCFpm's residualFrictionAngle default).
+    #[serde(default)]
+    pub residual_friction_deg: Option<f64>,
+    /// Bond creation rule.
+    pub interaction: Interaction,
+    /// Safety factor s of the P-wave time step dt = s·R_min·sqrt(ρ/Y).
+    #[serde(default = "default_safety")]
+    pub timestep_safety: f64,
+    /// Verlet skin for new-contact detection, as a fraction of R_min.
+    #[serde(default = "default_skin")]
+    pub skin: f64,
+}
+
+fn default_safety() -> f64 {
+    0.5
+}
+fn default_skin() -> f64 {
+    0.3
+}
+
+impl DemConfig {
+    /// Checks the values; `p` is the field path prefix.
+    pub fn validate(&self, v: &mut Validator, p: &str) {
+        v.positive(&format!("{p}.young"), self.young);
+        v.check(
+            &format!("{p}.stiffness_ratio"),
+            self.stiffness_ratio > 0.0 && self.stiffness_ratio <= 1.0,
+            || format!("must be in (0, 1], got {}", self.stiffness_ratio),
+        );
+        v.non_negative(&format!("{p}.tensile_strength"), self.tensile_strength);
+        v.non_negative(&format!("{p}.cohesion"), self.cohesion);
+        v.in_range(&format!("{p}.friction_deg"), self.friction_deg, 0.0, 89.0);
+        if let Some(r) = self.residual_friction_deg {
+            v.in_range(&format!("{p}.residual_friction_deg"), r, 0.0, 89.0);
+        }
+        match self.interaction {
+            Interaction::Range(g) => v.in_range(&format!("{p}.interaction"), g, 1.0, 3.0),
+            Interaction::Coordination(n) => v.in_range(&format!("{p}.interaction"), n, 1.0, 30.0),
+        }
+        v.check(
+            &format!("{p}.timestep_safety"),
+            self.timestep_safety > 0.0 && self.timestep_safety <= 1.0,
+            || format!("must be in (0, 1], got {}", self.timestep_safety),
+        );
+        v.in_range(&format!("{p}.skin"), self.skin, 0.0, 2.0);
+    }
+
+    /// Residual (contact) friction angle in degrees.
+    pub fn residual_friction(&self) -> f64 {
+        self.residual_friction_deg.unwrap_or(self.friction_deg)
+    }
+}

@@ -1,0 +1,242 @@
+//! Scene parameters of GPD (seed 000; REFERENCE §3–4). Choices that the seed copy does not
+//! confirm are named options, marked **[reconstructed]**, with the default stated here.
+
+use super::Validator;
+use serde::{Deserialize, Serialize};
+
+/// SPH kernel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum KernelKind {
+    /// Cubic B-spline, support 2h, 3D normalisation 3/(2πh³).
+    CubicSpline,
+    /// Wendland C2, support 2h.
+    WendlandC2,
+}
+
+/// Strength criterion (compression positive, σ1 ≥ σ2 ≥ σ3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum CriterionConfig {
+    /// Mohr–Coulomb with a tension cut-off.
+    MohrCoulomb {
+        /// Cohesion c (Pa).
+        cohesion: f64,
+        /// Friction angle φ (degrees).
+        friction_deg: f64,
+        /// Tensile strength σ_t (Pa), the cut-off.
+        tensile_strength: f64,
+    },
+    /// Linear unified strength criterion (Yu 1991).
+    LinearUnified {
+        /// Uniaxial compressive strength σc (Pa).
+        sigma_c: f64,
+        /// Friction angle φ (degrees), k = (1+sin φ)/(1−sin φ).
+        friction_deg: f64,
+        /// Weight b ∈ [0, 1] of σ2 (0: Mohr–Coulomb, 1: twin shear).
+        b: f64,
+        /// Tensile strength σ_t (Pa).
+        tensile_strength: f64,
+    },
+    /// Nonlinear (Hoek–Brown type) unified criterion [reconstructed form].
+    NonlinearUnified {
+        /// σc (Pa).
+        sigma_c: f64,
+        /// Hoek–Brown m.
+        m: f64,
+        /// Hoek–Brown s (1 for intact rock).
+        s: f64,
+        /// Weight b ∈ [0, 1].
+        b: f64,
+        /// Tensile strength σ_t (Pa).
+        tensile_strength: f64,
+    },
+}
+
+/// RFPA-type elastic-brittle damage [reconstructed].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DamageConfig {
+    /// Residual strength coefficient λ (0.1).
+    #[serde(default = "default_residual")]
+    pub residual: f64,
+    /// Ultimate tensile strain as a multiple of the tensile threshold strain (ε_tu = η ε_t0).
+    #[serde(default = "default_ultimate")]
+    pub ultimate_tensile_ratio: f64,
+    /// Damage at which a particle counts as cracked (pairs between cracked particles become
+    /// compression-only).
+    #[serde(default = "default_crack_damage")]
+    pub crack_damage: f64,
+}
+
+fn default_residual() -> f64 {
+    0.1
+}
+fn default_ultimate() -> f64 {
+    5.0
+}
+fn default_crack_damage() -> f64 {
+    0.95
+}
+
+impl Default for DamageConfig {
+    fn default() -> Self {
+        DamageConfig {
+            residual: default_residual(),
+            ultimate_tensile_ratio: default_ultimate(),
+            crack_damage: default_crack_damage(),
+        }
+    }
+}
+
+/// Weibull heterogeneity P(u) = 1 − exp(−(u/u0)^m) of particle properties.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WeibullConfig {
+    /// Homogeneity index m (1.5–10).
+    pub m: f64,
+    /// Apply to strength.
+    #[serde(default = "yes")]
+    pub strength: bool,
+    /// Apply to the elastic modulus.
+    #[serde(default = "yes")]
+    pub modulus: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// How GPD particles meet the rigid walls.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum GpdBoundaryConfig {
+    /// A penalty force on particles within the kernel reach of a wall, stiffness scaled from
+    /// the particle's P-wave modulus.
+    Penalty {
+        /// Stiffness multiplier.
+        factor: f64,
+    },
+}
+
+impl Default for GpdBoundaryConfig {
+    fn default() -> Self {
+        GpdBoundaryConfig::Penalty { factor: 1.0 }
+    }
+}
+
+/// GPD parameters (SI units).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GpdConfig {
+    /// Young's modulus E (Pa).
+    pub young: f64,
+    /// Poisson's ratio ν.
+    pub poisson: f64,
+    /// Kernel.
+    #[serde(default = "default_kernel")]
+    pub kernel: KernelKind,
+    /// Smoothing length over lattice spacing, h/dx (1.2–1.5).
+    #[serde(default = "default_h")]
+    pub h_over_dx: f64,
+    /// Courant factor C of dt = C·min h/(c_p + |v|).
+    #[serde(default = "default_courant")]
+    pub courant: f64,
+    /// Strength criterion; None runs purely elastic.
+    #[serde(default)]
+    pub criterion: Option<CriterionConfig>,
+    /// Damage law settings.
+    #[serde(default)]
+    pub damage: DamageConfig,
+    /// Weibull heterogeneity; None is homogeneous.
+    #[serde(default)]
+    pub heterogeneity: Option<WeibullConfig>,
+    /// Wall treatment.
+    #[serde(default)]
+    pub boundary: GpdBoundaryConfig,
+}
+
+fn default_kernel() -> KernelKind {
+    KernelKind::CubicSpline
+}
+fn default_h() -> f64 {
+    1.3
+}
+fn default_courant() -> f64 {
+    0.25
+}
+
+impl GpdConfig {
+    /// Checks the values; `p` is the field path prefix.
+    pub fn validate(&self, v: &mut Validator, p: &str) {
+        v.positive(&format!("{p}.young"), self.young);
+        v.check(
+            &format!("{p}.poisson"),
+            self.poisson > -1.0 && self.poisson < 0.5,
+            || format!("must be in (-1, 0.5), got {}", self.poisson),
+        );
+        v.in_range(&format!("{p}.h_over_dx"), self.h_over_dx, 0.8, 3.0);
+        v.check(
+            &format!("{p}.courant"),
+            self.courant > 0.0 && self.courant <= 1.0,
+            || format!("must be in (0, 1], got {}", self.courant),
+        );
+        if let Some(c) = &self.criterion {
+            let q = format!("{p}.criterion");
+            match c {
+                CriterionConfig::MohrCoulomb {
+                    cohesion,
+                    friction_deg,
+                    tensile_strength,
+                } => {
+                    v.positive(&format!("{q}.cohesion"), *cohesion);
+                    v.in_range(&format!("{q}.friction_deg"), *friction_deg, 0.0, 89.0);
+                    v.non_negative(&format!("{q}.tensile_strength"), *tensile_strength);
+                }
+                CriterionConfig::LinearUnified {
+                    sigma_c,
+                    friction_deg,
+                    b,
+                    tensile_strength,
+                } => {
+                    v.positive(&format!("{q}.sigma_c"), *sigma_c);
+                    v.in_range(&format!("{q}.friction_deg"), *friction_deg, 0.0, 89.0);
+                    v.in_range(&format!("{q}.b"), *b, 0.0, 1.0);
+                    v.non_negative(&format!("{q}.tensile_strength"), *tensile_strength);
+                }
+                CriterionConfig::NonlinearUnified {
+                    sigma_c,
+                    m,
+                    s,
+                    b,
+                    tensile_strength,
+                } => {
+                    v.positive(&format!("{q}.sigma_c"), *sigma_c);
+                    v.positive(&format!("{q}.m"), *m);
+                    v.in_range(&format!("{q}.s"), *s, 0.0, 1.0);
+                    v.in_range(&format!("{q}.b"), *b, 0.0, 1.0);
+                    v.non_negative(&format!("{q}.tensile_strength"), *tensile_strength);
+                }
+            }
+        }
+        v.in_range(
+            &format!("{p}.damage.residual"),
+            self.damage.residual,
+            0.0,
+            1.0,
+        );
+        v.check(
+            &format!("{p}.damage.ultimate_tensile_ratio"),
+            self.damage.ultimate_tensile_ratio > 1.0,
+            || format!("must be > 1, got {}", self.damage.ultimate_tensile_ratio),
+        );
+        v.in_range(
+            &format!("{p}.damage.crack_damage"),
+            self.damage.crack_damage,
+            0.0,
+            1.0,
+        );
+        if let Some(w) = &self.heterogeneity {
+            v.in_range(&format!("{p}.heterogeneity.m"), w.m, 0.5, 100.0);
+        }
+        let GpdBoundaryConfig::Penalty { factor } = self.boundary;
+        v.positive(&format!("{p}.boundary.factor"), factor);
+    }
+}

@@ -1,0 +1,270 @@
+//! Scene parameters of the loading (test type and boundary control). Stresses are
+//! compression positive (Pa), rates are per platen (m/s) or total strain rates (1/s).
+
+use super::Validator;
+use serde::{Deserialize, Serialize};
+
+/// A coordinate axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Axis {
+    /// x (index 0).
+    X,
+    /// y (index 1).
+    Y,
+    /// z (index 2).
+    Z,
+}
+
+impl Axis {
+    /// 0, 1 or 2.
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+}
+
+/// Loading rate of a strain-controlled axis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Rate {
+    /// Each platen moves at this speed (m/s) towards (compression) or away from (tension)
+    /// the specimen; seed 001 used 0.025 m/s.
+    Velocity(f64),
+    /// Total engineering strain rate of the axis (1/s), split between the two platens.
+    StrainRate(f64),
+}
+
+/// Servo control of a stress-controlled wall pair.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServoConfig {
+    /// Gain as a fraction of the stability bound (0 < gain ≤ 1).
+    #[serde(default = "default_gain")]
+    pub gain: f64,
+    /// Relative stress error under which the target counts as reached.
+    #[serde(default = "default_tol")]
+    pub tolerance: f64,
+    /// Largest wall speed the servo may command (m/s); None: no cap beyond the gain bound.
+    #[serde(default)]
+    pub max_velocity: Option<f64>,
+}
+
+fn default_gain() -> f64 {
+    0.3
+}
+fn default_tol() -> f64 {
+    0.01
+}
+
+impl Default for ServoConfig {
+    fn default() -> Self {
+        ServoConfig {
+            gain: default_gain(),
+            tolerance: default_tol(),
+            max_velocity: None,
+        }
+    }
+}
+
+fn default_axis() -> Axis {
+    Axis::Y
+}
+
+/// The test type.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum LoadingConfig {
+    /// Uniaxial compression between two rigid platens normal to `axis`.
+    Uniaxial {
+        /// Loading axis (σ1).
+        #[serde(default = "default_axis")]
+        axis: Axis,
+        /// Platen rate.
+        rate: Rate,
+        /// Time over which the rate ramps smoothly from rest (s).
+        #[serde(default)]
+        ramp_time: f64,
+        /// Coulomb friction of the platens.
+        #[serde(default)]
+        platen_friction: f64,
+    },
+    /// Conventional triaxial: lateral walls servo-controlled to σ2 = σ3 = `confining`, then
+    /// axial loading at constant rate.
+    Triaxial {
+        /// Loading axis (σ1).
+        #[serde(default = "default_axis")]
+        axis: Axis,
+        /// Platen rate.
+        rate: Rate,
+        /// Confining stress σ3 (Pa, compression positive).
+        confining: f64,
+        /// Ramp time of the axial rate (s).
+        #[serde(default)]
+        ramp_time: f64,
+        /// Servo settings.
+        #[serde(default)]
+        servo: ServoConfig,
+    },
+    /// True triaxial: hydrostatic to σ3, then σ2 to its target, then axial loading with σ2 and
+    /// σ3 servo-controlled independently.
+    TrueTriaxial {
+        /// Axis of σ1.
+        #[serde(default = "default_axis")]
+        axis1: Axis,
+        /// Axis of σ2.
+        axis2: Axis,
+        /// σ2 (Pa).
+        sigma2: f64,
+        /// σ3 (Pa).
+        sigma3: f64,
+        /// Platen rate of σ1.
+        rate: Rate,
+        /// Ramp time of the axial rate (s).
+        #[serde(default)]
+        ramp_time: f64,
+        /// Servo settings.
+        #[serde(default)]
+        servo: ServoConfig,
+    },
+    /// Direct tension: end layers of thickness `grip` gripped and pulled apart.
+    DirectTension {
+        /// Pulling axis.
+        #[serde(default = "default_axis")]
+        axis: Axis,
+        /// Grip speed (each end).
+        rate: Rate,
+        /// Thickness of each gripped end layer (m).
+        grip: f64,
+        /// Ramp time (s).
+        #[serde(default)]
+        ramp_time: f64,
+    },
+    /// Brazilian disc: two platens normal to `axis` on a cylinder whose axis is `disc_axis`.
+    Brazilian {
+        /// Loading axis.
+        axis: Axis,
+        /// Platen rate.
+        rate: Rate,
+        /// Ramp time (s).
+        #[serde(default)]
+        ramp_time: f64,
+    },
+    /// Hydrostatic compression by six servo walls to `pressure`.
+    Hydrostatic {
+        /// Target pressure (Pa).
+        pressure: f64,
+        /// Servo settings.
+        #[serde(default)]
+        servo: ServoConfig,
+    },
+    /// No walls (free specimen), for verification runs.
+    Free,
+}
+
+impl LoadingConfig {
+    /// Checks the values; `p` is the field path prefix.
+    pub fn validate(&self, v: &mut Validator, p: &str) {
+        let rate = |v: &mut Validator, r: &Rate, variant: &str| {
+            let x = match r {
+                Rate::Velocity(x) | Rate::StrainRate(x) => *x,
+            };
+            v.positive(&format!("{p}.{variant}.rate"), x);
+        };
+        let servo = |v: &mut Validator, s: &ServoConfig, variant: &str| {
+            v.check(
+                &format!("{p}.{variant}.servo.gain"),
+                s.gain > 0.0 && s.gain <= 1.0,
+                || format!("must be in (0, 1], got {}", s.gain),
+            );
+            v.check(
+                &format!("{p}.{variant}.servo.tolerance"),
+                s.tolerance > 0.0 && s.tolerance < 1.0,
+                || format!("must be in (0, 1), got {}", s.tolerance),
+            );
+            if let Some(m) = s.max_velocity {
+                v.positive(&format!("{p}.{variant}.servo.max_velocity"), m);
+            }
+        };
+        match self {
+            LoadingConfig::Uniaxial {
+                rate: r,
+                ramp_time,
+                platen_friction,
+                ..
+            } => {
+                rate(v, r, "Uniaxial");
+                v.non_negative(&format!("{p}.Uniaxial.ramp_time"), *ramp_time);
+                v.non_negative(&format!("{p}.Uniaxial.platen_friction"), *platen_friction);
+            }
+            LoadingConfig::Triaxial {
+                rate: r,
+                confining,
+                ramp_time,
+                servo: s,
+                ..
+            } => {
+                rate(v, r, "Triaxial");
+                v.positive(&format!("{p}.Triaxial.confining"), *confining);
+                v.non_negative(&format!("{p}.Triaxial.ramp_time"), *ramp_time);
+                servo(v, s, "Triaxial");
+            }
+            LoadingConfig::TrueTriaxial {
+                axis1,
+                axis2,
+                sigma2,
+                sigma3,
+                rate: r,
+                ramp_time,
+                servo: s,
+            } => {
+                rate(v, r, "TrueTriaxial");
+                v.check(&format!("{p}.TrueTriaxial.axis2"), axis1 != axis2, || {
+                    format!("must differ from axis1, both are {axis2:?}")
+                });
+                v.positive(&format!("{p}.TrueTriaxial.sigma3"), *sigma3);
+                v.check(
+                    &format!("{p}.TrueTriaxial.sigma2"),
+                    sigma2.is_finite() && sigma2 >= sigma3,
+                    || format!("must be >= sigma3 ({sigma3}), got {sigma2}"),
+                );
+                v.non_negative(&format!("{p}.TrueTriaxial.ramp_time"), *ramp_time);
+                servo(v, s, "TrueTriaxial");
+            }
+            LoadingConfig::DirectTension {
+                rate: r,
+                grip,
+                ramp_time,
+                ..
+            } => {
+                rate(v, r, "DirectTension");
+                v.positive(&format!("{p}.DirectTension.grip"), *grip);
+                v.non_negative(&format!("{p}.DirectTension.ramp_time"), *ramp_time);
+            }
+            LoadingConfig::Brazilian {
+                rate: r, ramp_time, ..
+            } => {
+                rate(v, r, "Brazilian");
+                v.non_negative(&format!("{p}.Brazilian.ramp_time"), *ramp_time);
+            }
+            LoadingConfig::Hydrostatic { pressure, servo: s } => {
+                v.positive(&format!("{p}.Hydrostatic.pressure"), *pressure);
+                servo(v, s, "Hydrostatic");
+            }
+            LoadingConfig::Free => {}
+        }
+    }
+
+    /// The test type's name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            LoadingConfig::Uniaxial { .. } => "uniaxial",
+            LoadingConfig::Triaxial { .. } => "triaxial",
+            LoadingConfig::TrueTriaxial { .. } => "true-triaxial",
+            LoadingConfig::DirectTension { .. } => "direct-tension",
+            LoadingConfig::Brazilian { .. } => "brazilian",
+            LoadingConfig::Hydrostatic { .. } => "hydrostatic",
+            LoadingConfig::Free => "free",
+        }
+    }
+}

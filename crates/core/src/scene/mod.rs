@@ -1,0 +1,391 @@
+//! Scene files: one RON file describes a whole run (specimen, method, material, loading,
+//! effects, stop rule, outputs, seed).
+//!
+//! Parsing goes through serde with `deny_unknown_fields`, so a typo is an error; errors carry
+//! the file, line and column (from ron), the field path (from `serde_path_to_error`) and the
+//! offending value. After parsing, [`Scene::validate`] checks values and cross-field rules; its
+//! errors are located in the source by their field path. Config types (`XxxConfig`) are kept
+//! separate from the runtime types that solvers build from them.
+//!
+//! Units are SI (m, kg, s, Pa). Stresses given in a scene (confining pressures) are
+//! **compression positive**, as in rock mechanics.
+
+mod dem;
+mod gpd;
+mod loading;
+mod validate;
+
+pub use dem::{DemConfig, Interaction};
+pub use gpd::{
+    CriterionConfig, DamageConfig, GpdBoundaryConfig, GpdConfig, KernelKind, WeibullConfig,
+};
+pub use loading::{Axis, LoadingConfig, Rate, ServoConfig};
+pub use validate::Validator;
+
+use crate::specimen::SpecimenConfig;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A complete scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Short name, used for the default output folder.
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Seed that fixes every random choice (packing, heterogeneity).
+    pub seed: u64,
+    /// The specimen.
+    pub specimen: SpecimenConfig,
+    /// Material properties shared by both methods.
+    pub material: MaterialConfig,
+    /// The particle method and its parameters.
+    pub method: MethodConfig,
+    /// The test type and its boundary conditions.
+    pub loading: LoadingConfig,
+    /// Optional physics and numerical treatments; only listed effects run.
+    #[serde(default)]
+    pub effects: Vec<EffectConfig>,
+    /// When the run ends.
+    pub stop: StopConfig,
+    /// What the run writes.
+    #[serde(default)]
+    pub output: OutputConfig,
+}
+
+/// Material properties shared by both methods.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialConfig {
+    /// Density of the solid (kg/m³). DEM spheres and GPD particles both carry it.
+    pub density: f64,
+}
+
+/// The particle method.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum MethodConfig {
+    /// Bonded-particle DEM (Scholtès–Donzé / Yade JCFpm law).
+    Dem(DemConfig),
+    /// General Particle Dynamics (SPH solid with unified strength criterion and damage).
+    Gpd(GpdConfig),
+}
+
+impl MethodConfig {
+    /// `"dem"` or `"gpd"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            MethodConfig::Dem(_) => "dem",
+            MethodConfig::Gpd(_) => "gpd",
+        }
+    }
+}
+
+/// Optional effects. Each solver accepts the ones that apply to its method and rejects the
+/// others with an error naming the effect.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum EffectConfig {
+    /// Rotational degrees of freedom of DEM spheres (allocates ω, torque, inertia).
+    Rotation,
+    /// Cundall's non-viscous local damping F ← F − λ·sign(v)·|F| per component (DEM; λ = 0.4 in
+    /// seed 001).
+    LocalDamping {
+        /// Damping coefficient λ in [0, 1).
+        lambda: f64,
+    },
+    /// Mass-proportional viscous damping F ← F − c·m·v, with c = 2·ratio·ω_ref (both methods),
+    /// where ω_ref is the solver's estimate of the lowest specimen mode.
+    ViscousDamping {
+        /// Fraction of critical damping of the reference mode.
+        ratio: f64,
+    },
+    /// Uniform body force per unit mass (m/s²).
+    Gravity {
+        /// Acceleration vector.
+        g: [f64; 3],
+    },
+    /// Monaghan artificial viscosity (GPD).
+    ArtificialViscosity {
+        /// Linear coefficient α.
+        alpha: f64,
+        /// Quadratic coefficient β.
+        beta: f64,
+    },
+    /// Monaghan–Gray artificial stress against the tensile instability (GPD).
+    ArtificialStress {
+        /// ε (0.3 in Gray et al. 2001).
+        epsilon: f64,
+        /// Exponent n (4).
+        n: f64,
+    },
+    /// Randles–Libersky kernel-gradient correction (GPD) [reconstructed].
+    KernelCorrection,
+}
+
+impl EffectConfig {
+    /// The name as written in scenes.
+    pub fn name(&self) -> &'static str {
+        match self {
+            EffectConfig::Rotation => "Rotation",
+            EffectConfig::LocalDamping { .. } => "LocalDamping",
+            EffectConfig::ViscousDamping { .. } => "ViscousDamping",
+            EffectConfig::Gravity { .. } => "Gravity",
+            EffectConfig::ArtificialViscosity { .. } => "ArtificialViscosity",
+            EffectConfig::ArtificialStress { .. } => "ArtificialStress",
+            EffectConfig::KernelCorrection => "KernelCorrection",
+        }
+    }
+}
+
+/// Stop rule: the run ends at the first condition met.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StopConfig {
+    /// Stop at this axial strain magnitude (compression or extension, dimensionless).
+    #[serde(default)]
+    pub max_strain: Option<f64>,
+    /// After the peak, stop when the axial stress falls below this fraction of the peak
+    /// (0.2 = an 80% post-peak drop).
+    #[serde(default)]
+    pub post_peak_fraction: Option<f64>,
+    /// Hard limit on the number of steps.
+    pub max_steps: u64,
+    /// Stop at this simulated time (s).
+    #[serde(default)]
+    pub max_time: Option<f64>,
+}
+
+/// Output settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputConfig {
+    /// Output folder; relative paths are relative to the working directory. Default
+    /// `runs/<name>`.
+    #[serde(default)]
+    pub dir: Option<String>,
+    /// Write a row of `curve.csv` every this many steps.
+    #[serde(default = "default_curve_every")]
+    pub curve_every: u64,
+    /// Write a VTU snapshot (particles and bonds) every this many steps (0 = only the final one;
+    /// None = no snapshots).
+    #[serde(default)]
+    pub snapshot_every: Option<u64>,
+    /// Keep displacement snapshots every this many steps for incremental strain fields
+    /// (seed 001 used 10,000 iterations).
+    #[serde(default)]
+    pub strain_every: Option<u64>,
+    /// Write the crack log (`cracks.csv`).
+    #[serde(default = "yes")]
+    pub cracks: bool,
+    /// Render the plots at the end of the run.
+    #[serde(default = "yes")]
+    pub plots: bool,
+}
+
+fn default_curve_every() -> u64 {
+    100
+}
+fn yes() -> bool {
+    true
+}
+
+impl Default for OutputConfig {
+    fn default() -> Self {
+        OutputConfig {
+            dir: None,
+            curve_every: default_curve_every(),
+            snapshot_every: None,
+            strain_every: None,
+            cracks: true,
+            plots: true,
+        }
+    }
+}
+
+/// A scene error located in its file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneError {
+    /// The scene file.
+    pub file: String,
+    /// 1-based line (0 when unknown).
+    pub line: usize,
+    /// 1-based column (0 when unknown).
+    pub col: usize,
+    /// Dotted field path (`method.Dem.young`), empty when the error is not in a field.
+    pub field: String,
+    /// What is wrong, with the bad value.
+    pub message: String,
+}
+
+impl std::fmt::Display for SceneError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}:{}:{}: ", self.file, self.line, self.col)?;
+        if !self.field.is_empty() {
+            write!(f, "field `{}`: ", self.field)?;
+        }
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+/// A scene with the file it came from.
+#[derive(Debug, Clone)]
+pub struct LoadedScene {
+    /// The parsed and validated scene.
+    pub scene: Scene,
+    /// The file path.
+    pub path: PathBuf,
+    /// Its folder, against which relative paths in the scene (imports) resolve.
+    pub base_dir: PathBuf,
+    /// The source text.
+    pub text: String,
+}
+
+/// Reads, parses and validates a scene file.
+pub fn load(path: &Path) -> Result<LoadedScene, SceneError> {
+    load_with(path, &[])
+}
+
+/// Reads a scene file, applies `--set path=value` overrides, parses and validates it.
+pub fn load_with(path: &Path, sets: &[String]) -> Result<LoadedScene, SceneError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+        file: file.clone(),
+        line: 0,
+        col: 0,
+        field: String::new(),
+        message: format!("cannot read the scene file: {e}"),
+    })?;
+    let mut scene = parse(&text, &file)?;
+    if !sets.is_empty() {
+        scene = validate::apply_sets(scene, sets, &file)?;
+    }
+    let base_dir = path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."));
+    Ok(LoadedScene {
+        scene,
+        path: path.to_path_buf(),
+        base_dir,
+        text,
+    })
+}
+
+/// Parses and validates scene text; `file` names it in errors.
+pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
+    let scene = validate::deserialize(text, file)?;
+    let mut v = Validator::default();
+    scene.validate(&mut v);
+    if let Some((field, message)) = v.errors.into_iter().next() {
+        let (line, col) = validate::locate(text, &field);
+        return Err(SceneError {
+            file: file.to_string(),
+            line,
+            col,
+            field,
+            message,
+        });
+    }
+    Ok(scene)
+}
+
+impl Scene {
+    /// Checks values and cross-field rules, pushing `(field path, message)` errors.
+    pub fn validate(&self, v: &mut Validator) {
+        v.check("name", !self.name.trim().is_empty(), || {
+            "must not be empty".into()
+        });
+        v.positive("material.density", self.material.density);
+        match &self.method {
+            MethodConfig::Dem(d) => d.validate(v, "method.Dem"),
+            MethodConfig::Gpd(g) => g.validate(v, "method.Gpd"),
+        }
+        self.loading.validate(v, "loading");
+        for (k, e) in self.effects.iter().enumerate() {
+            let p = format!("effects[{k}]");
+            match e {
+                EffectConfig::LocalDamping { lambda } => {
+                    v.check(&format!("{p}.lambda"), (0.0..1.0).contains(lambda), || {
+                        format!("must be in [0, 1), got {lambda}")
+                    })
+                }
+                EffectConfig::ViscousDamping { ratio } => v.check(
+                    &format!("{p}.ratio"),
+                    ratio.is_finite() && *ratio >= 0.0,
+                    || format!("must be >= 0, got {ratio}"),
+                ),
+                EffectConfig::Gravity { g } => {
+                    v.check(&format!("{p}.g"), g.iter().all(|x| x.is_finite()), || {
+                        format!("must be finite, got {g:?}")
+                    })
+                }
+                EffectConfig::ArtificialViscosity { alpha, beta } => {
+                    v.non_negative(&format!("{p}.alpha"), *alpha);
+                    v.non_negative(&format!("{p}.beta"), *beta);
+                }
+                EffectConfig::ArtificialStress { epsilon, n } => {
+                    v.non_negative(&format!("{p}.epsilon"), *epsilon);
+                    v.positive(&format!("{p}.n"), *n);
+                }
+                EffectConfig::Rotation | EffectConfig::KernelCorrection => {}
+            }
+            let dup = self.effects[..k].iter().any(|o| o.name() == e.name());
+            v.check(&p, !dup, || format!("effect {} is listed twice", e.name()));
+            let dem_only = matches!(
+                e,
+                EffectConfig::Rotation | EffectConfig::LocalDamping { .. }
+            );
+            let gpd_only = matches!(
+                e,
+                EffectConfig::ArtificialViscosity { .. }
+                    | EffectConfig::ArtificialStress { .. }
+                    | EffectConfig::KernelCorrection
+            );
+            let m = self.method.name();
+            v.check(&p, !(dem_only && m == "gpd"), || {
+                format!("effect {} applies to the dem method only", e.name())
+            });
+            v.check(&p, !(gpd_only && m == "dem"), || {
+                format!("effect {} applies to the gpd method only", e.name())
+            });
+        }
+        if let Some(s) = self.stop.max_strain {
+            v.positive("stop.max_strain", s);
+        }
+        if let Some(f) = self.stop.post_peak_fraction {
+            v.check("stop.post_peak_fraction", f > 0.0 && f < 1.0, || {
+                format!("must be in (0, 1), got {f}")
+            });
+        }
+        if let Some(t) = self.stop.max_time {
+            v.positive("stop.max_time", t);
+        }
+        v.check("stop.max_steps", self.stop.max_steps > 0, || {
+            "must be > 0, got 0".into()
+        });
+        v.check("output.curve_every", self.output.curve_every > 0, || {
+            "must be > 0, got 0".into()
+        });
+        if let Some(k) = self.output.strain_every {
+            v.check("output.strain_every", k > 0, || "must be > 0, got 0".into());
+        }
+    }
+
+    /// The output folder of this scene (the `--out` override wins).
+    pub fn output_dir(&self, out: Option<&Path>) -> PathBuf {
+        match (out, &self.output.dir) {
+            (Some(o), _) => o.to_path_buf(),
+            (None, Some(d)) => PathBuf::from(d),
+            (None, None) => PathBuf::from("runs").join(&self.name),
+        }
+    }
+
+    /// The scene as pretty RON (the resolved scene written into each run folder).
+    pub fn to_ron(&self) -> String {
+        ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default().struct_names(true))
+            .unwrap_or_else(|e| format!("// cannot serialise the scene: {e}"))
+    }
+}

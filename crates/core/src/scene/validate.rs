@@ -1,0 +1,196 @@
+//! Deserialisation with located errors, value checks, and `--set` overrides.
+
+use super::{Scene, SceneError};
+
+/// Collects `(field path, message)` validation errors.
+#[derive(Debug, Default)]
+pub struct Validator {
+    /// Errors in the order found.
+    pub errors: Vec<(String, String)>,
+}
+
+impl Validator {
+    /// Records `msg()` for `field` unless `ok`.
+    pub fn check(&mut self, field: &str, ok: bool, msg: impl FnOnce() -> String) {
+        if !ok {
+            self.errors.push((field.to_string(), msg()));
+        }
+    }
+    /// `x` must be finite and > 0.
+    pub fn positive(&mut self, field: &str, x: f64) {
+        self.check(field, x.is_finite() && x > 0.0, || {
+            format!("must be a finite number > 0, got {x}")
+        });
+    }
+    /// `x` must be finite and ≥ 0.
+    pub fn non_negative(&mut self, field: &str, x: f64) {
+        self.check(field, x.is_finite() && x >= 0.0, || {
+            format!("must be a finite number >= 0, got {x}")
+        });
+    }
+    /// `x` must lie in `[lo, hi]`.
+    pub fn in_range(&mut self, field: &str, x: f64, lo: f64, hi: f64) {
+        self.check(field, x.is_finite() && x >= lo && x <= hi, || {
+            format!("must be in [{lo}, {hi}], got {x}")
+        });
+    }
+}
+
+/// ron + serde_path_to_error: the error names line, column and field path.
+pub(super) fn deserialize(text: &str, file: &str) -> Result<Scene, SceneError> {
+    let mut de = ron::de::Deserializer::from_str(text).map_err(|e| SceneError {
+        file: file.to_string(),
+        line: e.position.line,
+        col: e.position.col,
+        field: String::new(),
+        message: e.code.to_string(),
+    })?;
+    let mut track = serde_path_to_error::Track::new();
+    let result = {
+        let tracked = serde_path_to_error::Deserializer::new(&mut de, &mut track);
+        <Scene as serde::Deserialize>::deserialize(tracked)
+    };
+    match result {
+        Ok(scene) => {
+            de.end().map_err(|e| {
+                let s = de.span_error(e);
+                SceneError {
+                    file: file.to_string(),
+                    line: s.position.line,
+                    col: s.position.col,
+                    field: String::new(),
+                    message: format!("{} (trailing characters after the scene)", s.code),
+                }
+            })?;
+            Ok(scene)
+        }
+        Err(e) => {
+            let path = track.path().to_string();
+            let s = de.span_error(e);
+            let field = if path == "?" || path == "." {
+                String::new()
+            } else {
+                path
+            };
+            Err(SceneError {
+                file: file.to_string(),
+                line: s.position.line,
+                col: s.position.col,
+                field,
+                message: s.code.to_string(),
+            })
+        }
+    }
+}
+
+/// Finds the line and column of a dotted field path in RON text: each path component is
+/// searched (as `name:`) after the previous one; indices `[k]` and enum variant names are
+/// skipped. Falls back to the last component found.
+pub(super) fn locate(text: &str, field: &str) -> (usize, usize) {
+    let mut at = 0usize;
+    let mut found = None;
+    for comp in field.split('.') {
+        let name = comp.split('[').next().unwrap_or("");
+        if name.is_empty() || name.starts_with(|c: char| c.is_ascii_uppercase()) {
+            continue;
+        }
+        let mut search = at;
+        while let Some(off) = text[search..].find(name) {
+            let s = search + off;
+            let before_ok = s == 0
+                || !text[..s]
+                    .chars()
+                    .next_back()
+                    .is_some_and(|c| c.is_alphanumeric() || c == '_');
+            let rest = text[s + name.len()..].trim_start();
+            if before_ok && rest.starts_with(':') {
+                found = Some(s);
+                at = s + name.len();
+                break;
+            }
+            search = s + name.len();
+        }
+    }
+    match found {
+        Some(pos) => {
+            let line = text[..pos].matches('\n').count() + 1;
+            let col = pos - text[..pos].rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
+            (line, col)
+        }
+        None => (0, 0),
+    }
+}
+
+/// Applies `path=value` overrides (value in RON syntax) to a parsed scene, then re-validates.
+///
+/// Paths are dotted field names; enum variant levels may be omitted (`method.young` reaches
+/// `method.Dem.young`), list items are addressed as `effects.1.lambda`.
+pub(super) fn apply_sets(scene: Scene, sets: &[String], file: &str) -> Result<Scene, SceneError> {
+    let err = |field: &str, message: String| SceneError {
+        file: format!("{file} (--set)"),
+        line: 0,
+        col: 0,
+        field: field.to_string(),
+        message,
+    };
+    let mut json = serde_json::to_value(&scene).map_err(|e| err("", e.to_string()))?;
+    for s in sets {
+        let (path, value) = s
+            .split_once('=')
+            .ok_or_else(|| err(s, format!("expected path=value, got `{s}`")))?;
+        let new: serde_json::Value = match ron::from_str::<ron::Value>(value) {
+            Ok(v) => serde_json::to_value(v).map_err(|e| err(path, e.to_string()))?,
+            Err(_) => serde_json::Value::String(value.to_string()),
+        };
+        let slot = lookup(&mut json, path).ok_or_else(|| err(path, "no such field".into()))?;
+        // Keep integers integral where the target is an integer.
+        *slot = match (&*slot, new) {
+            (serde_json::Value::Number(old), serde_json::Value::Number(n))
+                if old.is_u64() && n.as_f64().is_some_and(|f| f.fract() == 0.0 && f >= 0.0) =>
+            {
+                serde_json::Value::from(n.as_f64().unwrap_or(0.0) as u64)
+            }
+            (_, n) => n,
+        };
+    }
+    let scene: Scene = serde_json::from_value(json)
+        .map_err(|e| err(&sets.join(" "), format!("invalid value: {e}")))?;
+    let mut v = Validator::default();
+    scene.validate(&mut v);
+    if let Some((field, message)) = v.errors.into_iter().next() {
+        return Err(err(&field, message));
+    }
+    Ok(scene)
+}
+
+fn lookup<'a>(v: &'a mut serde_json::Value, path: &str) -> Option<&'a mut serde_json::Value> {
+    let mut cur = v;
+    for comp in path.split('.') {
+        cur = step(cur, comp)?;
+    }
+    Some(cur)
+}
+
+fn step<'a>(v: &'a mut serde_json::Value, comp: &str) -> Option<&'a mut serde_json::Value> {
+    use serde_json::Value;
+    let has_direct = match &*v {
+        Value::Object(m) => m.contains_key(comp),
+        Value::Array(a) => comp.parse::<usize>().is_ok_and(|k| k < a.len()),
+        _ => false,
+    };
+    if has_direct {
+        return match v {
+            Value::Object(m) => m.get_mut(comp),
+            Value::Array(a) => a.get_mut(comp.parse::<usize>().ok()?),
+            _ => None,
+        };
+    }
+    // Descend through a single-key externally tagged enum variant.
+    match v {
+        Value::Object(m) if m.len() == 1 => {
+            let inner = m.values_mut().next()?;
+            step(inner, comp)
+        }
+        _ => None,
+    }
+}

@@ -1,0 +1,113 @@
+//! The `Solver` trait: what both particle methods implement, so the same specimen, the same
+//! boundary conditions and the same analysis run under either.
+//!
+//! ## The data flow of one step (fixed in code)
+//! 1. `kick` half a step: v += F/m·dt/2 (and ω) with last step's forces;
+//! 2. `drift`: x += v·dt; grip particles take their prescribed velocity;
+//! 3. effects at [`Stage::PreForce`](crate::Stage::PreForce);
+//! 4. neighbour list update (rebuilt only past half the Verlet skin);
+//! 5. the method's own forces (DEM: bonds and contacts; GPD: continuity, stress update,
+//!    momentum), then wall and grip contacts, measured into the [`Boundary`];
+//! 6. effects at `Force`, then at `PostForce` (e.g. local damping);
+//! 7. `kick` the second half step with the new forces;
+//! 8. effects at `PostStep`; crack events of the step are appended to the crack log.
+//!
+//! Walls are moved by the driver (`Boundary::advance`) between steps, after the loading
+//! controller has set their velocities from the measurements of the previous step.
+//!
+//! Stress returned by [`Solver::stress`] is the internal, **tension-positive** Cauchy stress
+//! (Pa); convert with [`crate::stress::to_rock`] for output.
+
+use crate::{Boundary, CrackEvent, Mat3, ParticleSet, StageTimers, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// Energy account of a run (J).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Energies {
+    /// Kinetic energy, translational and rotational.
+    pub kinetic: f64,
+    /// Elastic energy stored in bonds, contacts or the continuum.
+    pub strain: f64,
+    /// Energy removed by damping so far.
+    pub damped: f64,
+}
+
+/// Sizes of a solver's interaction structures.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct SolverStats {
+    /// Number of particles.
+    pub particles: usize,
+    /// Bonds (DEM) or bonded kernel pairs (GPD) at setup.
+    pub bonds_initial: usize,
+    /// Bonds or pairs still intact.
+    pub bonds_intact: usize,
+    /// Frictional contacts (unbonded) currently active.
+    pub contacts: usize,
+    /// Pairs in the neighbour list.
+    pub neighbour_pairs: usize,
+    /// Mean coordination at setup (bonds per particle, 2·bonds/particles).
+    pub coordination: f64,
+}
+
+/// A link between two particles for visualisation: slots and whether it is broken.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Link {
+    /// First particle slot.
+    pub a: u32,
+    /// Second particle slot.
+    pub b: u32,
+    /// True when the bond has broken (crack), false when intact.
+    pub broken: bool,
+}
+
+/// A particle method that advances a specimen in time against a [`Boundary`].
+pub trait Solver: Send {
+    /// Method name as written in scenes (`"dem"`, `"gpd"`).
+    fn method(&self) -> &'static str;
+    /// The particles (internal slot order).
+    fn particles(&self) -> &ParticleSet;
+    /// Mutable particles, for setup (flags for grips, initial velocities).
+    fn particles_mut(&mut self) -> &mut ParticleSet;
+    /// Largest stable time step for the current state (s), including the method's safety factor.
+    fn stable_dt(&self) -> f64;
+    /// Simulated time (s).
+    fn time(&self) -> f64;
+    /// Steps taken.
+    fn steps(&self) -> u64;
+    /// Advances one step of `dt` against `boundary`, writing the wall and grip measurements.
+    fn step(&mut self, dt: f64, boundary: &mut Boundary);
+    /// Per-particle Cauchy stress (Pa, tension positive), slot order.
+    fn stress(&self, out: &mut Vec<Mat3>);
+    /// Per-particle damage in [0, 1] (DEM: broken share of the initial bonds), slot order.
+    fn damage(&self, out: &mut Vec<f64>);
+    /// Per-particle volume used to average stress (m³), slot order.
+    fn volumes(&self, out: &mut Vec<f64>) {
+        let p = self.particles();
+        out.clear();
+        out.extend(
+            p.radius
+                .iter()
+                .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r),
+        );
+    }
+    /// Displacements from the reference configuration (m), slot order.
+    fn displacements(&self, out: &mut Vec<Vec3>) {
+        let p = self.particles();
+        out.clear();
+        out.extend(p.pos.iter().zip(&p.pos0).map(|(x, x0)| x - x0));
+    }
+    /// All crack events so far, in the order they formed.
+    fn cracks(&self) -> &[CrackEvent];
+    /// Bonds/links for visualisation (default: none).
+    fn links(&self, out: &mut Vec<Link>) {
+        out.clear();
+    }
+    /// Energy account.
+    fn energies(&self) -> Energies;
+    /// Interaction statistics.
+    fn stats(&self) -> SolverStats;
+    /// Per-stage timers.
+    fn timers(&self) -> &StageTimers;
+    /// Names of the active effects.
+    fn effect_names(&self) -> Vec<&'static str>;
+}
