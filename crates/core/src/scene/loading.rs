@@ -49,6 +49,10 @@ pub struct ServoConfig {
     /// Largest wall speed the servo may command (m/s); None: no cap beyond the gain bound.
     #[serde(default)]
     pub max_velocity: Option<f64>,
+    /// Consecutive control steps with every servo stress within `tolerance` before a stress
+    /// path stage counts as complete (consolidation → σ2 raise → axial loading).
+    #[serde(default = "default_settle")]
+    pub settle_steps: u64,
 }
 
 fn default_gain() -> f64 {
@@ -57,6 +61,9 @@ fn default_gain() -> f64 {
 fn default_tol() -> f64 {
     0.01
 }
+fn default_settle() -> u64 {
+    100
+}
 
 impl Default for ServoConfig {
     fn default() -> Self {
@@ -64,6 +71,7 @@ impl Default for ServoConfig {
             gain: default_gain(),
             tolerance: default_tol(),
             max_velocity: None,
+            settle_steps: default_settle(),
         }
     }
 }
@@ -105,6 +113,9 @@ pub enum LoadingConfig {
         /// Servo settings.
         #[serde(default)]
         servo: ServoConfig,
+        /// Coulomb friction of the two axial platens (the lateral walls stay frictionless).
+        #[serde(default)]
+        platen_friction: f64,
     },
     /// True triaxial: hydrostatic to σ3, then σ2 to its target, then axial loading with σ2 and
     /// σ3 servo-controlled independently.
@@ -126,6 +137,9 @@ pub enum LoadingConfig {
         /// Servo settings.
         #[serde(default)]
         servo: ServoConfig,
+        /// Coulomb friction of the two σ1 platens (the other walls stay frictionless).
+        #[serde(default)]
+        platen_friction: f64,
     },
     /// Direct tension: end layers of thickness `grip` gripped and pulled apart.
     DirectTension {
@@ -149,6 +163,13 @@ pub enum LoadingConfig {
         /// Ramp time (s).
         #[serde(default)]
         ramp_time: f64,
+        /// Axis of the disc (cylinder axis, normal to the loading axis); None: inferred from
+        /// the particles (the axis whose cross-section is a circle).
+        #[serde(default)]
+        disc_axis: Option<Axis>,
+        /// Coulomb friction of the platens.
+        #[serde(default)]
+        platen_friction: f64,
     },
     /// Hydrostatic compression by six servo walls to `pressure`.
     Hydrostatic {
@@ -185,6 +206,11 @@ impl LoadingConfig {
             if let Some(m) = s.max_velocity {
                 v.positive(&format!("{p}.{variant}.servo.max_velocity"), m);
             }
+            v.check(
+                &format!("{p}.{variant}.servo.settle_steps"),
+                s.settle_steps >= 1,
+                || format!("must be >= 1, got {}", s.settle_steps),
+            );
         };
         match self {
             LoadingConfig::Uniaxial {
@@ -202,11 +228,13 @@ impl LoadingConfig {
                 confining,
                 ramp_time,
                 servo: s,
+                platen_friction,
                 ..
             } => {
                 rate(v, r, "Triaxial");
                 v.positive(&format!("{p}.Triaxial.confining"), *confining);
                 v.non_negative(&format!("{p}.Triaxial.ramp_time"), *ramp_time);
+                v.non_negative(&format!("{p}.Triaxial.platen_friction"), *platen_friction);
                 servo(v, s, "Triaxial");
             }
             LoadingConfig::TrueTriaxial {
@@ -217,8 +245,13 @@ impl LoadingConfig {
                 rate: r,
                 ramp_time,
                 servo: s,
+                platen_friction,
             } => {
                 rate(v, r, "TrueTriaxial");
+                v.non_negative(
+                    &format!("{p}.TrueTriaxial.platen_friction"),
+                    *platen_friction,
+                );
                 v.check(&format!("{p}.TrueTriaxial.axis2"), axis1 != axis2, || {
                     format!("must differ from axis1, both are {axis2:?}")
                 });
@@ -242,10 +275,20 @@ impl LoadingConfig {
                 v.non_negative(&format!("{p}.DirectTension.ramp_time"), *ramp_time);
             }
             LoadingConfig::Brazilian {
-                rate: r, ramp_time, ..
+                axis,
+                rate: r,
+                ramp_time,
+                disc_axis,
+                platen_friction,
             } => {
                 rate(v, r, "Brazilian");
                 v.non_negative(&format!("{p}.Brazilian.ramp_time"), *ramp_time);
+                v.non_negative(&format!("{p}.Brazilian.platen_friction"), *platen_friction);
+                if let Some(d) = disc_axis {
+                    v.check(&format!("{p}.Brazilian.disc_axis"), d != axis, || {
+                        format!("must differ from the loading axis, both are {d:?}")
+                    });
+                }
             }
             LoadingConfig::Hydrostatic { pressure, servo: s } => {
                 v.positive(&format!("{p}.Hydrostatic.pressure"), *pressure);

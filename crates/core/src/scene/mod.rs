@@ -292,6 +292,57 @@ pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
     Ok(scene)
 }
 
+fn validate_shape(shape: &crate::specimen::Shape, v: &mut Validator, p: &str) {
+    use crate::specimen::Shape;
+    match shape {
+        Shape::Box { size } => {
+            for (k, x) in size.iter().enumerate() {
+                v.positive(&format!("{p}.Box.size[{k}]"), *x);
+            }
+        }
+        Shape::Cylinder {
+            radius,
+            height,
+            axis,
+        } => {
+            v.positive(&format!("{p}.Cylinder.radius"), *radius);
+            v.positive(&format!("{p}.Cylinder.height"), *height);
+            v.check(&format!("{p}.Cylinder.axis"), *axis < 3, || {
+                format!("must be 0, 1 or 2, got {axis}")
+            });
+        }
+    }
+}
+
+fn validate_specimen(s: &SpecimenConfig, v: &mut Validator) {
+    match s {
+        SpecimenConfig::Packing {
+            shape,
+            count,
+            radius_ratio,
+        } => {
+            validate_shape(shape, v, "specimen.Packing.shape");
+            v.check("specimen.Packing.count", *count >= 2, || {
+                format!("must be >= 2, got {count}")
+            });
+            v.check(
+                "specimen.Packing.radius_ratio",
+                radius_ratio.is_finite() && *radius_ratio >= 1.0 && *radius_ratio <= 10.0,
+                || format!("must be in [1, 10], got {radius_ratio}"),
+            );
+        }
+        SpecimenConfig::Lattice { shape, spacing, .. } => {
+            validate_shape(shape, v, "specimen.Lattice.shape");
+            v.positive("specimen.Lattice.spacing", *spacing);
+        }
+        SpecimenConfig::Import { path } => {
+            v.check("specimen.Import.path", !path.trim().is_empty(), || {
+                "must not be empty".into()
+            });
+        }
+    }
+}
+
 impl Scene {
     /// Checks values and cross-field rules, pushing `(field path, message)` errors.
     pub fn validate(&self, v: &mut Validator) {
@@ -299,6 +350,7 @@ impl Scene {
             "must not be empty".into()
         });
         v.positive("material.density", self.material.density);
+        validate_specimen(&self.specimen, v);
         match &self.method {
             MethodConfig::Dem(d) => d.validate(v, "method.Dem"),
             MethodConfig::Gpd(g) => g.validate(v, "method.Gpd"),

@@ -38,13 +38,17 @@ impl Validator {
 
 /// ron + serde_path_to_error: the error names line, column and field path.
 pub(super) fn deserialize(text: &str, file: &str) -> Result<Scene, SceneError> {
-    let mut de = ron::de::Deserializer::from_str(text).map_err(|e| SceneError {
-        file: file.to_string(),
-        line: e.position.line,
-        col: e.position.col,
-        field: String::new(),
-        message: e.code.to_string(),
-    })?;
+    // Scenes may write `Some(x)` or just `x` for optional values.
+    let options =
+        ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
+    let mut de =
+        ron::de::Deserializer::from_str_with_options(text, options).map_err(|e| SceneError {
+            file: file.to_string(),
+            line: e.position.line,
+            col: e.position.col,
+            field: String::new(),
+            message: e.code.to_string(),
+        })?;
     let mut track = serde_path_to_error::Track::new();
     let result = {
         let tracked = serde_path_to_error::Deserializer::new(&mut de, &mut track);
@@ -67,7 +71,8 @@ pub(super) fn deserialize(text: &str, file: &str) -> Result<Scene, SceneError> {
         Err(e) => {
             let path = track.path().to_string();
             let s = de.span_error(e);
-            let field = if path == "?" || path == "." {
+            let path = path.replace(".?", "");
+            let field = if path == "?" || path == "." || path.is_empty() {
                 String::new()
             } else {
                 path

@@ -1,0 +1,104 @@
+//! Scene files: every shipped scene parses; every bad scene under `tests/scenes/bad/` fails
+//! with a message that names the file, the line and the field (the expected fragments are in
+//! the file's first line, `// expect: a|b|c`).
+
+use saxum_core::scene;
+use std::path::PathBuf;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn ron_files(dir: &str) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(root().join(dir))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn bad_scenes_fail_with_located_messages() {
+    let files = ron_files("tests/scenes/bad");
+    assert!(
+        files.len() >= 15,
+        "expected the bad-scene set, found {}",
+        files.len()
+    );
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        let expect = text
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("// expect: "))
+            .unwrap_or_else(|| panic!("{} lacks an expect line", f.display()));
+        let err = match scene::load(&f) {
+            Ok(_) => panic!("{} parsed but should fail", f.display()),
+            Err(e) => e.to_string(),
+        };
+        let name = f.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(err.contains(&name), "{name}: message lacks the file: {err}");
+        for frag in expect.split('|').filter(|s| !s.is_empty()) {
+            assert!(err.contains(frag), "{name}: message lacks `{frag}`: {err}");
+        }
+    }
+}
+
+#[test]
+fn good_and_shipped_scenes_parse() {
+    let mut files = ron_files("tests/scenes/good");
+    files.extend(ron_files("configs"));
+    assert!(!files.is_empty());
+    for f in files {
+        if let Err(e) = scene::load(&f) {
+            panic!("{e}");
+        }
+    }
+}
+
+#[test]
+fn set_overrides_reach_through_enum_variants() {
+    let f = root().join("tests/scenes/good/small-dem.ron");
+    let l = scene::load_with(
+        &f,
+        &[
+            "method.young=17e9".into(),
+            "specimen.count=800".into(),
+            "effects.1.lambda=0.3".into(),
+            "seed=11".into(),
+        ],
+    )
+    .unwrap();
+    let scene::MethodConfig::Dem(d) = &l.scene.method else {
+        panic!()
+    };
+    assert_eq!(d.young, 17e9);
+    assert_eq!(l.scene.seed, 11);
+    assert!(matches!(
+        l.scene.effects[1],
+        scene::EffectConfig::LocalDamping { lambda } if lambda == 0.3
+    ));
+    let e = scene::load_with(&f, &["method.young=-1".into()]).unwrap_err();
+    assert!(e.to_string().contains("method.Dem.young"), "{e}");
+    let e = scene::load_with(&f, &["method.nosuch=1".into()]).unwrap_err();
+    assert!(e.to_string().contains("no such field"), "{e}");
+}
+
+#[test]
+fn resolved_scene_round_trips() {
+    let f = root().join("tests/scenes/good/small-dem.ron");
+    let l = scene::load(&f).unwrap();
+    let text = l.scene.to_ron();
+    let back = scene::parse(&text, "resolved").unwrap();
+    assert_eq!(back, l.scene);
+}
+
+#[test]
+#[ignore]
+fn print_bad_scene_messages() {
+    for f in ron_files("tests/scenes/bad") {
+        println!("{}", scene::load(&f).unwrap_err());
+    }
+}
