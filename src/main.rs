@@ -1,1 +1,216 @@
-fn main() {}
+//! The `saxum` command line: `run`, `check`, `info` and `report`.
+
+use clap::{Parser, Subcommand};
+use saxum::run::{prepare, run_scene, RunOptions};
+use saxum_core::scene;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(name = "saxum", version, about = "Bonded DEM and GPD simulations of rock specimens")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run a scene to its stop rule and write the run folder.
+    Run {
+        /// Scene file (RON).
+        scene: PathBuf,
+        /// Output folder (default: the scene's output.dir, else runs/<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a scene value: --set method.young=17e9 (repeatable).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+        /// rayon threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Validate a scene file without running it.
+    Check {
+        /// Scene files.
+        #[arg(required = true)]
+        scenes: Vec<PathBuf>,
+        /// Override a scene value (repeatable).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+    },
+    /// Build the specimen and solver of a scene and print sizes, dt and cost estimates.
+    Info {
+        /// Scene file.
+        scene: PathBuf,
+        /// Override a scene value (repeatable).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+        /// rayon threads.
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Rebuild the figures and the markdown report of a finished run folder.
+    Report {
+        /// Run folder.
+        dir: PathBuf,
+    },
+}
+
+fn threads(n: Option<usize>) -> Result<(), String> {
+    if let Some(n) = n {
+        if n == 0 {
+            return Err("--threads must be >= 1".into());
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.cmd {
+        Cmd::Run {
+            scene,
+            out,
+            sets,
+            threads: t,
+        } => threads(t).and_then(|_| {
+            let loaded = scene::load_with(&scene, &sets).map_err(|e| e.to_string())?;
+            let opts = RunOptions {
+                out,
+                progress: true,
+                verbose: true,
+            };
+            run_scene(&loaded, &opts).map(|_| ())
+        }),
+        Cmd::Check { scenes, sets } => {
+            let mut bad = 0;
+            for s in &scenes {
+                match scene::load_with(s, &sets) {
+                    Ok(l) => println!(
+                        "{}: ok ({}, {}, {} effects)",
+                        s.display(),
+                        l.scene.method.name(),
+                        l.scene.loading.name(),
+                        l.scene.effects.len()
+                    ),
+                    Err(e) => {
+                        eprintln!("{e}");
+                        bad += 1;
+                    }
+                }
+            }
+            if bad > 0 {
+                Err(format!("{bad} of {} scene(s) invalid", scenes.len()))
+            } else {
+                Ok(())
+            }
+        }
+        Cmd::Info {
+            scene,
+            sets,
+            threads: t,
+        } => threads(t).and_then(|_| info(&scene, &sets)),
+        Cmd::Report { dir } => saxum_analysis::report::report(&dir)
+            .map(|r| println!("{r}"))
+            .map_err(|e| format!("{}: {e}", dir.display())),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn info(path: &PathBuf, sets: &[String]) -> Result<(), String> {
+    let loaded = scene::load_with(path, sets).map_err(|e| e.to_string())?;
+    let s = &loaded.scene;
+    let t0 = Instant::now();
+    let mut sim = prepare(&loaded)?;
+    let setup = t0.elapsed().as_secs_f64();
+    let sp = &sim.specimen;
+    let stats = sim.solver.stats();
+    let dt = sim.solver.stable_dt();
+    println!("scene           {} ({})", s.name, path.display());
+    println!("method          {}", sim.solver.method());
+    println!("loading         {}", sim.controller.describe());
+    println!("effects         {:?}", sim.solver.effect_names());
+    println!("particles       {}", sp.len());
+    println!(
+        "radii           {:.4e} .. {:.4e} m (ratio {:.3})",
+        sp.rmin(),
+        sp.rmax(),
+        sp.rmax() / sp.rmin()
+    );
+    println!("porosity        {:.4}", sp.porosity());
+    println!(
+        "overlap         max {:.3e} m = {:.3}% of Rmin",
+        sp.max_overlap(),
+        100.0 * sp.max_overlap() / sp.rmin()
+    );
+    println!(
+        "coordination    {:.3} (touching, gamma = 1)",
+        sp.mean_coordination(1.0)
+    );
+    println!(
+        "bonds           {} (coordination {:.3})   neighbour pairs {}",
+        stats.bonds_initial, stats.coordination, stats.neighbour_pairs
+    );
+    println!("dt              {dt:.4e} s");
+    println!("setup time      {setup:.2} s");
+    // Time a short burst of real steps to estimate the run time.
+    let burst = 50;
+    let t1 = Instant::now();
+    for _ in 0..burst {
+        let dt = sim.solver.stable_dt();
+        saxum::run::advance(&mut sim, dt);
+    }
+    let per_step = t1.elapsed().as_secs_f64() / burst as f64;
+    let est_steps = estimate_steps(s, dt, &sim);
+    println!(
+        "step cost       {:.3e} s ({:.2e} particle-steps/s, {} threads)",
+        per_step,
+        sp.len() as f64 / per_step,
+        rayon::current_num_threads()
+    );
+    match est_steps {
+        Some(n) => println!(
+            "estimated       {} steps, {:.0} s of loop time (to the strain or step limit)",
+            n,
+            n as f64 * per_step
+        ),
+        None => println!(
+            "estimated       up to {} steps (max_steps), {:.0} s",
+            s.stop.max_steps,
+            s.stop.max_steps as f64 * per_step
+        ),
+    }
+    Ok(())
+}
+
+/// Steps to reach `stop.max_strain` at the loading rate (capped by max_steps).
+fn estimate_steps(s: &scene::Scene, dt: f64, sim: &saxum::run::Simulation) -> Option<u64> {
+    use scene::{LoadingConfig as L, Rate};
+    let max_strain = s.stop.max_strain?;
+    let (lo, hi) = (sim.specimen.bbox_min, sim.specimen.bbox_max);
+    let (rate, axis) = match &s.loading {
+        L::Uniaxial { rate, axis, .. } | L::Triaxial { rate, axis, .. } => (*rate, axis.index()),
+        L::TrueTriaxial { rate, axis1, .. } => (*rate, axis1.index()),
+        L::DirectTension { rate, axis, .. } => (*rate, axis.index()),
+        L::Brazilian { rate, axis, .. } => (*rate, axis.index()),
+        _ => return None,
+    };
+    let len = hi[axis] - lo[axis];
+    let strain_rate = match rate {
+        Rate::Velocity(v) => 2.0 * v / len,
+        Rate::StrainRate(e) => e,
+    };
+    let n = (max_strain / strain_rate / dt).ceil() as u64;
+    Some(n.min(s.stop.max_steps))
+}
