@@ -1,0 +1,448 @@
+//! Tests of the specimen module: packings (density, overlap, containment,
+//! determinism), lattices, `x y z r` I/O and config validation.
+
+use super::*;
+use std::path::{Path, PathBuf};
+
+use std::time::Instant;
+
+fn packing(shape: Shape, count: usize, ratio: f64, seed: u64) -> Specimen {
+    let cfg = SpecimenConfig::Packing {
+        shape,
+        count,
+        radius_ratio: ratio,
+    };
+    generate(&cfg, seed, Path::new(".")).expect("packing")
+}
+
+fn report(name: &str, s: &Specimen, t: f64) {
+    eprintln!(
+        "{name}: n={} time={t:.2}s porosity={:.4} overlap/Rmin={:.5} protrusion/Rmin={:.2e} Z(1.0)={:.3} Z(1.01)={:.3} rmin={:.4e} rmax={:.4e}",
+        s.len(),
+        s.porosity(),
+        s.max_overlap() / s.rmin(),
+        s.max_protrusion() / s.rmin(),
+        s.mean_coordination(1.0),
+        s.mean_coordination(1.01),
+        s.rmin(),
+        s.rmax()
+    );
+}
+
+fn check_packing(s: &Specimen, count: usize, ratio: f64, max_porosity: f64) {
+    assert_eq!(s.len(), count);
+    let (rmin, rmax) = (s.rmin(), s.rmax());
+    assert!(rmax / rmin >= 1.0 && rmax / rmin <= ratio * (1.0 + 1e-12));
+    assert!(s.porosity() <= max_porosity, "porosity {}", s.porosity());
+    assert!(
+        s.max_overlap() <= 0.01 * rmin,
+        "overlap {}",
+        s.max_overlap() / rmin
+    );
+    assert!(
+        s.max_protrusion() <= 1e-3 * rmin,
+        "protrusion {}",
+        s.max_protrusion() / rmin
+    );
+}
+
+#[test]
+fn box_packing_dense_and_inside() {
+    let t = Instant::now();
+    let s = packing(
+        Shape::Box {
+            size: [1.0, 2.0, 1.0],
+        },
+        2000,
+        2.0,
+        7,
+    );
+    report("box 2000", &s, t.elapsed().as_secs_f64());
+    check_packing(&s, 2000, 2.0, 0.40);
+}
+
+#[test]
+fn cylinder_packing_dense_and_inside() {
+    let t = Instant::now();
+    let shape = Shape::Cylinder {
+        radius: 0.5,
+        height: 2.0,
+        axis: 1,
+    };
+    let s = packing(shape, 2000, 2.0, 3);
+    report("cylinder 2000", &s, t.elapsed().as_secs_f64());
+    check_packing(&s, 2000, 2.0, 0.42);
+}
+
+#[test]
+#[ignore]
+fn packing_10k_timing() {
+    let t = Instant::now();
+    let s = packing(
+        Shape::Box {
+            size: [1.0, 2.0, 1.0],
+        },
+        10_000,
+        2.0,
+        1,
+    );
+    report("box 10000", &s, t.elapsed().as_secs_f64());
+    check_packing(&s, 10_000, 2.0, 0.40);
+}
+
+#[test]
+fn same_seed_same_packing_different_seed_differs() {
+    let shape = Shape::Box {
+        size: [1.0, 1.0, 1.0],
+    };
+    let a = packing(shape, 300, 2.0, 11);
+    let b = packing(shape, 300, 2.0, 11);
+    let c = packing(shape, 300, 2.0, 12);
+    assert_eq!(a, b);
+    assert_ne!(a.centers, c.centers);
+}
+
+fn lattice_spec(shape: Shape, kind: LatticeKind, spacing: f64) -> Specimen {
+    let cfg = SpecimenConfig::Lattice {
+        shape,
+        kind,
+        spacing,
+    };
+    generate(&cfg, 0, Path::new(".")).expect("lattice")
+}
+
+fn nn_distance(s: &Specimen) -> f64 {
+    let mut best = f64::INFINITY;
+    grid::for_each_pair_within(
+        &s.centers,
+        2.0 * s.rmax() * 1.5,
+        |_, _| 1.5 * 2.0 * s.rmax(),
+        |_, _, d| best = best.min(d),
+    );
+    best
+}
+
+#[test]
+fn simple_cubic_lattice() {
+    let s = lattice_spec(
+        Shape::Box {
+            size: [1.0, 2.0, 0.5],
+        },
+        LatticeKind::SimpleCubic,
+        0.1,
+    );
+    assert_eq!(s.len(), 10 * 20 * 5);
+    assert_eq!(s.lattice_spacing, Some(0.1));
+    assert!((nn_distance(&s) - 0.1).abs() < 1e-12);
+    assert!((s.radii[0] - 0.05).abs() < 1e-15);
+    assert!((s.centers[0] - Vec3::new(0.05, 0.05, 0.05)).norm() < 1e-12);
+    assert!(s.max_protrusion() <= 1e-9);
+    // Interior particles have 6 neighbours at dx.
+    assert!(s.mean_coordination(1.001) > 4.5);
+    let cyl = Shape::Cylinder {
+        radius: 0.5,
+        height: 1.0,
+        axis: 2,
+    };
+    let c = lattice_spec(cyl, LatticeKind::SimpleCubic, 0.1);
+    assert!(c.max_protrusion() <= 1e-9);
+    assert!(c.len() > 500 && c.len() < 785, "{}", c.len());
+}
+
+#[test]
+fn hcp_lattice() {
+    let dx = 0.1;
+    let s = lattice_spec(
+        Shape::Box {
+            size: [1.0, 1.0, 1.0],
+        },
+        LatticeKind::Hcp,
+        dx,
+    );
+    assert!((nn_distance(&s) - dx).abs() < 1e-12);
+    assert!(s.max_protrusion() <= 1e-9);
+    // Density close to sqrt(2)/dx^3 (minus boundary losses).
+    assert!(s.len() > 1000 && s.len() < 1415, "{}", s.len());
+    // Interior coordination is 12.
+    let mut nb = vec![0usize; s.len()];
+    grid::for_each_pair_within(
+        &s.centers,
+        1.01 * dx,
+        |_, _| 1.01 * dx,
+        |i, j, _| {
+            nb[i] += 1;
+            nb[j] += 1;
+        },
+    );
+    let mut interior = 0;
+    for (c, &n) in s.centers.iter().zip(&nb) {
+        if c.iter().all(|&x| x > 2.0 * dx && x < 1.0 - 2.0 * dx) {
+            assert_eq!(n, 12, "at {c:?}");
+            interior += 1;
+        }
+    }
+    assert!(interior > 100);
+    let cyl = Shape::Cylinder {
+        radius: 0.3,
+        height: 0.6,
+        axis: 0,
+    };
+    let c = lattice_spec(cyl, LatticeKind::Hcp, dx);
+    assert!(c.max_protrusion() <= 1e-9 && !c.is_empty());
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("saxum-specimen-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn xyzr_round_trip() {
+    let dir = temp_dir("rt");
+    let src = dir.join("in.txt");
+    std::fs::write(
+        &src,
+        "# exported by yade\n#format x_y_z_r\n\n0 0 0 0.5\n 1.5,2.25 ,-3e-2, 1e-3 # trailing\n\t0.1\t0.2\t0.3\t0.4\n",
+    )
+    .unwrap();
+    let s = read_xyzr(&src).unwrap();
+    assert_eq!(s.len(), 3);
+    assert_eq!(s.centers[1], Vec3::new(1.5, 2.25, -3e-2));
+    assert_eq!(s.radii[1], 1e-3);
+    assert_eq!(s.shape, None);
+    assert_eq!(s.bbox_min, Vec3::new(-0.5, -0.5, -0.5));
+    let out = dir.join("out.xyzr");
+    write_xyzr(&out, &s).unwrap();
+    let back = read_xyzr(&out).unwrap();
+    assert_eq!(back, s);
+    // Through generate, with a path relative to the scene folder.
+    let g = generate(
+        &SpecimenConfig::Import {
+            path: "out.xyzr".into(),
+        },
+        0,
+        &dir,
+    )
+    .unwrap();
+    assert_eq!(g, s);
+    // A packing round-trips bit for bit too.
+    let p = packing(
+        Shape::Box {
+            size: [1.0, 1.0, 1.0],
+        },
+        50,
+        2.0,
+        1,
+    );
+    write_xyzr(&out, &p).unwrap();
+    let q = read_xyzr(&out).unwrap();
+    assert_eq!(q.centers, p.centers);
+    assert_eq!(q.radii, p.radii);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn xyzr_errors_name_file_and_line() {
+    let dir = temp_dir("err");
+    let cases = [
+        (
+            "three.txt",
+            "# c\n0 0 0 1\n\n1 2 3\n",
+            4,
+            "expected 4 numbers",
+        ),
+        ("word.txt", "0 0 0 1\n0 0 abc 1\n", 2, "expected 4 numbers"),
+        ("five.txt", "0 0 0 1 2\n", 1, "expected 4 numbers"),
+        (
+            "neg.txt",
+            "0 0 0 1\n#x\n0 0 0 -1\n",
+            3,
+            "radius must be > 0",
+        ),
+        ("zero.txt", "0 0 0 0\n", 1, "radius must be > 0"),
+        ("nan.txt", "0 0 0 1\n0 NaN 0 1\n", 2, "non-finite"),
+        ("inf.txt", "inf 0 0 1\n", 1, "non-finite"),
+    ];
+    for (name, text, line, what) in cases {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        let msg = read_xyzr(&p).unwrap_err().to_string();
+        assert!(msg.contains(&format!("{name}:{line}:")), "{msg}");
+        assert!(msg.contains(what), "{msg}");
+    }
+    let p = dir.join("empty.txt");
+    std::fs::write(&p, "# nothing\n\n").unwrap();
+    let msg = read_xyzr(&p).unwrap_err().to_string();
+    assert!(
+        msg.contains("empty.txt") && msg.contains("no particles"),
+        "{msg}"
+    );
+    let msg = read_xyzr(&dir.join("missing.txt")).unwrap_err().to_string();
+    assert!(
+        msg.contains("missing.txt") && msg.contains("cannot read"),
+        "{msg}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_configs_name_the_field() {
+    let good = Shape::Box {
+        size: [1.0, 1.0, 1.0],
+    };
+    let pk = |shape, count, radius_ratio| SpecimenConfig::Packing {
+        shape,
+        count,
+        radius_ratio,
+    };
+    let lt = |shape, spacing| SpecimenConfig::Lattice {
+        shape,
+        kind: LatticeKind::Hcp,
+        spacing,
+    };
+    let cases = vec![
+        (pk(good, 1, 2.0), "specimen.count must be >= 2, got 1"),
+        (
+            pk(good, 10, 0.5),
+            "specimen.radius_ratio must be >= 1, got 0.5",
+        ),
+        (
+            pk(good, 10, f64::NAN),
+            "specimen.radius_ratio must be >= 1, got NaN",
+        ),
+        (pk(good, 10, 1e9), "specimen.radius_ratio must be <= 20"),
+        (pk(good, usize::MAX, 2.0), "specimen.count must be <="),
+        (
+            pk(
+                Shape::Box {
+                    size: [1.0, -2.0, 1.0],
+                },
+                10,
+                2.0,
+            ),
+            "specimen.shape.size[1] must be finite and > 0, got -2",
+        ),
+        (
+            pk(
+                Shape::Box {
+                    size: [1.0, f64::INFINITY, 1.0],
+                },
+                10,
+                2.0,
+            ),
+            "specimen.shape.size[1]",
+        ),
+        (
+            pk(
+                Shape::Cylinder {
+                    radius: 0.0,
+                    height: 1.0,
+                    axis: 2,
+                },
+                10,
+                2.0,
+            ),
+            "specimen.shape.radius must be finite and > 0, got 0",
+        ),
+        (
+            pk(
+                Shape::Cylinder {
+                    radius: 1.0,
+                    height: f64::NAN,
+                    axis: 2,
+                },
+                10,
+                2.0,
+            ),
+            "specimen.shape.height",
+        ),
+        (
+            pk(
+                Shape::Cylinder {
+                    radius: 1.0,
+                    height: 1.0,
+                    axis: 3,
+                },
+                10,
+                2.0,
+            ),
+            "specimen.shape.axis must be 0 (x), 1 (y) or 2 (z), got 3",
+        ),
+        (
+            lt(good, 0.0),
+            "specimen.spacing must be finite and > 0, got 0",
+        ),
+        (lt(good, 1.5), "specimen.spacing must not exceed"),
+        (lt(good, 1e-6), "specimen.spacing is too small"),
+        (
+            SpecimenConfig::Import { path: " ".into() },
+            "specimen.path must not be empty",
+        ),
+    ];
+    for (cfg, want) in cases {
+        let msg = generate(&cfg, 0, Path::new(".")).unwrap_err().to_string();
+        assert!(msg.contains(want), "{msg} (wanted {want})");
+    }
+    // Missing import file: an error, not a panic.
+    let cfg = SpecimenConfig::Import {
+        path: "no/such/file.xyzr".into(),
+    };
+    assert!(generate(&cfg, 0, Path::new("/nonexistent")).is_err());
+}
+
+#[test]
+fn config_parses_from_ron() {
+    let cfg: SpecimenConfig = ron::from_str(
+        "Packing(shape: Cylinder(radius: 0.025, height: 0.1, axis: 2), count: 5000, radius_ratio: 2.0)",
+    )
+    .unwrap();
+    assert_eq!(
+        cfg,
+        SpecimenConfig::Packing {
+            shape: Shape::Cylinder {
+                radius: 0.025,
+                height: 0.1,
+                axis: 2
+            },
+            count: 5000,
+            radius_ratio: 2.0
+        }
+    );
+    let l: SpecimenConfig =
+        ron::from_str("Lattice(shape: Box(size: (1.0, 1.0, 1.0)), kind: Hcp, spacing: 0.1)")
+            .unwrap();
+    assert!(matches!(
+        l,
+        SpecimenConfig::Lattice {
+            kind: LatticeKind::Hcp,
+            ..
+        }
+    ));
+    assert!(ron::from_str::<SpecimenConfig>("Import(path: \"a.txt\", extra: 1)").is_err());
+}
+
+#[test]
+fn tiny_and_degenerate_packings_do_not_panic() {
+    let s = packing(
+        Shape::Box {
+            size: [1.0, 1.0, 1.0],
+        },
+        2,
+        1.0,
+        0,
+    );
+    assert_eq!(s.len(), 2);
+    assert!(s.max_overlap() <= 0.01 * s.rmin());
+    assert!(s.max_protrusion() <= 1e-3 * s.rmin());
+    let flat = packing(
+        Shape::Box {
+            size: [1.0, 1.0, 0.01],
+        },
+        40,
+        3.0,
+        0,
+    );
+    assert!(flat.max_overlap() <= 0.01 * flat.rmin());
+    assert!(flat.max_protrusion() <= 1e-3 * flat.rmin());
+}
