@@ -1,7 +1,7 @@
 //! The run driver: specimen → solver → loading controller → time loop → run folder.
 //!
 //! Each step: the controller sets wall and grip velocities from the last measurements, the
-//! solver advances one step against the boundary (writing wall forces), the walls move, and
+//! walls move, the solver advances one step against the boundary (writing wall forces), and
 //! every `curve_every` steps a row of `curve.csv` is recorded. The stop rule (maximum strain,
 //! post-peak drop to a fraction of the peak, maximum steps or time) is checked every step on
 //! the controller's axial stress and strain, during axial loading (phase 1) only.
@@ -171,6 +171,7 @@ pub fn record_row(sim: &Simulation) -> CurveRow {
         ..Default::default()
     };
     sim.controller.measure(&sim.boundary, &mut row);
+    sim.controller.measure_particles(s.particles(), &mut row);
     let c = CrackCounts::of(s.cracks());
     row.cracks_tensile = c.tensile;
     row.cracks_shear = c.shear;
@@ -180,12 +181,13 @@ pub fn record_row(sim: &Simulation) -> CurveRow {
     row
 }
 
-/// Advances one step: control, solver step, wall motion.
+/// Advances one step: control (velocities from the last measurements), wall motion, solver
+/// step (forces against the moved walls, measured into the boundary).
 pub fn advance(sim: &mut Simulation, dt: f64) {
     let time = sim.solver.time();
     sim.controller.control(&mut sim.boundary, dt, time);
-    sim.solver.step(dt, &mut sim.boundary);
     sim.boundary.advance(dt);
+    sim.solver.step(dt, &mut sim.boundary);
 }
 
 /// Tracks the peak and decides when to stop.
