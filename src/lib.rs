@@ -28,12 +28,16 @@ use saxum_core::Solver;
 pub fn build_solver(scene: &Scene, specimen: &Specimen) -> Result<Box<dyn Solver>, String> {
     let rho = scene.material.density;
     match &scene.method {
-        MethodConfig::Dem(c) => saxum_dem::DemSolver::new(specimen, rho, c, &scene.effects, scene.seed)
-            .map(|s| Box::new(s) as Box<dyn Solver>)
-            .map_err(|e| format!("dem setup: {e}")),
-        MethodConfig::Gpd(c) => saxum_gpd::GpdSolver::new(specimen, rho, c, &scene.effects, scene.seed)
-            .map(|s| Box::new(s) as Box<dyn Solver>)
-            .map_err(|e| format!("gpd setup: {e}")),
+        MethodConfig::Dem(c) => {
+            saxum_dem::DemSolver::new(specimen, rho, c, &scene.effects, scene.seed)
+                .map(|s| Box::new(s) as Box<dyn Solver>)
+                .map_err(|e| format!("dem setup: {e}"))
+        }
+        MethodConfig::Gpd(c) => {
+            saxum_gpd::GpdSolver::new(specimen, rho, c, &scene.effects, scene.seed)
+                .map(|s| Box::new(s) as Box<dyn Solver>)
+                .map_err(|e| format!("gpd setup: {e}"))
+        }
     }
 }
 

@@ -8,7 +8,11 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 #[derive(Parser)]
-#[command(name = "saxum", version, about = "Bonded DEM and GPD simulations of rock specimens")]
+#[command(
+    name = "saxum",
+    version,
+    about = "Bonded DEM and GPD simulations of rock specimens"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -116,7 +120,16 @@ fn main() -> ExitCode {
             threads: t,
         } => threads(t).and_then(|_| info(&scene, &sets)),
         Cmd::Report { dir } => saxum_analysis::report::report(&dir)
-            .map(|r| println!("{r}"))
+            .map(|r| {
+                for w in &r.warnings {
+                    eprintln!("warning: {w}");
+                }
+                println!(
+                    "wrote {} and {} figures",
+                    r.report_md.display(),
+                    r.figures.len()
+                );
+            })
             .map_err(|e| format!("{}: {e}", dir.display())),
     };
     match result {
@@ -134,7 +147,7 @@ fn info(path: &PathBuf, sets: &[String]) -> Result<(), String> {
     let t0 = Instant::now();
     let mut sim = prepare(&loaded)?;
     let setup = t0.elapsed().as_secs_f64();
-    let sp = &sim.specimen;
+    let sp = sim.specimen.clone();
     let stats = sim.solver.stats();
     let dt = sim.solver.stable_dt();
     println!("scene           {} ({})", s.name, path.display());

@@ -265,7 +265,9 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
     let mut sim = prepare(loaded)?;
     let dt = sim.solver.stable_dt();
     if !(dt.is_finite() && dt > 0.0) {
-        return Err(format!("the solver's stable time step is not positive: {dt}"));
+        return Err(format!(
+            "the solver's stable time step is not positive: {dt}"
+        ));
     }
     let n = sim.solver.particles().len();
     let stats0 = sim.solver.stats();
@@ -273,7 +275,7 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
     let mut stop_state = StopState::default();
     let stop_cfg = scene.stop.clone();
     let every = scene.output.curve_every;
-    let mut snap = crate::run::Snapshots::new(&dir, scene, sim.solver.as_ref())?;
+    let mut snap = Snapshots::new(&dir, scene, sim.solver.as_ref())?;
     let progress = Progress::new(opts.progress, &stop_cfg);
     let t_loop = Instant::now();
     let mut last_flush = Instant::now();
@@ -409,22 +411,33 @@ fn print_end_report(s: &Summary, timers: &saxum_core::StageTimers, dir: &Path) {
     print!("{}", timers.report());
 }
 
-/// VTU snapshots of the run (particles and bonds), as a PVD time series.
+/// VTU snapshots of the run (particles and bonds), as PVD time series under `vtu/`.
+///
+/// A frame is written at step 1, every `snapshot_every` and every `strain_every` steps, and at
+/// the end. Each frame carries, besides the solver state, the deviatoric and volumetric strain
+/// from the reference configuration and the incremental deviatoric strain since the previous
+/// frame (weighted least squares over neighbours, `saxum_analysis::strain`).
 pub struct Snapshots {
-    dir: PathBuf,
     every: Option<u64>,
     strain_every: Option<u64>,
-    series: saxum_analysis::vtu::Series,
+    writer: saxum_analysis::vtu::SnapshotWriter,
+    prev_pos: Vec<saxum_core::Vec3>,
+    strain_opts: saxum_analysis::strain::StrainOptions,
 }
 
 impl Snapshots {
-    fn new(dir: &Path, scene: &saxum_core::scene::Scene, _s: &dyn Solver) -> Result<Self, String> {
+    fn new(dir: &Path, scene: &saxum_core::scene::Scene, s: &dyn Solver) -> Result<Self, String> {
         Ok(Snapshots {
-            dir: dir.join("vtu"),
             every: scene.output.snapshot_every,
             strain_every: scene.output.strain_every,
-            series: saxum_analysis::vtu::Series::default(),
+            writer: saxum_analysis::vtu::SnapshotWriter::new(dir),
+            prev_pos: Vec::new(),
+            strain_opts: saxum_analysis::strain::StrainOptions::for_radii(&s.particles().radius),
         })
+    }
+
+    fn enabled(&self) -> bool {
+        self.every.is_some() || self.strain_every.is_some()
     }
 
     fn due(&self, steps: u64) -> bool {
@@ -433,30 +446,95 @@ impl Snapshots {
     }
 
     fn maybe(&mut self, sim: &Simulation, steps: u64, last: bool) -> Result<(), String> {
-        if (self.every.is_some() || self.strain_every.is_some()) && !last && self.due(steps) {
+        if self.enabled() && !last && self.due(steps) {
             self.write(sim)?;
         }
         Ok(())
     }
 
     fn write(&mut self, sim: &Simulation) -> Result<(), String> {
-        let frame = crate::run::frame_of(sim);
-        self.series
-            .write_frame(&self.dir, &frame)
-            .map_err(|e| format!("{}: {e}", self.dir.display()))
+        let (mut frame, bonds) = frames_of(sim);
+        let cum = saxum_analysis::strain::displacement_gradient(
+            &original_order(sim, &sim.solver.particles().pos0),
+            &frame.displacement,
+            &self.strain_opts,
+        );
+        frame.scalars.push(("strain_dev".into(), cum.deviatoric));
+        frame.scalars.push(("strain_vol".into(), cum.volumetric));
+        if self.prev_pos.len() == frame.pos.len() {
+            let inc = saxum_analysis::strain::incremental_strain(
+                &self.prev_pos,
+                &frame.pos,
+                &self.strain_opts,
+            );
+            frame
+                .scalars
+                .push(("strain_dev_inc".into(), inc.deviatoric));
+        }
+        self.prev_pos.clone_from(&frame.pos);
+        self.writer
+            .write(&frame, Some(&bonds))
+            .map_err(|e| format!("{}: {e}", self.writer.dir().display()))
     }
 
     fn finish(&mut self, sim: &Simulation) -> Result<(), String> {
-        if self.every.is_some() || self.strain_every.is_some() {
+        if self.enabled() {
             self.write(sim)?;
         }
         Ok(())
     }
 }
 
-/// Builds a VTU frame (original-id order, rock-convention stress) of the current state.
-pub fn frame_of(sim: &Simulation) -> saxum_analysis::vtu::Frame {
-    saxum_analysis::vtu::Frame::from_solver(sim.solver.as_ref())
+fn original_order<T: Copy>(sim: &Simulation, internal: &[T]) -> Vec<T> {
+    let mut out = Vec::new();
+    sim.solver.particles().to_id_order(internal, &mut out);
+    out
+}
+
+/// Builds the particle and bond frames of the current state: particles in original id order,
+/// stress in rock convention (compression positive), bonds between original ids.
+pub fn frames_of(
+    sim: &Simulation,
+) -> (
+    saxum_analysis::vtu::ParticleFrame,
+    saxum_analysis::vtu::BondFrame,
+) {
+    use saxum_analysis::vtu::{BondFrame, ParticleFrame};
+    let s = sim.solver.as_ref();
+    let p = s.particles();
+    let mut stress = Vec::new();
+    s.stress(&mut stress);
+    stress
+        .iter_mut()
+        .for_each(|m| *m = saxum_core::stress::to_rock(m));
+    let mut damage = Vec::new();
+    s.damage(&mut damage);
+    let mut disp = Vec::new();
+    s.displacements(&mut disp);
+    let pos = original_order(sim, &p.pos);
+    let frame = ParticleFrame {
+        step: s.steps(),
+        time: s.time(),
+        id: (0..p.len() as u32).collect(),
+        pos: pos.clone(),
+        radius: original_order(sim, &p.radius),
+        displacement: original_order(sim, &disp),
+        velocity: original_order(sim, &p.vel),
+        stress: original_order(sim, &stress),
+        damage: original_order(sim, &damage),
+        scalars: Vec::new(),
+        vectors: Vec::new(),
+    };
+    let mut links = Vec::new();
+    s.links(&mut links);
+    // Re-index the links from slots to original ids, so both datasets share the id order.
+    for l in links.iter_mut() {
+        l.a = p.id[l.a as usize];
+        l.b = p.id[l.b as usize];
+    }
+    let ids: Vec<u32> = (0..p.len() as u32).collect();
+    let bonds = BondFrame::from_links(s.steps(), s.time(), &pos, &ids, &links, s.cracks());
+    (frame, bonds)
 }
 
 /// A progress bar that stays quiet when stderr is not a terminal.

@@ -1,1 +1,57 @@
-//! placeholder
+//! # saxum-dem: bonded-particle DEM (Scholtès & Donzé 2013 / Yade JCFpm)
+//!
+//! Rigid, polydisperse spheres joined at setup by elastic-brittle bonds (seed 001,
+//! Dinç Göğüş & Avşar 2022, eqs 1–5; Scholtès & Donzé 2013, J. Mech. Phys. Solids 61:352;
+//! REFERENCE §1):
+//!
+//! * bonds between every pair with `D_eq ≤ γ_int·(R_x + R_y)` (eq. 1), γ_int given or solved
+//!   for a mean coordination N ([`setup`]);
+//! * normal force `F_n = k_n·u_n`, `k_n = 2Y·R_xR_y/(R_x + R_y)` (eqs 2–3), tensile limit
+//!   `t·A_int`, `A_int = π·min(R_x, R_y)²` → mode I crack;
+//! * incremental shear force `F_s ← rot(F_s) + k_s·Δu_s`, `k_s = P·k_n` (eq. 4), Mohr–Coulomb
+//!   limit `c·A_int + F_n·tan φ` (eq. 5) → mode II crack ([`law`]);
+//! * broken bonds and new contacts are frictional and compression-only with φ_res;
+//! * rigid frictionless (or Coulomb) walls and velocity grips of the shared
+//!   [`Boundary`](saxum_core::Boundary); optional rotation, Cundall local damping, viscous
+//!   damping and gravity as effects ([`effects`]);
+//! * kick–drift–kick integration ([`saxum_core::integrate`]), Yade's P-wave time step.
+//!
+//! Forces are computed per interaction in parallel and gathered per particle through an
+//! incidence list, so results are bit-for-bit independent of the rayon thread count
+//! ([`solver`]).
+
+pub mod effects;
+pub mod error;
+pub mod law;
+pub mod setup;
+pub mod solver;
+
+pub use effects::DemState;
+pub use error::DemError;
+pub use law::{Inter, Law, Out};
+pub use solver::DemSolver;
+
+#[cfg(test)]
+mod scene_files {
+    use std::path::PathBuf;
+
+    fn configs() -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs")
+    }
+
+    /// Every andesite scene written for the DEM parses and validates.
+    #[test]
+    fn andesite_scenes_load() {
+        for f in [
+            "andesite-ucs-dem.ron",
+            "andesite-ucs-dem-smoke.ron",
+            "andesite-tension-dem.ron",
+            "andesite-triaxial-dem-0.1mpa.ron",
+            "andesite-triaxial-dem-2mpa.ron",
+        ] {
+            let path = configs().join(f);
+            let s = saxum_core::scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(s.scene.method.name(), "dem", "{f}");
+        }
+    }
+}

@@ -1,1 +1,67 @@
-//! placeholder
+//! # saxum-gpd — General Particle Dynamics
+//!
+//! GPD (Zhou & Zhang 2017, Eng. Geol. 224:29–42, seed 000; Zhou, Bi & Qian 2015–2018; Ma, Wang
+//! & Ren 2011) is an SPH solid with a strength criterion, elastic-brittle damage and
+//! statistical heterogeneity. This crate implements it behind [`saxum_core::Solver`]:
+//!
+//! * [`kernel`] — cubic B-spline and Wendland C2 kernels, support 2h, h = h_over_dx·dx;
+//! * [`solver`] — continuity, momentum (σ/ρ² symmetric form), velocity gradient, Jaumann
+//!   hypo-elasticity, walls, grips, cracks ([`GpdSolver`]);
+//! * [`effects`] — artificial viscosity, artificial stress, kernel-gradient correction
+//!   (pair-loop options), gravity and viscous damping (stage effects);
+//! * [`criterion`] — Mohr–Coulomb, linear and nonlinear unified strength criteria;
+//! * [`damage`] — RFPA-type damage law with residual strength **[reconstructed]**;
+//! * [`fit`] — least-squares fits of the criteria to true-triaxial data.
+//!
+//! Internally stress is tension positive (σ = −pI + S); criteria work compression positive.
+//!
+//! ## Reconstructed choices (each a named option with its default)
+//! | choice | option | default |
+//! |---|---|---|
+//! | nonlinear unified criterion form | `CriterionConfig::NonlinearUnified` | REFERENCE §4 form |
+//! | RFPA damage: residual λ, η = εtu/εt0 | `DamageConfig::{residual, ultimate_tensile_ratio}` | 0.1, 5 |
+//! | crack rule: both particles D ≥ crack_damage, opening pairs drop out | `DamageConfig::crack_damage` | 0.95 |
+//! | closed cracks carry pressure (unilateral) | `DamageConfig::unilateral` | true |
+//! | Weibull scale = input value (RFPA) vs. mean = input | `WeibullConfig::normalize_mean` | false |
+//! | kernel-gradient correction | effect `KernelCorrection` | off unless listed |
+//! | wall penalty k = factor·M·A/(dx/2) | `GpdBoundaryConfig::Penalty { factor }` | 1.0 |
+//! | 2D plane strain for verification | `GpdConfig::dimension` | 3 |
+
+pub mod criterion;
+pub mod damage;
+pub mod effects;
+pub mod fit;
+pub mod kernel;
+pub mod solver;
+
+pub use solver::{GpdSolver, GpdState};
+
+/// Errors of solver construction.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GpdError {
+    /// An effect that does not apply to GPD (named).
+    UnsupportedEffect(&'static str),
+    /// The specimen is not a lattice (GPD needs `lattice_spacing`).
+    NoLatticeSpacing,
+    /// The specimen has no particle.
+    EmptySpecimen,
+    /// An invalid parameter.
+    Config(String),
+}
+
+impl std::fmt::Display for GpdError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GpdError::UnsupportedEffect(e) => {
+                write!(f, "effect {e} applies to the dem method only, not to gpd")
+            }
+            GpdError::NoLatticeSpacing => {
+                f.write_str("gpd needs a lattice specimen (lattice_spacing is missing)")
+            }
+            GpdError::EmptySpecimen => f.write_str("the specimen has no particle"),
+            GpdError::Config(m) => write!(f, "invalid gpd parameter: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for GpdError {}

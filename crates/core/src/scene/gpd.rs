@@ -65,6 +65,10 @@ pub struct DamageConfig {
     /// compression-only).
     #[serde(default = "default_crack_damage")]
     pub crack_damage: f64,
+    /// Closed cracks carry pressure: the pressure of a damaged particle in compression keeps
+    /// the undamaged bulk modulus (true, default) instead of (1 − D)K [reconstructed].
+    #[serde(default = "yes")]
+    pub unilateral: bool,
 }
 
 fn default_residual() -> f64 {
@@ -83,6 +87,7 @@ impl Default for DamageConfig {
             residual: default_residual(),
             ultimate_tensile_ratio: default_ultimate(),
             crack_damage: default_crack_damage(),
+            unilateral: true,
         }
     }
 }
@@ -99,6 +104,11 @@ pub struct WeibullConfig {
     /// Apply to the elastic modulus.
     #[serde(default = "yes")]
     pub modulus: bool,
+    /// Scale the draws so that their mean is the input value (u0 = value/Γ(1 + 1/m)); false
+    /// (default, RFPA convention) uses the input value as the Weibull scale u0
+    /// [reconstructed].
+    #[serde(default)]
+    pub normalize_mean: bool,
 }
 
 fn yes() -> bool {
@@ -108,8 +118,12 @@ fn yes() -> bool {
 /// How GPD particles meet the rigid walls.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum GpdBoundaryConfig {
-    /// A penalty force on particles within the kernel reach of a wall, stiffness scaled from
-    /// the particle's P-wave modulus.
+    /// A frictionless penalty force on particles whose half-spacing cell overlaps the wall:
+    /// F = k·δ along the wall normal, δ = dx/2 − (distance of the centre to the wall),
+    /// k = factor · E_i · A/(dx/2), E_i the particle's Young's modulus (the half cell next to a
+    /// frictionless wall is in uniaxial stress),
+    /// A = dx^(d−1) its face area and dx/2 the length of material between its centre and the
+    /// wall, so the contact spring stands for that half cell and does not soften the specimen.
     Penalty {
         /// Stiffness multiplier.
         factor: f64,
@@ -151,6 +165,14 @@ pub struct GpdConfig {
     /// Wall treatment.
     #[serde(default)]
     pub boundary: GpdBoundaryConfig,
+    /// Spatial dimension: 3 (default) or 2 (plane strain, particles in the z = const plane,
+    /// masses and forces per unit thickness; for the 2D verification cases of REFERENCE §5).
+    #[serde(default = "default_dimension")]
+    pub dimension: u32,
+}
+
+fn default_dimension() -> u32 {
+    3
 }
 
 fn default_kernel() -> KernelKind {
@@ -236,6 +258,11 @@ impl GpdConfig {
         if let Some(w) = &self.heterogeneity {
             v.in_range(&format!("{p}.heterogeneity.m"), w.m, 0.5, 100.0);
         }
+        v.check(
+            &format!("{p}.dimension"),
+            self.dimension == 2 || self.dimension == 3,
+            || format!("must be 2 or 3, got {}", self.dimension),
+        );
         let GpdBoundaryConfig::Penalty { factor } = self.boundary;
         v.positive(&format!("{p}.boundary.factor"), factor);
     }

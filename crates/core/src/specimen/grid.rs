@@ -112,6 +112,30 @@ impl CellGrid {
         (c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]
     }
 
+    /// Calls `f(j)` for every particle `j` (the one at `p` included) in the
+    /// cell of `p` or an adjacent cell, cell by cell in ascending cell order and
+    /// ascending index within a cell.
+    pub(crate) fn for_each_near(&self, p: &Vec3, mut f: impl FnMut(usize)) {
+        let d = self.dims;
+        let c = self.coords(p);
+        let range = |k: usize| {
+            let a = c[k].saturating_sub(1);
+            let b = (c[k] + 1).min(d[k] - 1);
+            a..=b
+        };
+        for z in range(2) {
+            for y in range(1) {
+                let row = (z * d[1] + y) * d[0];
+                let (x0, x1) = (c[0].saturating_sub(1), (c[0] + 1).min(d[0] - 1));
+                // Adjacent cells along x are contiguous in `items`.
+                let (a, b) = (self.cell_start[row + x0], self.cell_start[row + x1 + 1]);
+                for &j in &self.items[a..b] {
+                    f(j as usize);
+                }
+            }
+        }
+    }
+
     /// Calls `f(i, j)` once for every candidate pair `i < j` in the same or
     /// adjacent cells (a superset of the pairs within the cell width).
     pub(crate) fn for_each_candidate(&self, pos: &[Vec3], mut f: impl FnMut(usize, usize)) {

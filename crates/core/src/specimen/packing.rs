@@ -3,29 +3,41 @@
 //! O'Hern et al., Phys. Rev. E 68, 011306 (2003), in the spirit of Yade's
 //! radius-growth compaction between frictionless walls).
 //!
-//! Algorithm (all sequential, so bit-for-bit deterministic for a seed):
+//! Algorithm (bit-for-bit deterministic for a seed, whatever the number of
+//! rayon threads):
 //! 1. Relative radii are drawn uniform in `[1, ratio]` and centres uniform
 //!    inside the shape (ChaCha8 seeded by `seed`); a common scale `s` makes
-//!    the solid fraction 0.3.
+//!    the solid fraction 0.3. Spheres are then renumbered in Morton (Z-order)
+//!    order of their centres for memory locality; the output keeps the drawn
+//!    order.
 //! 2. At a fixed `s`, positions are relaxed by minimising the harmonic
 //!    overlap energy `sum ½ δ²` of sphere–sphere and sphere–wall overlaps with
 //!    FIRE (Bitzek et al., PRL 97, 170201 (2006); FIRE 2.0 ordering), unit mass
 //!    and stiffness. Walls (box faces, cylinder mantle and caps) are smooth and
 //!    frictionless. The relaxation succeeds when the largest overlap is below
 //!    `ACCEPT_OVERLAP · Rmin`, and fails when forces balance with larger
-//!    overlaps (jammed) or an iteration cap is hit.
+//!    overlaps (jammed), the energy stalls, or an iteration cap is hit.
 //! 3. `s` is grown geometrically; a failure restores the last successful
-//!    state and halves the growth step, until the step is below `MIN_GROWTH`.
+//!    state and halves the growth step, until the step is below the minimum
+//!    growth. Two over-compression/decompression cycles follow the first
+//!    jamming and the densest relaxed state is kept.
 //! 4. Finally centres are projected inside the shape and all radii are shrunk
 //!    by the smallest common factor that brings every pair overlap below
 //!    `FINAL_OVERLAP · Rmin`.
 //!
-//! Overlaps are found through a Verlet pair list (cut-off `s (ri + rj) +
-//! skin`) built on a cell grid, rebuilt when the displacement and growth since
-//! the last build could exceed the skin.
+//! Overlaps are found through a Verlet neighbour list (CSR, both directions
+//! of every pair; cut-off `s (ri + rj) + skin`) built on a cell grid in
+//! parallel, rebuilt when the displacement and growth since the last build
+//! could exceed the skin. Each FIRE step is two parallel passes over fixed
+//! chunks of `CHUNK` spheres: a force pass that gathers each sphere's force
+//! from its neighbours (each sphere writes only its own force) and also sums
+//! the energy, power `F·v`, `|F|²`, `|v|²` and the largest overlap; and a
+//! fused velocity/position update. Per-chunk sums are combined sequentially in
+//! chunk order, so no float reduction depends on the thread count.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 
 use super::grid::CellGrid;
 use super::{Shape, Specimen, SpecimenError, Vec3};
@@ -41,11 +53,11 @@ const INITIAL_GROWTH: f64 = 0.02;
 /// Largest relative radius growth per step.
 const MAX_GROWTH: f64 = 0.03;
 /// The first growth stops when its step falls below this.
-const FIRST_MIN_GROWTH: f64 = 1e-3;
+const FIRST_MIN_GROWTH: f64 = 2e-3;
 /// Growth after over-compression stops when its step falls below this.
 const MIN_GROWTH: f64 = 2e-4;
 /// FIRE iteration cap per relaxation.
-const MAX_ITER: usize = 2000;
+const MAX_ITER: usize = 1200;
 /// Over-compression/decompression cycles after the first jamming.
 const OVERCOMPRESSION_CYCLES: usize = 2;
 /// Relative radius over-compression of a cycle.
@@ -61,6 +73,9 @@ const STALL_RATIO: f64 = 0.9;
 const STALL_WINDOW: usize = 200;
 /// Skin of the Verlet list (fraction of Rmin, relative units).
 const SKIN: f64 = 0.4;
+/// Spheres per parallel work item; fixed, so every float reduction has the
+/// same order whatever the number of threads.
+const CHUNK: usize = 256;
 
 /// Geometry of the container in a form convenient for the wall forces.
 #[derive(Clone, Copy)]
@@ -89,12 +104,41 @@ struct Packer {
     pos: Vec<Vec3>,
     vel: Vec<Vec3>,
     force: Vec<Vec3>,
-    pairs: Vec<(u32, u32)>,
+    /// Verlet list in CSR form: the neighbours of `i` (both directions) are
+    /// `nbr[nbr_start[i]..nbr_start[i + 1]]`.
+    nbr_start: Vec<usize>,
+    nbr: Vec<u32>,
     build_pos: Vec<Vec3>,
     build_s: f64,
     skin: f64,
+    /// Largest squared displacement since the last list build.
+    max_disp2: f64,
     grid: CellGrid,
     iterations: usize,
+}
+
+/// Per-iteration sums of the force pass (reduced chunk by chunk in order).
+#[derive(Clone, Copy, Default)]
+struct ForceStats {
+    max_ov: f64,
+    energy: f64,
+    /// FIRE power `F·v`.
+    power: f64,
+    f2: f64,
+    fmax2: f64,
+    v2: f64,
+}
+
+impl ForceStats {
+    fn merge(mut self, o: &ForceStats) -> ForceStats {
+        self.max_ov = self.max_ov.max(o.max_ov);
+        self.energy += o.energy;
+        self.power += o.power;
+        self.f2 += o.f2;
+        self.fmax2 = self.fmax2.max(o.fmax2);
+        self.v2 += o.v2;
+        self
+    }
 }
 
 pub(crate) fn pack(
@@ -137,9 +181,14 @@ pub(crate) fn pack(
         .iter()
         .map(|&r| random_point(&walls, r * s, &mut rng))
         .collect();
+    // Work in Morton order of the initial centres (spheres move little during
+    // compaction, so neighbours stay close in memory); undone at the end.
+    let order = morton_order(&pos);
+    let pos: Vec<Vec3> = order.iter().map(|&i| pos[i]).collect();
+    let rel_sorted: Vec<f64> = order.iter().map(|&i| rel[i]).collect();
     let mut p = Packer {
         walls,
-        rel,
+        rel: rel_sorted,
         rel_min,
         rel_max,
         s,
@@ -148,16 +197,63 @@ pub(crate) fn pack(
         force: vec![Vec3::zeros(); count],
         build_pos: pos.clone(),
         pos,
-        pairs: Vec::new(),
+        nbr_start: vec![0; count + 1],
+        nbr: Vec::new(),
         build_s: 0.0,
         skin: 0.0,
+        max_disp2: f64::INFINITY,
         grid: CellGrid::default(),
         iterations: 0,
     };
     p.compact();
     p.finish();
-    let radii: Vec<f64> = p.rel.iter().map(|r| r * p.s).collect();
-    Ok(Specimen::new(p.pos, radii, Some(*shape), None))
+    let mut centers = vec![Vec3::zeros(); count];
+    let mut radii = vec![0.0; count];
+    for (k, &i) in order.iter().enumerate() {
+        centers[i] = p.pos[k];
+        radii[i] = rel[i] * p.s;
+    }
+    Ok(Specimen::new(centers, radii, Some(*shape), None))
+}
+
+/// Indices of `pos` sorted by the Morton (Z-order) key of their position in
+/// a 1024³ grid over the bounding box (ties by index).
+fn morton_order(pos: &[Vec3]) -> Vec<usize> {
+    let mut lo = Vec3::repeat(f64::INFINITY);
+    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+    for p in pos {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let spread = |mut x: u64| {
+        // Spreads the low 10 bits of x to every third bit.
+        x &= 0x3ff;
+        x = (x | (x << 16)) & 0x0300_00ff;
+        x = (x | (x << 8)) & 0x0300_f00f;
+        x = (x | (x << 4)) & 0x030c_30c3;
+        (x | (x << 2)) & 0x0924_9249
+    };
+    let mut keys: Vec<(u64, usize)> = pos
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let mut key = 0u64;
+            for k in 0..3 {
+                let ext = hi[k] - lo[k];
+                let q = if ext > 0.0 && ext.is_finite() {
+                    ((p[k] - lo[k]) / ext * 1023.0).clamp(0.0, 1023.0) as u64
+                } else {
+                    0
+                };
+                key |= spread(q) << k;
+            }
+            (key, i)
+        })
+        .collect();
+    keys.sort_unstable();
+    keys.into_iter().map(|(_, i)| i).collect()
 }
 
 /// Uniform random centre for a sphere of radius `r` fully inside the walls.
@@ -285,76 +381,162 @@ impl Packer {
         self.build_list();
         let mut factor = 1.0f64;
         let allowed = tol * self.rel_min;
-        for &(i, j) in &self.pairs {
-            let (i, j) = (i as usize, j as usize);
-            let d = (self.pos[j] - self.pos[i]).norm();
-            let sum = self.rel[i] + self.rel[j];
-            if self.s * sum - d > allowed * self.s {
-                factor = factor.min(d / ((sum - allowed) * self.s));
+        for i in 0..self.pos.len() {
+            for &j in &self.nbr[self.nbr_start[i]..self.nbr_start[i + 1]] {
+                let j = j as usize;
+                if j <= i {
+                    continue;
+                }
+                let d = (self.pos[j] - self.pos[i]).norm();
+                let sum = self.rel[i] + self.rel[j];
+                if self.s * sum - d > allowed * self.s {
+                    factor = factor.min(d / ((sum - allowed) * self.s));
+                }
             }
         }
         self.s *= factor;
     }
 
+    /// Rebuilds the Verlet list (cut-off `s (ri + rj) + skin`) on the cell
+    /// grid, in parallel over fixed chunks of spheres.
     fn build_list(&mut self) {
         self.skin = SKIN * self.rmin_abs();
         let cut_max = 2.0 * self.rel_max * self.s + self.skin;
         self.grid.build(&self.pos, cut_max);
-        self.pairs.clear();
-        let (pos, rel, s, skin) = (&self.pos, &self.rel, self.s, self.skin);
-        let pairs = &mut self.pairs;
-        self.grid.for_each_candidate(pos, |i, j| {
-            let c = s * (rel[i] + rel[j]) + skin;
-            if (pos[j] - pos[i]).norm_squared() <= c * c {
-                pairs.push((i as u32, j as u32));
+        let (pos, rel, s, skin, grid) = (&self.pos, &self.rel, self.s, self.skin, &self.grid);
+        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..pos.len().div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let range = c * CHUNK..((c + 1) * CHUNK).min(pos.len());
+                let mut counts = Vec::with_capacity(range.len());
+                let mut list = Vec::with_capacity(range.len() * 16);
+                for i in range {
+                    let (pi, ri) = (pos[i], rel[i]);
+                    let before = list.len();
+                    grid.for_each_near(&pi, |j| {
+                        let cut = s * (ri + rel[j]) + skin;
+                        if j != i && (pos[j] - pi).norm_squared() <= cut * cut {
+                            list.push(j as u32);
+                        }
+                    });
+                    counts.push((list.len() - before) as u32);
+                }
+                (counts, list)
+            })
+            .collect();
+        self.nbr.clear();
+        let mut k = 0;
+        self.nbr_start[0] = 0;
+        for (counts, list) in &chunks {
+            for &n in counts {
+                self.nbr_start[k + 1] = self.nbr_start[k] + n as usize;
+                k += 1;
             }
-        });
+            self.nbr.extend_from_slice(list);
+        }
         self.build_pos.copy_from_slice(&self.pos);
         self.build_s = self.s;
+        self.max_disp2 = 0.0;
     }
 
     fn list_valid(&self) -> bool {
         let grow = (self.s - self.build_s).max(0.0) * 2.0 * self.rel_max;
-        let mut max_d2 = 0.0f64;
-        for (p, q) in self.pos.iter().zip(&self.build_pos) {
-            max_d2 = max_d2.max((p - q).norm_squared());
-        }
-        2.0 * max_d2.sqrt() + grow < self.skin
+        2.0 * self.max_disp2.sqrt() + grow < self.skin
     }
 
-    /// Computes forces; returns (largest overlap, energy).
-    fn compute_forces(&mut self) -> (f64, f64) {
-        for f in self.force.iter_mut() {
-            *f = Vec3::zeros();
-        }
-        let s = self.s;
-        let mut max_ov = 0.0f64;
-        let mut energy = 0.0;
-        for &(i, j) in &self.pairs {
-            let (i, j) = (i as usize, j as usize);
-            let d = self.pos[j] - self.pos[i];
-            let rs = s * (self.rel[i] + self.rel[j]);
-            let d2 = d.norm_squared();
-            // Branch-free: most listed pairs do not touch.
-            let dist = d2.sqrt();
-            let ov = (rs - dist).max(0.0);
-            max_ov = max_ov.max(ov);
-            energy += ov * ov;
-            let f = if dist > 1e-12 * rs {
-                d * (ov / dist)
-            } else {
-                Vec3::x() * ov
-            };
-            self.force[i] -= f;
-            self.force[j] += f;
-        }
-        for i in 0..self.pos.len() {
-            let r = self.rel[i] * s;
-            let (ov, e) = wall_force(&self.walls, &self.pos[i], r, &mut self.force[i]);
-            max_ov = max_ov.max(ov);
-            energy += e;
-        }
-        (max_ov, 0.5 * energy)
+    /// Recomputes the largest displacement since the last list build (after
+    /// positions were restored).
+    fn update_disp(&mut self) {
+        self.max_disp2 = self
+            .pos
+            .iter()
+            .zip(&self.build_pos)
+            .map(|(p, q)| (p - q).norm_squared())
+            .fold(0.0, f64::max);
+    }
+
+    /// Computes the forces by gathering over each sphere's neighbours (in
+    /// parallel; each sphere writes only its own force) together with the
+    /// FIRE sums, reduced chunk by chunk in a fixed order.
+    fn compute_forces(&mut self) -> ForceStats {
+        let (pos, rel, vel, s, walls) = (&self.pos, &self.rel, &self.vel, self.s, &self.walls);
+        let (nbr_start, nbr) = (&self.nbr_start, &self.nbr);
+        let stats: Vec<ForceStats> = self
+            .force
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(c, fs)| {
+                let mut st = ForceStats::default();
+                let mut max_ov = 0.0f64;
+                let mut energy = 0.0;
+                for (k, f) in fs.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    let (pi, ri) = (pos[i], rel[i]);
+                    let mut fi = Vec3::zeros();
+                    for &j in &nbr[nbr_start[i]..nbr_start[i + 1]] {
+                        let j = j as usize;
+                        let d = pi - pos[j];
+                        let rs = s * (ri + rel[j]);
+                        // Branch-free: listed pairs touch or not at random.
+                        let dist = d.norm_squared().sqrt();
+                        let ov = (rs - dist).max(0.0);
+                        max_ov = max_ov.max(ov);
+                        // Each pair is visited from both sides.
+                        energy += 0.5 * ov * ov;
+                        if dist > 1e-12 * rs {
+                            fi += d * (ov / dist);
+                        } else if i < j {
+                            fi[0] -= ov;
+                        } else {
+                            fi[0] += ov;
+                        }
+                    }
+                    let (ov, e) = wall_force(walls, &pi, ri * s, &mut fi);
+                    max_ov = max_ov.max(ov);
+                    energy += e;
+                    *f = fi;
+                    let v = vel[i];
+                    st.power += v.dot(&fi);
+                    let ff = fi.norm_squared();
+                    st.f2 += ff;
+                    st.fmax2 = st.fmax2.max(ff);
+                    st.v2 += v.norm_squared();
+                }
+                st.max_ov = max_ov;
+                st.energy = 0.5 * energy;
+                st
+            })
+            .collect();
+        stats.iter().fold(ForceStats::default(), |a, b| a.merge(b))
+    }
+
+    /// One fused FIRE velocity/position update (`reset`: the power was not
+    /// positive, so step back half a step and zero the velocities first).
+    fn fire_update(&mut self, dt: f64, alpha: f64, mix: f64, reset: bool) {
+        let disp: Vec<f64> = self
+            .pos
+            .par_chunks_mut(CHUNK)
+            .zip(self.vel.par_chunks_mut(CHUNK))
+            .zip(self.force.par_chunks(CHUNK))
+            .zip(self.build_pos.par_chunks(CHUNK))
+            .map(|(((xs, vs), fs), bs)| {
+                let mut m = 0.0f64;
+                for (((x, v), f), b) in xs.iter_mut().zip(vs.iter_mut()).zip(fs).zip(bs) {
+                    let mut vn = if reset {
+                        *x -= *v * (0.5 * dt);
+                        f * dt
+                    } else {
+                        *v + f * dt
+                    };
+                    vn = vn * (1.0 - alpha) + f * mix;
+                    *x += vn * dt;
+                    *v = vn;
+                    m = m.max((*x - b).norm_squared());
+                }
+                m
+            })
+            .collect();
+        self.max_disp2 = disp.iter().copied().fold(self.max_disp2, f64::max);
     }
 
     /// FIRE relaxation at the current scale.
@@ -376,6 +558,7 @@ impl Packer {
         for v in self.vel.iter_mut() {
             *v = Vec3::zeros();
         }
+        self.update_disp();
         if !self.list_valid() {
             self.build_list();
         }
@@ -384,62 +567,43 @@ impl Packer {
         let mut checkpoints = [f64::INFINITY; 2];
         for it in 0..max_iter {
             self.iterations += 1;
-            let (max_ov, energy) = self.compute_forces();
-            if max_ov <= accept {
+            let st = self.compute_forces();
+            if st.max_ov <= accept {
                 return Outcome::Relaxed;
             }
             if it % STALL_WINDOW == 0 {
-                if energy > STALL_RATIO * checkpoints[0] {
+                if st.energy > STALL_RATIO * checkpoints[0] {
                     return Outcome::Jammed;
                 }
-                checkpoints = [checkpoints[1], energy];
+                checkpoints = [checkpoints[1], st.energy];
             }
-            let mut p = 0.0;
-            let mut f2 = 0.0;
-            let mut fmax2 = 0.0f64;
-            for (v, f) in self.vel.iter().zip(&self.force) {
-                p += v.dot(f);
-                let ff = f.norm_squared();
-                f2 += ff;
-                fmax2 = fmax2.max(ff);
-            }
-            if fmax2 < stall * stall {
+            if st.fmax2 < stall * stall {
                 return Outcome::Jammed;
             }
-            if p > 0.0 {
+            let reset = !(st.power > 0.0);
+            if reset {
+                n_pos = 0;
+                dt *= F_DEC;
+                alpha = ALPHA0;
+            } else {
                 n_pos += 1;
                 if n_pos > N_MIN {
                     dt = (dt * F_INC).min(DT_MAX);
                     alpha *= F_ALPHA;
                 }
+            }
+            // |v + F dt|² summed, from the sums of the force pass.
+            let v2 = if reset {
+                dt * dt * st.f2
             } else {
-                n_pos = 0;
-                dt *= F_DEC;
-                alpha = ALPHA0;
-                for (x, v) in self.pos.iter_mut().zip(self.vel.iter_mut()) {
-                    *x -= *v * (0.5 * dt);
-                    *v = Vec3::zeros();
-                }
-            }
-            let mut v2 = 0.0;
-            for (v, f) in self.vel.iter_mut().zip(&self.force) {
-                *v += f * dt;
-                v2 += v.norm_squared();
-            }
-            let mix = if f2 > 0.0 {
-                alpha * (v2 / f2).sqrt()
+                (st.v2 + 2.0 * dt * st.power + dt * dt * st.f2).max(0.0)
+            };
+            let mix = if st.f2 > 0.0 {
+                alpha * (v2 / st.f2).sqrt()
             } else {
                 0.0
             };
-            for ((x, v), f) in self
-                .pos
-                .iter_mut()
-                .zip(self.vel.iter_mut())
-                .zip(&self.force)
-            {
-                *v = *v * (1.0 - alpha) + f * mix;
-                *x += *v * dt;
-            }
+            self.fire_update(dt, alpha, mix, reset);
             if !self.list_valid() {
                 self.build_list();
             }

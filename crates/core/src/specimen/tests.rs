@@ -91,6 +91,40 @@ fn packing_10k_timing() {
 }
 
 #[test]
+#[ignore]
+fn packing_100k_timing() {
+    let t = Instant::now();
+    let s = packing(
+        Shape::Box {
+            size: [1.0, 2.0, 1.0],
+        },
+        100_000,
+        2.0,
+        1,
+    );
+    report("box 100000", &s, t.elapsed().as_secs_f64());
+    check_packing(&s, 100_000, 2.0, 0.40);
+}
+
+#[test]
+fn packing_independent_of_thread_count() {
+    let shape = Shape::Cylinder {
+        radius: 0.5,
+        height: 1.0,
+        axis: 2,
+    };
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| packing(shape, 1500, 2.0, 5))
+    };
+    let a = run(1);
+    assert_eq!(a, run(3));
+}
+
+#[test]
 fn same_seed_same_packing_different_seed_differs() {
     let shape = Shape::Box {
         size: [1.0, 1.0, 1.0],

@@ -1,0 +1,56 @@
+// Shared bench specimen: a jittered cubic lattice (the packing generator had not landed when
+// these benches were written), radii uniform in [0.25a, 0.5a] (Rmax/Rmin = 2), Table 2
+// parameters with unbreakable bonds, mean coordination N = 10.
+use saxum_core::scene::{DemConfig, EffectConfig, Interaction};
+use saxum_core::specimen::Specimen;
+use saxum_core::{Solver, Vec3};
+use saxum_dem::DemSolver;
+
+pub fn solver(n_target: usize, effects: &[EffectConfig]) -> DemSolver {
+    let nx = ((n_target as f64 / 2.0).cbrt()).round() as usize;
+    let (ny, nz) = (2 * nx, nx);
+    let a = 1.0 / nx as f64;
+    let mut centers = Vec::new();
+    let mut radii = Vec::new();
+    let u = |t: u64, i: usize, k: u64| saxum_core::rng::unit(9, t, i as u64, k);
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let id = centers.len();
+                let jit = |m: u64| (u(1, id, m) - 0.5) * 0.1 * a;
+                centers.push(Vec3::new(
+                    i as f64 * a + jit(0),
+                    j as f64 * a + jit(1),
+                    k as f64 * a + jit(2),
+                ));
+                radii.push(a * (0.25 + 0.25 * u(2, id, 0)));
+            }
+        }
+    }
+    let sp = Specimen {
+        centers,
+        radii,
+        shape: None,
+        bbox_min: Vec3::repeat(-0.5 * a),
+        bbox_max: Vec3::new(nx as f64 - 0.5, ny as f64 - 0.5, nz as f64 - 0.5) * a,
+        lattice_spacing: None,
+    };
+    let cfg = DemConfig {
+        young: 16e9,
+        stiffness_ratio: 0.5,
+        tensile_strength: 1e13,
+        cohesion: 1e13,
+        friction_deg: 1.0,
+        residual_friction_deg: None,
+        interaction: Interaction::Coordination(10.0),
+        timestep_safety: 0.5,
+        skin: 0.3,
+    };
+    let mut s = DemSolver::new(&sp, 3000.0, &cfg, effects, 1).expect("bench solver");
+    let p = s.particles_mut();
+    for i in 0..p.len() {
+        let id = p.id[i] as usize;
+        p.vel[i] = Vec3::new(u(3, id, 0) - 0.5, u(3, id, 1) - 0.5, u(3, id, 2) - 0.5) * 1e-3;
+    }
+    s
+}

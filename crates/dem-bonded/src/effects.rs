@@ -1,0 +1,217 @@
+//! Optional physics of the bonded DEM as [`saxum_core::Effect`]s over [`DemState`].
+//!
+//! * [`Rotation`] — rotational degrees of freedom (allocates ω, torque, inertia 2/5·m·R²);
+//!   it runs in no stage, it only declares [`Needs::ROTATION`]. Without it spheres do not
+//!   rotate, no rotational array exists and the kernel is compiled without rotational terms.
+//! * [`LocalDamping`] — Cundall's non-viscous local damping (seed 001, Scholtès & Donzé 2013;
+//!   Cundall 1987): per component of force and torque, `F_k ← F_k − λ·sign(v_k)·|F_k|`, with
+//!   the mid-step velocity v(t + dt/2) (the velocity the second kick starts from, as in Yade's
+//!   leapfrog `NewtonIntegrator`). Energy removed per step: `Σ λ·|F_k|·|v_k|·dt`.
+//! * [`ViscousDamping`] — mass-proportional viscous damping `F ← F − c·m·v` (and
+//!   `T ← T − c·I·ω`), `c = 2·ratio·ω_ref`; ω_ref is the solver's estimate of the lowest
+//!   longitudinal mode of the specimen, `π·sqrt(Y/ρ)/L_max` (a bar of the longest specimen
+//!   extent with wave speed sqrt(Y/ρ)); energy removed per step `Σ c·m·|v|²·dt`.
+//! * [`Gravity`] — body force `F += m·g`. Its work is not part of the energy account.
+//!
+//! Stages: damping at `PostForce` (after all forces, before the second kick), gravity at
+//! `Force`. Energy sums run over fixed-size particle chunks summed sequentially, so the
+//! account does not depend on the number of threads.
+
+use rayon::prelude::*;
+use saxum_core::{Effect, Needs, ParticleSet, Stage, StageMask, Vec3};
+
+/// Particle chunk of the fixed-order reductions.
+pub const CHUNK: usize = 1024;
+
+/// The solver state that effects act on.
+#[derive(Debug, Clone, Default)]
+pub struct DemState {
+    /// The particles.
+    pub particles: ParticleSet,
+    /// Energy removed by damping so far (J).
+    pub damped: f64,
+    /// Reference angular frequency of the lowest specimen mode (rad/s), for viscous damping.
+    pub omega_ref: f64,
+}
+
+/// Rotational degrees of freedom.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Rotation;
+
+impl Effect<DemState> for Rotation {
+    fn name(&self) -> &'static str {
+        "Rotation"
+    }
+    fn stages(&self) -> StageMask {
+        StageMask::NONE
+    }
+    fn needs(&self) -> Needs {
+        Needs::ROTATION
+    }
+    fn apply(&mut self, _stage: Stage, _state: &mut DemState, _dt: f64) {}
+}
+
+/// Cundall local damping with coefficient λ.
+#[derive(Debug, Clone, Default)]
+pub struct LocalDamping {
+    /// λ in [0, 1).
+    pub lambda: f64,
+    partial: Vec<f64>,
+}
+
+impl LocalDamping {
+    /// Local damping with coefficient `lambda`.
+    pub fn new(lambda: f64) -> Self {
+        LocalDamping {
+            lambda,
+            partial: Vec::new(),
+        }
+    }
+}
+
+#[inline(always)]
+fn cundall(f: &mut Vec3, v: &Vec3, lambda: f64) -> f64 {
+    let mut e = 0.0;
+    for k in 0..3 {
+        let d = lambda * f[k].abs();
+        if v[k] > 0.0 {
+            f[k] -= d;
+        } else if v[k] < 0.0 {
+            f[k] += d;
+        }
+        e += d * v[k].abs();
+    }
+    e
+}
+
+/// Runs `body` over fixed chunks of `out` in parallel and sums the returned energies in chunk
+/// order.
+fn chunked<F>(partial: &mut Vec<f64>, out: &mut [Vec3], body: F) -> f64
+where
+    F: Fn(usize, &mut [Vec3]) -> f64 + Sync,
+{
+    let nchunk = out.len().div_ceil(CHUNK);
+    if partial.len() != nchunk {
+        partial.resize(nchunk, 0.0);
+    }
+    out.par_chunks_mut(CHUNK)
+        .zip(partial.par_iter_mut())
+        .enumerate()
+        .for_each(|(c, (chunk, e))| *e = body(c * CHUNK, chunk));
+    partial.iter().sum()
+}
+
+impl Effect<DemState> for LocalDamping {
+    fn name(&self) -> &'static str {
+        "LocalDamping"
+    }
+    fn stages(&self) -> StageMask {
+        StageMask::of(Stage::PostForce)
+    }
+    fn apply(&mut self, _stage: Stage, s: &mut DemState, dt: f64) {
+        let lambda = self.lambda;
+        let p = &mut s.particles;
+        let vel = &p.vel;
+        let e = chunked(&mut self.partial, &mut p.force, |base, fc| {
+            let mut e = 0.0;
+            for (k, f) in fc.iter_mut().enumerate() {
+                e += cundall(f, &vel[base + k], lambda);
+            }
+            e
+        });
+        let mut er = 0.0;
+        if p.has_rotation() {
+            let w = &p.angvel;
+            er = chunked(&mut self.partial, &mut p.torque, |base, tc| {
+                let mut e = 0.0;
+                for (k, t) in tc.iter_mut().enumerate() {
+                    e += cundall(t, &w[base + k], lambda);
+                }
+                e
+            });
+        }
+        s.damped += (e + er) * dt;
+    }
+}
+
+/// Mass-proportional viscous damping at a fraction of critical of the reference mode.
+#[derive(Debug, Clone, Default)]
+pub struct ViscousDamping {
+    /// Fraction of critical damping.
+    pub ratio: f64,
+    partial: Vec<f64>,
+}
+
+impl ViscousDamping {
+    /// Viscous damping at `ratio` of critical.
+    pub fn new(ratio: f64) -> Self {
+        ViscousDamping {
+            ratio,
+            partial: Vec::new(),
+        }
+    }
+}
+
+impl Effect<DemState> for ViscousDamping {
+    fn name(&self) -> &'static str {
+        "ViscousDamping"
+    }
+    fn stages(&self) -> StageMask {
+        StageMask::of(Stage::PostForce)
+    }
+    fn apply(&mut self, _stage: Stage, s: &mut DemState, dt: f64) {
+        let c = 2.0 * self.ratio * s.omega_ref;
+        let p = &mut s.particles;
+        let (vel, mass) = (&p.vel, &p.mass);
+        let e = chunked(&mut self.partial, &mut p.force, |base, fc| {
+            let mut e = 0.0;
+            for (k, f) in fc.iter_mut().enumerate() {
+                let i = base + k;
+                let d = vel[i] * (c * mass[i]);
+                *f -= d;
+                e += d.dot(&vel[i]);
+            }
+            e
+        });
+        let mut er = 0.0;
+        if p.has_rotation() {
+            let (w, inertia) = (&p.angvel, &p.inertia);
+            er = chunked(&mut self.partial, &mut p.torque, |base, tc| {
+                let mut e = 0.0;
+                for (k, t) in tc.iter_mut().enumerate() {
+                    let i = base + k;
+                    let d = w[i] * (c * inertia[i]);
+                    *t -= d;
+                    e += d.dot(&w[i]);
+                }
+                e
+            });
+        }
+        s.damped += (e + er) * dt;
+    }
+}
+
+/// Uniform gravity.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Gravity {
+    /// Acceleration (m/s²).
+    pub g: Vec3,
+}
+
+impl Effect<DemState> for Gravity {
+    fn name(&self) -> &'static str {
+        "Gravity"
+    }
+    fn stages(&self) -> StageMask {
+        StageMask::of(Stage::Force)
+    }
+    fn apply(&mut self, _stage: Stage, s: &mut DemState, _dt: f64) {
+        let g = self.g;
+        let p = &mut s.particles;
+        let mass = &p.mass;
+        p.force
+            .par_iter_mut()
+            .zip(mass.par_iter())
+            .for_each(|(f, m)| *f += g * *m);
+    }
+}

@@ -1,0 +1,235 @@
+//! The bonded contact law of Scholtès & Donzé (2013) as in Yade's JCFpm (seed 001, eqs 2–5).
+//!
+//! For a pair x–y with centre distance D, unit normal n = (x_y − x_x)/D:
+//!
+//! * **normal** (eqs 2–3): `F_n = k_n·u_n`, `u_n = D_eq − D` (compression positive),
+//!   `k_n = 2Y·R_xR_y/(R_x + R_y)`;
+//! * **shear** (eq. 4): incremental, `F_s ← rot(F_s) + k_s·Δu_s`, `k_s = P·k_n`, where `rot`
+//!   is Yade's `ScGeom::rotate`: rotate by the change of normal (`F_s −= F_s × (n_old × n)`),
+//!   then by the mean spin about the normal (`F_s −= F_s × (½dt·n·(ω_x + ω_y))·n`), then
+//!   remove the remaining normal component. `Δu_s` is the tangential part of the relative
+//!   velocity at the contact point times dt, including both spheres' rotation:
+//!   `v_rel = (v_y + ω_y × (−l_y n)) − (v_x + ω_x × (l_x n))`;
+//! * **contact point**: Yade's ScGeom midpoint of the gap/overlap, at `l_x = (D + R_x − R_y)/2`
+//!   from x and `l_y = (D + R_y − R_x)/2` from y (`l_x + l_y = D`). Using these lever arms
+//!   (Yade's `avoidGranularRatcheting = false` branch) makes the law objective: a rigid
+//!   rotation of a bonded pair produces no shear increment even when `D ≠ R_x + R_y`;
+//! * **strength**: `A_int = π·min(R_x, R_y)²`; tensile break (mode I) when `−F_n ≥ t·A_int`;
+//!   shear break (mode II) when `|F_s| ≥ c·A_int + F_n·tan φ` (eq. 5);
+//! * **broken bonds and new contacts**: frictional, compression only, `u_n = R_x + R_y − D`,
+//!   `F_n = k_n·max(u_n, 0)`, Coulomb slip `|F_s| ≤ F_n·tan φ_res` (no breakage); when the
+//!   spheres separate the shear force is reset to zero (Yade erases the interaction).
+//!
+//! In the step in which a bond breaks it already acts as a frictional contact (in tension: no
+//! force; in shear: the shear force is clipped to the residual Coulomb limit), as in JCFpm.
+//!
+//! Sign convention of the stored values: `Out::f` is the force **on x** (the first sphere),
+//! `−f` acts on y; `Out::t = n × F_s`, so the torques are `l_x·t` on x and `l_y·t` on y (`Out::la`, `Out::lb`).
+
+use saxum_core::Vec3;
+
+/// State code of an interaction: intact bond.
+pub const INTACT: u8 = 0;
+/// State code: bond broken in tension (now frictional).
+pub const BROKEN_TENSILE: u8 = 1;
+/// State code: bond broken in shear (now frictional).
+pub const BROKEN_SHEAR: u8 = 2;
+/// State code: new (never bonded) frictional contact.
+pub const CONTACT: u8 = 3;
+/// Transient code set by the kernel: broke in tension this step.
+pub const JUST_TENSILE: u8 = 5;
+/// Transient code set by the kernel: broke in shear this step.
+pub const JUST_SHEAR: u8 = 6;
+
+/// Persistent state of one interaction (bond or contact).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Inter {
+    /// First sphere (slot), `a < b`.
+    pub a: u32,
+    /// Second sphere (slot).
+    pub b: u32,
+    /// Equilibrium distance D_eq (m); for contacts R_a + R_b.
+    pub d_eq: f64,
+    /// Shear force on `a` (N), in the tangent plane of `nrm`.
+    pub fs: Vec3,
+    /// Unit normal of the last evaluation (a → b).
+    pub nrm: Vec3,
+    /// State code ([`INTACT`], [`BROKEN_TENSILE`], ...).
+    pub state: u8,
+}
+
+/// Per-step result of one interaction, read by the per-particle gather.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Out {
+    /// Total force on `a` (N); `−f` on `b`.
+    pub f: Vec3,
+    /// `n × F_s` (N); torques are `l_a·t` on `a` and `l_b·t` on `b`.
+    pub t: Vec3,
+    /// Lever arm l_a (m): distance from the centre of `a` to the contact point.
+    pub la: f64,
+    /// Lever arm l_b (m) from the centre of `b`; `l_a + l_b = D`.
+    pub lb: f64,
+}
+
+/// Micro-parameters of the law, derived once from the scene.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Law {
+    /// Y (Pa).
+    pub young: f64,
+    /// P = k_s/k_n.
+    pub ratio: f64,
+    /// t (Pa).
+    pub tensile: f64,
+    /// c (Pa).
+    pub cohesion: f64,
+    /// tan φ of intact bonds.
+    pub tan_phi: f64,
+    /// tan φ_res of broken bonds and contacts.
+    pub tan_res: f64,
+}
+
+impl Law {
+    /// `k_n = 2Y·R_xR_y/(R_x + R_y)` (eq. 3).
+    #[inline(always)]
+    pub fn kn(&self, ra: f64, rb: f64) -> f64 {
+        2.0 * self.young * ra * rb / (ra + rb)
+    }
+    /// `A_int = π·min(R_x, R_y)²`.
+    #[inline(always)]
+    pub fn area(ra: f64, rb: f64) -> f64 {
+        let r = ra.min(rb);
+        std::f64::consts::PI * r * r
+    }
+}
+
+/// Read-only particle data the kernel needs.
+pub struct Kin<'a> {
+    /// Positions.
+    pub pos: &'a [Vec3],
+    /// Velocities.
+    pub vel: &'a [Vec3],
+    /// Angular velocities (empty without rotation).
+    pub angvel: &'a [Vec3],
+    /// Radii.
+    pub radius: &'a [f64],
+}
+
+/// Evaluates one interaction; returns 1 when a bond broke in this call, else 0.
+/// `ROT` includes the rotational terms (spin of the shear force, rotation in Δu_s).
+#[inline(always)]
+pub fn interact<const ROT: bool>(it: &mut Inter, o: &mut Out, k: &Kin, law: &Law, dt: f64) -> u32 {
+    let a = it.a as usize;
+    let b = it.b as usize;
+    let (ra, rb) = (k.radius[a], k.radius[b]);
+    let dvec = k.pos[b] - k.pos[a];
+    let dist = dvec.norm();
+    let n = dvec / dist;
+    let la = 0.5 * (dist + ra - rb);
+    let lb = dist - la;
+    o.la = la;
+    o.lb = lb;
+    let frictional = it.state != INTACT;
+    if frictional && dist >= ra + rb {
+        // Separated broken bond or open contact: no force, shear history dropped.
+        it.fs = Vec3::zeros();
+        it.nrm = n;
+        o.f = Vec3::zeros();
+        o.t = Vec3::zeros();
+        return 0;
+    }
+    // Rotate the stored shear force into the current tangent plane (Yade ScGeom::rotate).
+    let mut fs = it.fs;
+    let axis = it.nrm.cross(&n);
+    fs -= fs.cross(&axis);
+    let (wa, wb) = if ROT {
+        (k.angvel[a], k.angvel[b])
+    } else {
+        (Vec3::zeros(), Vec3::zeros())
+    };
+    if ROT {
+        let twist = n * (0.5 * dt * n.dot(&(wa + wb)));
+        fs -= fs.cross(&twist);
+    }
+    fs -= n * fs.dot(&n);
+    it.nrm = n;
+    // Relative velocity of y's contact point with respect to x's, tangential part.
+    let mut vrel = k.vel[b] - k.vel[a];
+    if ROT {
+        vrel -= wb.cross(&(n * lb)) + wa.cross(&(n * la));
+    }
+    let vt = vrel - n * vrel.dot(&n);
+    let kn = law.kn(ra, rb);
+    let ks = law.ratio * kn;
+    fs += vt * (ks * dt);
+    let mut broke = 0;
+    let fnrm;
+    if !frictional {
+        let f_n = kn * (it.d_eq - dist);
+        let area = Law::area(ra, rb);
+        if -f_n >= law.tensile * area {
+            it.state = JUST_TENSILE;
+            broke = 1;
+        } else {
+            let lim = law.cohesion * area + f_n * law.tan_phi;
+            if fs.norm_squared() >= lim * lim || lim <= 0.0 {
+                it.state = JUST_SHEAR;
+                broke = 1;
+            }
+        }
+        if broke == 0 {
+            fnrm = f_n;
+        } else {
+            fnrm = frictional_normal(kn, ra + rb - dist);
+            clip(&mut fs, fnrm * law.tan_res);
+        }
+    } else {
+        fnrm = frictional_normal(kn, ra + rb - dist);
+        clip(&mut fs, fnrm * law.tan_res);
+    }
+    if broke == 1 && fnrm == 0.0 {
+        fs = Vec3::zeros();
+    }
+    it.fs = fs;
+    o.f = fs - n * fnrm;
+    o.t = n.cross(&fs);
+    broke
+}
+
+#[inline(always)]
+fn frictional_normal(kn: f64, un: f64) -> f64 {
+    if un > 0.0 {
+        kn * un
+    } else {
+        0.0
+    }
+}
+
+/// Coulomb slip: scales `fs` down to `|fs| ≤ lim` (lim ≥ 0).
+#[inline(always)]
+fn clip(fs: &mut Vec3, lim: f64) {
+    let s2 = fs.norm_squared();
+    if s2 > lim * lim {
+        if lim > 0.0 {
+            *fs *= lim / s2.sqrt();
+        } else {
+            *fs = Vec3::zeros();
+        }
+    }
+}
+
+/// Elastic energy of one interaction from its current geometry and shear force:
+/// `F_n²/(2k_n) + |F_s|²/(2k_s)` (J).
+pub fn strain_energy(it: &Inter, pos: &[Vec3], radius: &[f64], law: &Law) -> f64 {
+    let (a, b) = (it.a as usize, it.b as usize);
+    let (ra, rb) = (radius[a], radius[b]);
+    let dist = (pos[b] - pos[a]).norm();
+    let kn = law.kn(ra, rb);
+    let ks = law.ratio * kn;
+    let un = if it.state == INTACT {
+        it.d_eq - dist
+    } else {
+        (ra + rb - dist).max(0.0)
+    };
+    let f_n = kn * un;
+    f_n * f_n / (2.0 * kn) + it.fs.norm_squared() / (2.0 * ks)
+}

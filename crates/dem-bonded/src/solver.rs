@@ -1,0 +1,861 @@
+//! The bonded-particle DEM solver (Scholtès & Donzé 2013 / Yade JCFpm; REFERENCE §1).
+//!
+//! ## Data layout and parallel force computation
+//! Particles are spatially sorted (Morton order, [`ParticleSet::spatial_sort`]) at setup.
+//! All interactions live in one flat array: the bonds created at setup first
+//! (`0..bonds_initial`, kept for the whole run, intact or broken), then the new frictional
+//! contacts found by the Verlet list. A step computes every interaction independently into a
+//! per-interaction [`Out`] record (rayon, no shared writes), then gathers the per-particle
+//! force and torque through a per-particle incidence list (CSR of `(interaction << 1) | side`,
+//! in ascending interaction order). No float atomics, no reduction whose order depends on the
+//! thread count: the result is bit-for-bit the same with any number of threads.
+//!
+//! ## Double-counting rule for broken bonds
+//! A bond record is never removed: after breaking it stays in the bond range as a frictional,
+//! compression-only contact measured from touching (`u_n = R_x + R_y − D`). The new-contact
+//! list (a [`VerletList`] with `Cutoff::RadiusSum(1.0)` and a skin) therefore **excludes every
+//! pair that has a bond record**, intact or broken, so no pair is ever counted twice. Contact
+//! shear forces survive a list rebuild by merging the old and new sorted pair lists.
+//!
+//! ## Walls (sphere–plane)
+//! A wall is treated as a sphere of infinite radius in eq. 3: `k_n = 2Y·R·R_w/(R + R_w) → 2Y·R`.
+//! Normal force `k_n·δ` with the overlap δ; frictionless unless `wall.friction > 0`, then an
+//! incremental tangential force (`k_s = P·k_n`) with Coulomb slip `|F_s| ≤ μ·F_n`, kept per
+//! particle–wall pair and dropped when the contact opens. The lever arm is `R − δ/2` (midpoint
+//! of the overlap, as for sphere pairs). Wall contacts are evaluated in a sequential loop
+//! (walls outer, particles inner) so the wall measurements have a fixed summation order.
+//!
+//! ## Time step
+//! [`Solver::stable_dt`] is Yade's P-wave estimate `s·R_min·sqrt(ρ/Y)` (s =
+//! `timestep_safety`), capped by a stiffness check ([`DemSolver::stiffness_dt`]): a
+//! Gershgorin bound on the largest eigenvalue of the mass-normalised stiffness of the summed
+//! bond and contact springs of each particle, including the spin rows when rotation is on.
+//! With bonds longer than touching (γ_int ≈ 1.3–1.6) and small spheres bonded to large ones,
+//! the lever arms make the spin modes stiffer than the translational ones, and the P-wave step
+//! alone at s = 0.5 was measured unstable here (a smoke UCS lost 99% of its bonds at 0.2%
+//! strain, and its result depended on s); the cap removes that.
+//!
+//! ## Love–Weber stress
+//! `σ_i = (1/V_i)·Σ_c l_c ⊗ f_c` (tension positive), `l_c` the branch vector from the centre to
+//! the contact point, `f_c` the force on i; the symmetric part is returned. `V_i` is the
+//! sphere volume divided by `(1 − porosity)` (each particle owns its share of the voids), the
+//! porosity being `1 − ΣV_sphere/V_box` of the specimen bounding box at setup. Wall contacts
+//! are not included (only particle–particle interactions).
+
+use crate::effects::{DemState, Gravity, LocalDamping, Rotation, ViscousDamping};
+use crate::law::{
+    interact, strain_energy, Inter, Kin, Law, Out, BROKEN_SHEAR, BROKEN_TENSILE, CONTACT, INTACT,
+    JUST_SHEAR, JUST_TENSILE,
+};
+use crate::setup::detect_bonds;
+use crate::DemError;
+use rayon::prelude::*;
+use saxum_core::integrate::{drift, kick, pwave_dt};
+use saxum_core::neighbor::{Cutoff, VerletList};
+use saxum_core::scene::{DemConfig, EffectConfig, Validator};
+use saxum_core::solver::Link;
+use saxum_core::specimen::Specimen;
+use saxum_core::{
+    Boundary, CrackEvent, CrackMode, Effect, EffectSet, Energies, Mat3, Needs, ParticleSet, Solver,
+    SolverStats, Stage, StageTimers, Vec3,
+};
+use std::time::Instant;
+
+/// Minimum number of interactions per rayon task.
+const MIN_LEN: usize = 1024;
+
+/// The bonded-particle DEM solver.
+pub struct DemSolver {
+    state: DemState,
+    effects: EffectSet<DemState>,
+    law: Law,
+    density: f64,
+    safety: f64,
+    seed: u64,
+    inters: Vec<Inter>,
+    outs: Vec<Out>,
+    nbonds: usize,
+    intact: usize,
+    inc_start: Vec<u32>,
+    inc: Vec<u32>,
+    bond_start: Vec<u32>,
+    bond_nbr: Vec<u32>,
+    verlet: VerletList,
+    cracks: Vec<CrackEvent>,
+    time: f64,
+    steps: u64,
+    timers: StageTimers,
+    gamma: f64,
+    coordination: f64,
+    porosity: f64,
+    wall_fs: Vec<Vec<Vec3>>,
+    wall_energy: f64,
+    friction_work: f64,
+}
+
+impl DemSolver {
+    /// Builds the solver: particles of `density` (kg/m³) from the specimen, spatially sorted,
+    /// bonds by `cfg.interaction`, effects from the scene list (GPD-only effects are rejected).
+    /// `seed` is kept for reproducibility records; the bonded law itself draws nothing.
+    pub fn new(
+        specimen: &Specimen,
+        density: f64,
+        cfg: &DemConfig,
+        effects: &[EffectConfig],
+        seed: u64,
+    ) -> Result<DemSolver, DemError> {
+        let n = specimen.centers.len();
+        if n == 0 {
+            return Err(DemError::EmptySpecimen);
+        }
+        if specimen.radii.len() != n {
+            return Err(DemError::LengthMismatch {
+                centers: n,
+                radii: specimen.radii.len(),
+            });
+        }
+        for (id, (&r, c)) in specimen.radii.iter().zip(&specimen.centers).enumerate() {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(DemError::BadRadius { id, radius: r });
+            }
+            if !c.iter().all(|x| x.is_finite()) {
+                return Err(DemError::BadCenter { id });
+            }
+        }
+        if !(density.is_finite() && density > 0.0) {
+            return Err(DemError::BadDensity(density));
+        }
+        let mut v = Validator::default();
+        cfg.validate(&mut v, "dem");
+        if let Some((field, message)) = v.errors.into_iter().next() {
+            return Err(DemError::Config { field, message });
+        }
+        let effect_set = build_effects(effects)?;
+
+        let mut p = ParticleSet::from_spheres(&specimen.centers, &specimen.radii, density);
+        if effect_set.needs().contains(Needs::ROTATION) {
+            p.enable_rotation();
+        }
+        let rmean = specimen.radii.iter().sum::<f64>() / n as f64;
+        p.spatial_sort(2.0 * rmean);
+
+        let bonds = detect_bonds(&p.pos, &p.radius, cfg.interaction)?;
+        let inters: Vec<Inter> = bonds
+            .pairs
+            .iter()
+            .map(|&(a, b)| {
+                let d = p.pos[b as usize] - p.pos[a as usize];
+                let dist = d.norm();
+                Inter {
+                    a,
+                    b,
+                    d_eq: dist,
+                    fs: Vec3::zeros(),
+                    nrm: d / dist,
+                    state: INTACT,
+                }
+            })
+            .collect();
+        let nbonds = inters.len();
+        // Sorted bonded partners of each particle (both directions).
+        let mut cnt = vec![0u32; n + 1];
+        for &(a, b) in &bonds.pairs {
+            cnt[a as usize + 1] += 1;
+            cnt[b as usize + 1] += 1;
+        }
+        for i in 0..n {
+            cnt[i + 1] += cnt[i];
+        }
+        let mut fill = cnt.clone();
+        let mut bond_nbr = vec![0u32; 2 * nbonds];
+        for &(a, b) in &bonds.pairs {
+            bond_nbr[fill[a as usize] as usize] = b;
+            fill[a as usize] += 1;
+            bond_nbr[fill[b as usize] as usize] = a;
+            fill[b as usize] += 1;
+        }
+        for i in 0..n {
+            bond_nbr[cnt[i] as usize..cnt[i + 1] as usize].sort_unstable();
+        }
+
+        // Porosity of the specimen box.
+        let vs: f64 = p
+            .radius
+            .iter()
+            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
+            .sum();
+        let ext = specimen.bbox_max - specimen.bbox_min;
+        let (lo, hi) = p.bounds();
+        let vbox = if ext.iter().all(|x| x.is_finite() && *x > 0.0) {
+            ext.x * ext.y * ext.z
+        } else {
+            let e = hi - lo;
+            e.x * e.y * e.z
+        };
+        let porosity = (1.0 - vs / vbox).clamp(0.0, 0.95);
+        let lmax = (hi - lo).amax();
+        let omega_ref = std::f64::consts::PI * (cfg.young / density).sqrt() / lmax;
+
+        let rmin = specimen.rmin();
+        let law = Law {
+            young: cfg.young,
+            ratio: cfg.stiffness_ratio,
+            tensile: cfg.tensile_strength,
+            cohesion: cfg.cohesion,
+            tan_phi: cfg.friction_deg.to_radians().tan(),
+            tan_res: cfg.residual_friction().to_radians().tan(),
+        };
+        let mut s = DemSolver {
+            state: DemState {
+                particles: p,
+                damped: 0.0,
+                omega_ref,
+            },
+            effects: effect_set,
+            law,
+            density,
+            safety: cfg.timestep_safety,
+            seed,
+            outs: vec![Out::default(); nbonds],
+            inters,
+            nbonds,
+            intact: nbonds,
+            inc_start: Vec::new(),
+            inc: Vec::new(),
+            bond_start: cnt,
+            bond_nbr,
+            verlet: VerletList::new(Cutoff::RadiusSum(1.0), cfg.skin * rmin, true),
+            cracks: Vec::new(),
+            time: 0.0,
+            steps: 0,
+            timers: StageTimers::default(),
+            gamma: bonds.gamma,
+            coordination: bonds.coordination,
+            porosity,
+            wall_fs: Vec::new(),
+            wall_energy: 0.0,
+            friction_work: 0.0,
+        };
+        s.update_contacts(true);
+        Ok(s)
+    }
+
+    /// Interaction range γ_int used for the bonds.
+    pub fn gamma(&self) -> f64 {
+        self.gamma
+    }
+
+    /// Mean coordination reached at setup, 2·bonds/particles.
+    pub fn coordination(&self) -> f64 {
+        self.coordination
+    }
+
+    /// Porosity of the specimen box used for the Love–Weber volumes.
+    pub fn porosity(&self) -> f64 {
+        self.porosity
+    }
+
+    /// The seed the solver was built with.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// Density of the spheres (kg/m³).
+    pub fn density(&self) -> f64 {
+        self.density
+    }
+
+    /// Reference angular frequency of the lowest mode used by viscous damping (rad/s).
+    pub fn omega_ref(&self) -> f64 {
+        self.state.omega_ref
+    }
+
+    /// Number of bonds created at setup (`interactions()[..bonds_initial()]` are the bonds).
+    pub fn bonds_initial(&self) -> usize {
+        self.nbonds
+    }
+
+    /// Number of bonds still intact.
+    pub fn bonds_intact(&self) -> usize {
+        self.intact
+    }
+
+    /// All interactions: the bonds first, then the new contacts.
+    pub fn interactions(&self) -> &[Inter] {
+        &self.inters
+    }
+
+    /// The per-interaction results of the last force evaluation (same order).
+    pub fn outputs(&self) -> &[Out] {
+        &self.outs
+    }
+
+    /// The micro-parameters of the law.
+    pub fn law(&self) -> &Law {
+        &self.law
+    }
+
+    /// Normal force of interaction `k` in the last evaluation (N, compression positive).
+    pub fn normal_force(&self, k: usize) -> f64 {
+        let it = &self.inters[k];
+        let p = &self.state.particles;
+        let d = p.pos[it.b as usize] - p.pos[it.a as usize];
+        -self.outs[k].f.dot(&(d / d.norm()))
+    }
+
+    /// Shear force on the first sphere of interaction `k` (N).
+    pub fn shear_force(&self, k: usize) -> Vec3 {
+        self.inters[k].fs
+    }
+
+    /// Energy dissipated by Coulomb slip is not tracked per contact; this returns the energy
+    /// dissipated by wall friction so far (J).
+    pub fn wall_friction_work(&self) -> f64 {
+        self.friction_work
+    }
+
+    /// Evaluates every bond and contact into the per-interaction buffers (the bonded kernel
+    /// alone, no gather); returns the number of bonds that broke. Public for benchmarks:
+    /// calling it outside [`Solver::step`] advances the incremental shear state.
+    pub fn kernel_pass(&mut self, dt: f64) -> u32 {
+        if self.state.particles.has_rotation() {
+            self.kernel::<true>(dt)
+        } else {
+            self.kernel::<false>(dt)
+        }
+    }
+
+    /// Updates the new-contact list (rebuilt only past half the Verlet skin), as the step does
+    /// before the force stage. Public for verification tests that move particles by hand.
+    pub fn update_neighbours(&mut self) {
+        self.update_contacts(false);
+    }
+
+    fn kernel<const ROT: bool>(&mut self, dt: f64) -> u32 {
+        let p = &self.state.particles;
+        let kin = Kin {
+            pos: &p.pos,
+            vel: &p.vel,
+            angvel: &p.angvel,
+            radius: &p.radius,
+        };
+        let law = self.law;
+        self.inters
+            .par_iter_mut()
+            .zip(self.outs.par_iter_mut())
+            .with_min_len(MIN_LEN)
+            .map(|(it, o)| interact::<ROT>(it, o, &kin, &law, dt))
+            .sum::<u32>()
+    }
+
+    /// The whole force stage for the current positions and velocities, as in a step: bonds and
+    /// contacts, crack events, per-particle gather, walls and grips (measured into
+    /// `boundary`). Effects are not applied. Public for verification tests.
+    pub fn compute_forces(&mut self, dt: f64, boundary: &mut Boundary) {
+        let t0 = Instant::now();
+        let broke = self.kernel_pass(dt);
+        if broke > 0 {
+            self.record_cracks(dt);
+        }
+        let t1 = Instant::now();
+        self.timers.add("bonds+contacts", t1 - t0);
+        if self.state.particles.has_rotation() {
+            self.gather::<true>();
+        } else {
+            self.gather::<false>();
+        }
+        let t2 = Instant::now();
+        self.timers.add("gather", t2 - t1);
+        boundary.clear_measurements();
+        if boundary.walls.iter().any(|w| w.active) {
+            if self.state.particles.has_rotation() {
+                self.walls::<true>(boundary, dt);
+            } else {
+                self.walls::<false>(boundary, dt);
+            }
+        } else {
+            self.wall_energy = 0.0;
+        }
+        self.measure_grips(boundary);
+        self.timers.add("walls+grips", t2.elapsed());
+    }
+
+    fn record_cracks(&mut self, dt: f64) {
+        let p = &self.state.particles;
+        for k in 0..self.nbonds {
+            let it = &mut self.inters[k];
+            let mode = match it.state {
+                JUST_TENSILE => {
+                    it.state = BROKEN_TENSILE;
+                    CrackMode::Tensile
+                }
+                JUST_SHEAR => {
+                    it.state = BROKEN_SHEAR;
+                    CrackMode::Shear
+                }
+                _ => continue,
+            };
+            self.intact -= 1;
+            let (a, b) = (it.a as usize, it.b as usize);
+            let d = p.pos[b] - p.pos[a];
+            let dist = d.norm();
+            let n = d / dist;
+            let la = 0.5 * (dist + p.radius[a] - p.radius[b]);
+            let c = p.pos[a] + n * la;
+            self.cracks.push(CrackEvent {
+                step: self.steps + 1,
+                time: self.time + dt,
+                pos: [c.x, c.y, c.z],
+                mode,
+                normal: [n.x, n.y, n.z],
+                area: Law::area(p.radius[a], p.radius[b]),
+                ids: [p.id[a], p.id[b]],
+            });
+        }
+    }
+
+    fn gather<const ROT: bool>(&mut self) {
+        let p = &mut self.state.particles;
+        let (start, inc, outs) = (&self.inc_start, &self.inc, &self.outs);
+        let sum = |i: usize| -> (Vec3, Vec3) {
+            let mut f = Vec3::zeros();
+            let mut t = Vec3::zeros();
+            for &e in &inc[start[i] as usize..start[i + 1] as usize] {
+                let o = &outs[(e >> 1) as usize];
+                if e & 1 == 0 {
+                    f += o.f;
+                    if ROT {
+                        t += o.t * o.la;
+                    }
+                } else {
+                    f -= o.f;
+                    if ROT {
+                        t += o.t * o.lb;
+                    }
+                }
+            }
+            (f, t)
+        };
+        if ROT {
+            p.force
+                .par_iter_mut()
+                .zip(p.torque.par_iter_mut())
+                .enumerate()
+                .with_min_len(MIN_LEN)
+                .for_each(|(i, (f, t))| (*f, *t) = sum(i));
+        } else {
+            p.force
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(MIN_LEN)
+                .for_each(|(i, f)| *f = sum(i).0);
+        }
+    }
+
+    fn walls<const ROT: bool>(&mut self, boundary: &mut Boundary, dt: f64) {
+        let p = &mut self.state.particles;
+        let n = p.len();
+        let law = self.law;
+        if self.wall_fs.len() < boundary.walls.len() {
+            self.wall_fs.resize(boundary.walls.len(), Vec::new());
+        }
+        let mut energy = 0.0;
+        for (wi, w) in boundary.walls.iter_mut().enumerate() {
+            if !w.active {
+                continue;
+            }
+            let nw = w.normal();
+            let fric = w.friction > 0.0;
+            let fsv = &mut self.wall_fs[wi];
+            if fric && fsv.len() != n {
+                fsv.clear();
+                fsv.resize(n, Vec3::zeros());
+            }
+            let (mut wf, mut wk, mut wc) = (Vec3::zeros(), 0.0, 0usize);
+            for i in 0..n {
+                let r = p.radius[i];
+                let delta = w.overlap(&p.pos[i], r);
+                if delta <= 0.0 {
+                    if fric {
+                        fsv[i] = Vec3::zeros();
+                    }
+                    continue;
+                }
+                // Wall = sphere of infinite radius in eq. 3: k_n = 2Y·R.
+                let kn = 2.0 * law.young * r;
+                let fnw = kn * delta;
+                let mut f = nw * fnw;
+                energy += fnw * delta * 0.5;
+                if fric {
+                    let ks = law.ratio * kn;
+                    let l = r - 0.5 * delta;
+                    let mut vc = p.vel[i];
+                    if ROT {
+                        vc += p.angvel[i].cross(&(-nw * l));
+                    }
+                    let vt = vc - nw * vc.dot(&nw);
+                    let mut fs = fsv[i] - vt * (ks * dt);
+                    fs -= nw * fs.dot(&nw);
+                    let lim = w.friction * fnw;
+                    let s = fs.norm();
+                    if s > lim {
+                        let slipped = fs * (1.0 - lim / s);
+                        self.friction_work += slipped.norm() * vt.norm() * dt;
+                        fs *= lim / s;
+                    }
+                    fsv[i] = fs;
+                    energy += fs.norm_squared() / (2.0 * ks);
+                    f += fs;
+                    if ROT {
+                        p.torque[i] += (-nw * l).cross(&fs);
+                    }
+                }
+                p.force[i] += f;
+                wf -= f;
+                wk += kn;
+                wc += 1;
+            }
+            w.force = wf;
+            w.stiffness = wk;
+            w.contacts = wc;
+        }
+        self.wall_energy = energy;
+    }
+
+    fn measure_grips(&mut self, boundary: &mut Boundary) {
+        if boundary.grips.is_empty() {
+            return;
+        }
+        let p = &self.state.particles;
+        for g in &mut boundary.grips {
+            let mut f = Vec3::zeros();
+            for i in 0..p.len() {
+                if p.flags[i] & g.flag != 0 {
+                    f += p.force[i];
+                }
+            }
+            g.force = f;
+        }
+    }
+
+    fn apply_grip_velocities(&mut self, boundary: &Boundary) {
+        let p = &mut self.state.particles;
+        for g in &boundary.grips {
+            for i in 0..p.len() {
+                if p.flags[i] & g.flag != 0 {
+                    p.vel[i] = g.vel;
+                    if !p.angvel.is_empty() {
+                        p.angvel[i] = Vec3::zeros();
+                    }
+                }
+            }
+        }
+    }
+
+    /// Updates the Verlet list and, when it was rebuilt (or `force`), the contact records and
+    /// the incidence list. Allocation happens only here.
+    fn update_contacts(&mut self, force: bool) {
+        let p = &self.state.particles;
+        let rebuilt = self.verlet.update(&p.pos, &p.radius);
+        if !(rebuilt || force) {
+            return;
+        }
+        let old: Vec<Inter> = self.inters.split_off(self.nbonds);
+        let mut oi = 0usize;
+        for i in 0..p.len() {
+            let partners =
+                &self.bond_nbr[self.bond_start[i] as usize..self.bond_start[i + 1] as usize];
+            for &j in self.verlet.neighbours(i) {
+                if partners.binary_search(&j).is_ok() {
+                    continue; // pair has a bond record (intact or broken): never a contact too
+                }
+                let key = (i as u32, j);
+                while oi < old.len() && (old[oi].a, old[oi].b) < key {
+                    oi += 1;
+                }
+                if oi < old.len() && (old[oi].a, old[oi].b) == key {
+                    self.inters.push(old[oi]);
+                } else {
+                    let d = p.pos[j as usize] - p.pos[i];
+                    self.inters.push(Inter {
+                        a: i as u32,
+                        b: j,
+                        d_eq: p.radius[i] + p.radius[j as usize],
+                        fs: Vec3::zeros(),
+                        nrm: d / d.norm(),
+                        state: CONTACT,
+                    });
+                }
+            }
+        }
+        self.outs.resize(self.inters.len(), Out::default());
+        // Incidence CSR, ascending interaction index per particle.
+        let n = p.len();
+        self.inc_start.clear();
+        self.inc_start.resize(n + 1, 0);
+        for it in &self.inters {
+            self.inc_start[it.a as usize + 1] += 1;
+            self.inc_start[it.b as usize + 1] += 1;
+        }
+        for i in 0..n {
+            self.inc_start[i + 1] += self.inc_start[i];
+        }
+        let mut fill = self.inc_start.clone();
+        self.inc.clear();
+        self.inc.resize(2 * self.inters.len(), 0);
+        for (k, it) in self.inters.iter().enumerate() {
+            let (a, b) = (it.a as usize, it.b as usize);
+            self.inc[fill[a] as usize] = (k as u32) << 1;
+            fill[a] += 1;
+            self.inc[fill[b] as usize] = ((k as u32) << 1) | 1;
+            fill[b] += 1;
+        }
+    }
+
+    /// The stiffness check of [`Solver::stable_dt`]: `2/sqrt(λ_G)`, where `λ_G` bounds the
+    /// largest eigenvalue of the mass-normalised stiffness matrix of the intact bonds and
+    /// compressed contacts by Gershgorin's theorem (row sums per particle; normal springs on
+    /// the translational rows, shear springs coupling translations and, with rotation, spins
+    /// through the lever arms). Kick–drift–kick is stable for `ω·dt < 2`, so this is a
+    /// guaranteed-stable step of the linearised undamped system. It is never above the plain
+    /// mass–spring limit `min sqrt(m_i/Σk_n)` by more than √2.
+    pub fn stiffness_dt(&self) -> f64 {
+        let p = &self.state.particles;
+        let rot = p.has_rotation();
+        let n = p.len();
+        let mut lam_u = vec![0.0f64; n];
+        let mut lam_w = vec![0.0f64; n];
+        for (it, o) in self.inters.iter().zip(&self.outs) {
+            if !(it.state == INTACT || o.f != Vec3::zeros()) {
+                continue;
+            }
+            let (a, b) = (it.a as usize, it.b as usize);
+            let (ra, rb) = (p.radius[a], p.radius[b]);
+            let kn = self.law.kn(ra, rb);
+            let ks = self.law.ratio * kn;
+            let (sa, sb) = (p.mass[a].sqrt().recip(), p.mass[b].sqrt().recip());
+            let kt = kn.max(ks);
+            lam_u[a] += kt * sa * (sa + sb);
+            lam_u[b] += kt * sb * (sa + sb);
+            if rot {
+                let d = (p.pos[b] - p.pos[a]).norm();
+                let la = 0.5 * (d + ra - rb);
+                let lb = d - la;
+                let (ga, gb) = (la / p.inertia[a].sqrt(), lb / p.inertia[b].sqrt());
+                lam_u[a] += ks * sa * (ga + gb);
+                lam_u[b] += ks * sb * (ga + gb);
+                lam_w[a] += ks * ga * (sa + sb + ga + gb);
+                lam_w[b] += ks * gb * (sa + sb + ga + gb);
+            }
+        }
+        let lam = lam_u
+            .iter()
+            .chain(lam_w.iter())
+            .cloned()
+            .fold(0.0f64, f64::max);
+        if lam > 0.0 {
+            2.0 / lam.sqrt()
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    fn per_particle_volume(&self, r: f64) -> f64 {
+        4.0 / 3.0 * std::f64::consts::PI * r * r * r / (1.0 - self.porosity)
+    }
+}
+
+fn build_effects(list: &[EffectConfig]) -> Result<EffectSet<DemState>, DemError> {
+    let mut v: Vec<Box<dyn Effect<DemState>>> = Vec::new();
+    for (k, e) in list.iter().enumerate() {
+        if list[..k].iter().any(|o| o.name() == e.name()) {
+            return Err(DemError::DuplicateEffect(e.name()));
+        }
+        match e {
+            EffectConfig::Rotation => v.push(Box::new(Rotation)),
+            EffectConfig::LocalDamping { lambda } => {
+                if !(0.0..1.0).contains(lambda) {
+                    return Err(DemError::Config {
+                        field: format!("effects[{k}].lambda"),
+                        message: format!("must be in [0, 1), got {lambda}"),
+                    });
+                }
+                v.push(Box::new(LocalDamping::new(*lambda)))
+            }
+            EffectConfig::ViscousDamping { ratio } => {
+                if !(ratio.is_finite() && *ratio >= 0.0) {
+                    return Err(DemError::Config {
+                        field: format!("effects[{k}].ratio"),
+                        message: format!("must be >= 0, got {ratio}"),
+                    });
+                }
+                v.push(Box::new(ViscousDamping::new(*ratio)))
+            }
+            EffectConfig::Gravity { g } => v.push(Box::new(Gravity {
+                g: Vec3::new(g[0], g[1], g[2]),
+            })),
+            other => return Err(DemError::UnsupportedEffect(other.name())),
+        }
+    }
+    Ok(EffectSet::new(v))
+}
+
+impl Solver for DemSolver {
+    fn method(&self) -> &'static str {
+        "dem"
+    }
+
+    fn particles(&self) -> &ParticleSet {
+        &self.state.particles
+    }
+
+    fn particles_mut(&mut self) -> &mut ParticleSet {
+        &mut self.state.particles
+    }
+
+    fn stable_dt(&self) -> f64 {
+        let p = &self.state.particles;
+        let pw = pwave_dt(&p.radius, self.density, self.law.young, self.safety);
+        pw.min(self.stiffness_dt())
+    }
+
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    fn step(&mut self, dt: f64, boundary: &mut Boundary) {
+        let t0 = Instant::now();
+        kick(&mut self.state.particles, 0.5 * dt);
+        if !boundary.grips.is_empty() {
+            self.apply_grip_velocities(boundary);
+        }
+        drift(&mut self.state.particles, dt);
+        self.timers.add("integrate", t0.elapsed());
+        if !self.effects.is_empty_at(Stage::PreForce) {
+            self.effects.run(Stage::PreForce, &mut self.state, dt);
+        }
+        let t1 = Instant::now();
+        self.update_contacts(false);
+        self.timers.add("neighbours", t1.elapsed());
+        self.compute_forces(dt, boundary);
+        let t2 = Instant::now();
+        self.effects.run(Stage::Force, &mut self.state, dt);
+        self.effects.run(Stage::PostForce, &mut self.state, dt);
+        let t3 = Instant::now();
+        self.timers.add("effects", t3 - t2);
+        kick(&mut self.state.particles, 0.5 * dt);
+        self.timers.add("integrate", t3.elapsed());
+        self.time += dt;
+        self.steps += 1;
+        self.effects.run(Stage::PostStep, &mut self.state, dt);
+    }
+
+    fn stress(&self, out: &mut Vec<Mat3>) {
+        let p = &self.state.particles;
+        out.clear();
+        out.resize(p.len(), Mat3::zeros());
+        for (it, o) in self.inters.iter().zip(&self.outs) {
+            if o.f == Vec3::zeros() {
+                continue;
+            }
+            let (a, b) = (it.a as usize, it.b as usize);
+            let n = (p.pos[b] - p.pos[a]) / (o.la + o.lb);
+            out[a] += (n * o.la) * o.f.transpose();
+            out[b] += (n * o.lb) * o.f.transpose();
+        }
+        for (i, s) in out.iter_mut().enumerate() {
+            let v = self.per_particle_volume(p.radius[i]);
+            *s = 0.5 * (*s + s.transpose()) / v;
+        }
+    }
+
+    fn damage(&self, out: &mut Vec<f64>) {
+        let n = self.state.particles.len();
+        let mut total = vec![0u32; n];
+        let mut broken = vec![0u32; n];
+        for it in &self.inters[..self.nbonds] {
+            for s in [it.a as usize, it.b as usize] {
+                total[s] += 1;
+                if it.state != INTACT {
+                    broken[s] += 1;
+                }
+            }
+        }
+        out.clear();
+        out.extend(total.iter().zip(&broken).map(
+            |(&t, &b)| {
+                if t == 0 {
+                    0.0
+                } else {
+                    b as f64 / t as f64
+                }
+            },
+        ));
+    }
+
+    fn volumes(&self, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(
+            self.state
+                .particles
+                .radius
+                .iter()
+                .map(|&r| self.per_particle_volume(r)),
+        );
+    }
+
+    fn cracks(&self) -> &[CrackEvent] {
+        &self.cracks
+    }
+
+    fn links(&self, out: &mut Vec<Link>) {
+        out.clear();
+        out.extend(self.inters[..self.nbonds].iter().map(|it| Link {
+            a: it.a,
+            b: it.b,
+            broken: it.state != INTACT,
+        }));
+    }
+
+    fn energies(&self) -> Energies {
+        let p = &self.state.particles;
+        let mut strain = self.wall_energy;
+        for it in &self.inters {
+            strain += strain_energy(it, &p.pos, &p.radius, &self.law);
+        }
+        Energies {
+            kinetic: p.kinetic_energy(),
+            strain,
+            damped: self.state.damped,
+        }
+    }
+
+    fn stats(&self) -> SolverStats {
+        let contacts = self
+            .inters
+            .iter()
+            .zip(&self.outs)
+            .filter(|(it, o)| it.state != INTACT && o.f != Vec3::zeros())
+            .count();
+        SolverStats {
+            particles: self.state.particles.len(),
+            bonds_initial: self.nbonds,
+            bonds_intact: self.intact,
+            contacts,
+            neighbour_pairs: self.verlet.len(),
+            coordination: self.coordination,
+        }
+    }
+
+    fn timers(&self) -> &StageTimers {
+        &self.timers
+    }
+
+    fn effect_names(&self) -> Vec<&'static str> {
+        self.effects.names()
+    }
+}

@@ -1,0 +1,152 @@
+//! Free bonded clusters: energy and momentum conservation without damping, and bit-for-bit
+//! independence of the result from the number of rayon threads.
+
+mod common;
+use common::*;
+use saxum_core::scene::{EffectConfig, Interaction};
+use saxum_core::{Boundary, Solver, Vec3};
+use saxum_dem::DemSolver;
+
+fn cluster(n: usize, strong: bool, effects: &[EffectConfig], vmax: f64, safety: f64) -> DemSolver {
+    let sp = jittered_lattice(n, n, n, 0.02, 0.08);
+    let mut cfg = table2(Interaction::Coordination(8.0));
+    cfg.timestep_safety = safety;
+    if strong {
+        cfg.tensile_strength = 1e13;
+        cfg.cohesion = 1e13;
+    }
+    let mut s = DemSolver::new(&sp, 3000.0, &cfg, effects, 7).unwrap();
+    let p = s.particles_mut();
+    let mut mom = Vec3::zeros();
+    let mut mass = 0.0;
+    for i in 0..p.len() {
+        let id = p.id[i] as usize;
+        p.vel[i] = Vec3::new(u(5, id, 0) - 0.5, u(5, id, 1) - 0.5, u(5, id, 2) - 0.5) * vmax;
+        mom += p.vel[i] * p.mass[i];
+        mass += p.mass[i];
+    }
+    for i in 0..p.len() {
+        p.vel[i] -= mom / mass;
+    }
+    if p.has_rotation() {
+        for i in 0..p.len() {
+            let id = p.id[i] as usize;
+            p.angvel[i] =
+                Vec3::new(u(6, id, 0) - 0.5, u(6, id, 1) - 0.5, u(6, id, 2) - 0.5) * (vmax / 0.01);
+        }
+    }
+    s
+}
+
+/// Undamped, unbreakable cluster with random velocities. Kick–drift–kick conserves a shadow
+/// energy: the sampled energy oscillates by O((ω·dt)²) (≈ 3% at the production step s = 0.5,
+/// where the stiffest particle has ω·dt ≈ 0.5) but does not drift. Two checks: at s = 0.5 the
+/// drift of the energy averaged over the first and the last 2,000 of 10⁴ steps; at s = 0.02
+/// the largest relative error over all 10⁴ steps. Both ≤ 1e-4, with and without rotation.
+#[test]
+fn energy_conserved_without_damping() {
+    for effects in [vec![], vec![EffectConfig::Rotation]] {
+        for safety in [0.5, 0.02] {
+            let mut s = cluster(5, true, &effects, 0.05, safety);
+            let dt = s.stable_dt();
+            let mut b = Boundary::default();
+            let e0 = s.energies();
+            let total0 = e0.kinetic + e0.strain;
+            let (mut worst, mut first, mut last) = (0.0f64, 0.0, 0.0);
+            for k in 0..10_000 {
+                s.step(dt, &mut b);
+                let e = s.energies();
+                let d = ((e.kinetic + e.strain) - total0) / total0;
+                worst = worst.max(d.abs());
+                if k < 2000 {
+                    first += d / 2000.0;
+                } else if k >= 8000 {
+                    last += d / 2000.0;
+                }
+            }
+            let e = s.energies();
+            let drift = (last - first).abs();
+            println!(
+                "rotation {} s {safety}: strain/E0 {:.3}, windowed drift {drift:.3e}, worst {worst:.3e}",
+                !effects.is_empty(),
+                e.strain / total0
+            );
+            assert!(e.strain > 0.01 * total0, "the bonds must have been loaded");
+            assert!(drift <= 1e-4, "relative energy drift {drift}");
+            if safety < 0.1 {
+                assert!(worst <= 1e-4, "relative energy error {worst}");
+            }
+            assert_eq!(e.damped, 0.0);
+            assert!(s.cracks().is_empty());
+        }
+    }
+}
+
+#[test]
+fn momentum_conserved_in_free_cluster() {
+    let mut s = cluster(5, true, &[EffectConfig::Rotation], 0.05, 0.5);
+    let dt = s.stable_dt();
+    let mut b = Boundary::default();
+    let p = s.particles();
+    let scale_p: f64 = p.mass.iter().zip(&p.vel).map(|(m, v)| m * v.norm()).sum();
+    let p0 = p.momentum();
+    let l0 = p.angular_momentum();
+    let scale_l: f64 = (0..p.len())
+        .map(|i| p.mass[i] * p.pos[i].norm() * p.vel[i].norm() + p.inertia[i] * p.angvel[i].norm())
+        .sum();
+    for _ in 0..2000 {
+        s.step(dt, &mut b);
+    }
+    let p = s.particles();
+    let dp = (p.momentum() - p0).norm() / scale_p;
+    let dl = (p.angular_momentum() - l0).norm() / scale_l;
+    println!("momentum drift {dp:.3e}, angular momentum drift {dl:.3e}");
+    assert!(dp < 1e-12, "linear momentum drift {dp}");
+    assert!(dl < 1e-8, "angular momentum drift {dl}");
+}
+
+fn run_with_threads(threads: usize) -> (Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, usize, f64) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut s = cluster(
+            11,
+            false,
+            &[
+                EffectConfig::Rotation,
+                EffectConfig::LocalDamping { lambda: 0.4 },
+            ],
+            3.0,
+            0.5,
+        );
+        let dt = s.stable_dt();
+        let mut b = Boundary::default();
+        for _ in 0..300 {
+            s.step(dt, &mut b);
+        }
+        let p = s.particles();
+        (
+            p.pos.clone(),
+            p.vel.clone(),
+            p.angvel.clone(),
+            s.cracks().len(),
+            s.energies().damped,
+        )
+    })
+}
+
+#[test]
+fn identical_with_one_and_two_threads() {
+    let r1 = run_with_threads(1);
+    let r2 = run_with_threads(2);
+    println!("cracks in the thread test: {}", r1.3);
+    assert!(r1.3 > 0, "the test should break some bonds");
+    assert_eq!(r1.3, r2.3);
+    assert!(
+        r1.0 == r2.0 && r1.1 == r2.1 && r1.2 == r2.2,
+        "results differ"
+    );
+    assert_eq!(r1.4.to_bits(), r2.4.to_bits());
+}

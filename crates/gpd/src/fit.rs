@@ -1,0 +1,274 @@
+//! Least-squares fits of strength criteria to true-triaxial data (REFERENCE §4; Dunham
+//! dolomite, Mogi 1971).
+//!
+//! The misfit is on σ1: RMS = sqrt(mean (σ1_pred(σ2, σ3) − σ1_obs)²), σ1_pred from
+//! [`crate::criterion`]. The nonlinear unified criterion (s = 1) is fitted by a grid search on
+//! b ∈ [0, 1] (step 0.01) with Nelder–Mead on (σc, m) at each b, then a final Nelder–Mead
+//! polish of (σc, m) at the best b; Hoek–Brown is the same at b = 0. The linear forms are
+//! linear least squares in (σc, k) at each b (b = 0: Mohr–Coulomb). Units are those of the
+//! data (MPa for the CSV).
+
+use crate::criterion::nonlinear_unified_strength;
+
+/// One test at failure: σ3, σ2, σ1 (compression positive).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrueTriaxialPoint {
+    /// Minor principal stress.
+    pub s3: f64,
+    /// Intermediate principal stress.
+    pub s2: f64,
+    /// Major principal stress at failure.
+    pub s1: f64,
+}
+
+/// Result of a nonlinear (Hoek–Brown-type) fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NonlinearFit {
+    /// Weight b of σ2.
+    pub b: f64,
+    /// σc (data unit).
+    pub sigma_c: f64,
+    /// Hoek–Brown m.
+    pub m: f64,
+    /// RMS misfit on σ1 (data unit).
+    pub rms: f64,
+}
+
+/// Result of a linear (Mohr–Coulomb / linear unified) fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinearFit {
+    /// Weight b of σ2.
+    pub b: f64,
+    /// σc (data unit).
+    pub sigma_c: f64,
+    /// Friction angle φ (degrees), from k = (1 + sin φ)/(1 − sin φ).
+    pub friction_deg: f64,
+    /// RMS misfit on σ1 (data unit).
+    pub rms: f64,
+}
+
+/// All fits of [`fit_all`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitReport {
+    /// Nonlinear unified criterion, b free, s = 1.
+    pub nonlinear_unified: NonlinearFit,
+    /// Hoek–Brown (nonlinear unified with b = 0), s = 1.
+    pub hoek_brown: NonlinearFit,
+    /// Linear unified criterion, b free.
+    pub linear_unified: LinearFit,
+    /// Mohr–Coulomb (linear unified with b = 0).
+    pub mohr_coulomb: LinearFit,
+}
+
+/// Reads a `sigma3,sigma2,sigma1` CSV; lines starting with `#` and the header are skipped.
+pub fn read_csv(path: &std::path::Path) -> Result<Vec<TrueTriaxialPoint>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    parse_csv(&text)
+}
+
+/// Parses the text of a `sigma3,sigma2,sigma1` CSV.
+pub fn parse_csv(text: &str) -> Result<Vec<TrueTriaxialPoint>, String> {
+    let mut out = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let l = line.trim();
+        if l.is_empty() || l.starts_with('#') || l.starts_with("sigma") {
+            continue;
+        }
+        let v: Result<Vec<f64>, _> = l.split(',').map(|x| x.trim().parse::<f64>()).collect();
+        match v {
+            Ok(v) if v.len() == 3 => out.push(TrueTriaxialPoint {
+                s3: v[0],
+                s2: v[1],
+                s1: v[2],
+            }),
+            _ => return Err(format!("line {}: expected three numbers, got `{l}`", n + 1)),
+        }
+    }
+    Ok(out)
+}
+
+/// RMS misfit on σ1 of the nonlinear unified criterion.
+pub fn rms_nonlinear(data: &[TrueTriaxialPoint], b: f64, sigma_c: f64, m: f64, s: f64) -> f64 {
+    let ss: f64 = data
+        .iter()
+        .map(|p| {
+            let e = nonlinear_unified_strength(p.s2, p.s3, sigma_c, m, s, b) - p.s1;
+            e * e
+        })
+        .sum();
+    (ss / data.len() as f64).sqrt()
+}
+
+/// Nelder–Mead minimisation in two variables from `x0` with initial steps `step`.
+pub fn nelder_mead(
+    f: impl Fn([f64; 2]) -> f64,
+    x0: [f64; 2],
+    step: [f64; 2],
+    iters: usize,
+) -> ([f64; 2], f64) {
+    let mut s = [x0, [x0[0] + step[0], x0[1]], [x0[0], x0[1] + step[1]]];
+    let mut fv = [f(s[0]), f(s[1]), f(s[2])];
+    let add =
+        |a: [f64; 2], b: [f64; 2], t: f64| [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+    for _ in 0..iters {
+        let mut idx = [0usize, 1, 2];
+        idx.sort_by(|&a, &b| fv[a].total_cmp(&fv[b]));
+        let (b, m, w) = (idx[0], idx[1], idx[2]);
+        let c = [(s[b][0] + s[m][0]) / 2.0, (s[b][1] + s[m][1]) / 2.0];
+        let xr = add(c, s[w], -1.0);
+        let fr = f(xr);
+        if fr < fv[b] {
+            let xe = add(c, s[w], -2.0);
+            let fe = f(xe);
+            if fe < fr {
+                s[w] = xe;
+                fv[w] = fe;
+            } else {
+                s[w] = xr;
+                fv[w] = fr;
+            }
+        } else if fr < fv[m] {
+            s[w] = xr;
+            fv[w] = fr;
+        } else {
+            let xc = if fr < fv[w] {
+                add(c, xr, 0.5)
+            } else {
+                add(c, s[w], 0.5)
+            };
+            let fc = f(xc);
+            if fc < fv[w].min(fr) {
+                s[w] = xc;
+                fv[w] = fc;
+            } else {
+                // Shrink towards the best vertex.
+                for k in [m, w] {
+                    s[k] = add(s[b], s[k], 0.5);
+                    fv[k] = f(s[k]);
+                }
+            }
+        }
+        let spread = (fv[w] - fv[b]).abs();
+        if spread < 1e-12 * (1.0 + fv[b].abs()) {
+            break;
+        }
+    }
+    let mut best = 0;
+    for k in 1..3 {
+        if fv[k] < fv[best] {
+            best = k;
+        }
+    }
+    (s[best], fv[best])
+}
+
+fn fit_nonlinear_at(data: &[TrueTriaxialPoint], b: f64, x0: [f64; 2]) -> NonlinearFit {
+    let f = |x: [f64; 2]| {
+        if x[0] <= 0.0 || x[1] <= 0.0 {
+            return f64::INFINITY;
+        }
+        rms_nonlinear(data, b, x[0], x[1], 1.0)
+    };
+    let (x, _) = nelder_mead(f, x0, [0.2 * x0[0], 0.2 * x0[1]], 2000);
+    let (x, rms) = nelder_mead(f, x, [0.02 * x[0], 0.02 * x[1]], 2000);
+    NonlinearFit {
+        b,
+        sigma_c: x[0],
+        m: x[1],
+        rms,
+    }
+}
+
+fn start(data: &[TrueTriaxialPoint]) -> [f64; 2] {
+    // σc from the lowest-confinement test, m ≈ 10 (typical of dolomite).
+    let lo = data
+        .iter()
+        .min_by(|a, b| a.s3.total_cmp(&b.s3))
+        .map(|p| p.s1)
+        .unwrap_or(100.0);
+    [0.5 * lo, 10.0]
+}
+
+/// Hoek–Brown fit (b = 0, s = 1).
+pub fn fit_hoek_brown(data: &[TrueTriaxialPoint]) -> NonlinearFit {
+    fit_nonlinear_at(data, 0.0, start(data))
+}
+
+/// Nonlinear unified fit (b ∈ [0, 1] by grid search, s = 1).
+pub fn fit_nonlinear_unified(data: &[TrueTriaxialPoint]) -> NonlinearFit {
+    let x0 = start(data);
+    let mut best = fit_nonlinear_at(data, 0.0, x0);
+    let mut prev = [best.sigma_c, best.m];
+    for k in 1..=100 {
+        let b = k as f64 / 100.0;
+        let r = fit_nonlinear_at(data, b, prev);
+        prev = [r.sigma_c, r.m];
+        if r.rms < best.rms {
+            best = r;
+        }
+    }
+    fit_nonlinear_at(data, best.b, [best.sigma_c, best.m])
+}
+
+fn fit_linear_at(data: &[TrueTriaxialPoint], b: f64) -> LinearFit {
+    // σ1 = min(σc + k·X, (1+b)(σc + kσ3) − bσ2) is piecewise linear in (σc, k); fit by
+    // Nelder–Mead from the least-squares line of branch 1.
+    let f = |x: [f64; 2]| {
+        if x[1] < 1.0 {
+            return f64::INFINITY;
+        }
+        let ss: f64 = data
+            .iter()
+            .map(|p| {
+                let x1 = (b * p.s2 + p.s3) / (1.0 + b);
+                let a = x[0] + x[1] * x1;
+                let c = (1.0 + b) * (x[0] + x[1] * p.s3) - b * p.s2;
+                let e = a.min(c) - p.s1;
+                e * e
+            })
+            .sum();
+        (ss / data.len() as f64).sqrt()
+    };
+    // Linear regression of σ1 on σ3 as a start.
+    let n = data.len() as f64;
+    let (mx, my) = (
+        data.iter().map(|p| p.s3).sum::<f64>() / n,
+        data.iter().map(|p| p.s1).sum::<f64>() / n,
+    );
+    let sxy: f64 = data.iter().map(|p| (p.s3 - mx) * (p.s1 - my)).sum();
+    let sxx: f64 = data.iter().map(|p| (p.s3 - mx).powi(2)).sum();
+    let k0 = (sxy / sxx).max(1.5);
+    let x0 = [my - k0 * mx, k0];
+    let (x, _) = nelder_mead(f, x0, [0.1 * x0[0].abs().max(1.0), 0.2], 3000);
+    let (x, rms) = nelder_mead(f, x, [0.01 * x[0].abs().max(1.0), 0.02], 3000);
+    let sphi = (x[1] - 1.0) / (x[1] + 1.0);
+    LinearFit {
+        b,
+        sigma_c: x[0],
+        friction_deg: sphi.asin().to_degrees(),
+        rms,
+    }
+}
+
+/// Mohr–Coulomb fit (linear unified, b = 0).
+pub fn fit_mohr_coulomb(data: &[TrueTriaxialPoint]) -> LinearFit {
+    fit_linear_at(data, 0.0)
+}
+
+/// Linear unified fit (b ∈ [0, 1] by grid search).
+pub fn fit_linear_unified(data: &[TrueTriaxialPoint]) -> LinearFit {
+    (0..=100)
+        .map(|k| fit_linear_at(data, k as f64 / 100.0))
+        .min_by(|a, b| a.rms.total_cmp(&b.rms))
+        .expect("non-empty grid")
+}
+
+/// All four fits.
+pub fn fit_all(data: &[TrueTriaxialPoint]) -> FitReport {
+    FitReport {
+        nonlinear_unified: fit_nonlinear_unified(data),
+        hoek_brown: fit_hoek_brown(data),
+        linear_unified: fit_linear_unified(data),
+        mohr_coulomb: fit_mohr_coulomb(data),
+    }
+}

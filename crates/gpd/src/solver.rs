@@ -1,0 +1,917 @@
+//! The GPD solver: a total-stress SPH solid (updated Lagrangian) with hypo-elasticity,
+//! strength criterion, RFPA damage and Weibull heterogeneity (REFERENCE §3–4).
+//!
+//! Per step (inside the fixed stage order of [`saxum_core::solver`]), with x(t+dt) and
+//! v(t+dt/2) after the drift:
+//! 1. pair pass: ∇_iW_ij for every listed (directed) pair, cached in a flat array aligned with
+//!    the neighbour list and reused by the following passes (and W-ratios f_ijⁿ when the
+//!    artificial stress is on);
+//! 2. (kernel correction) B_i;
+//! 3. particle pass: velocity gradient L_i = Σ_j V_j (v_j − v_i) ⊗ ∇̃_iW_ij, continuity
+//!    dρ_i/dt = Σ_j m_j v_ij·∇̃_iW_ij; strain rate ε̇ = ½(L + Lᵀ), spin Ω = ½(L − Lᵀ);
+//!    Jaumann update dS/dt = 2G(ε̇ − ⅓tr ε̇ I) + SΩᵀ + ΩS; p = K(ρ/ρ0 − 1); damage; nominal
+//!    σ = −pI + S (tension positive);
+//! 4. (artificial stress) R_i;
+//! 5. momentum: dv_i/dt = Σ_j m_j (σ_i/ρ_i² + σ_j/ρ_j² − Π_ij I + f_ijⁿ(R_i + R_j))·∇̃W_ij;
+//! 6. walls and grips. Walls: frictionless penalty on particles whose half cell overlaps the
+//!    wall, F = k δ along the normal, δ = dx/2 − distance of the centre to the wall,
+//!    k = factor·E_i·A/(dx/2), A = dx^(d−1): the spring stands for the half cell of material
+//!    (in uniaxial stress next to a frictionless wall) between the centre and the wall, so the
+//!    wall adds no compliance (test: E of a compressed bar within 5%).
+//!
+//! Kernel correction (when listed): L and continuity use B_i∇W; the momentum equation uses
+//! the work-conjugate form Σ m_j (σ_i/ρ_i² B_i + σ_j/ρ_j² B_j)∇W (antisymmetric in i, j, so
+//! momentum is conserved; the cross form ½(B_i + B_j)(σ_i + σ_j) was tried and is unstable at
+//! walls and too stiff).
+//!
+//! Every pass is a gather over the full neighbour list (rows sorted), run in parallel over
+//! particles with rayon and without atomics; reductions (wall forces, energies) run serially
+//! in slot order, so results are bit-identical for any thread count. Arrays are sized at setup
+//! and at neighbour-list rebuilds only; the step loop does not allocate otherwise.
+//!
+//! **Cracks [reconstructed]**: a pair is *broken* when both particles have D ≥
+//! `crack_damage`. A broken pair interacts only while it is closed (|x_ij| < |X_ij|, the
+//! reference distance): an opening broken pair drops out of L, continuity, the kernel
+//! correction and the momentum sum (pair weight 0); a closed one transmits the (mostly
+//! compressive) stress of its damaged particles. The artificial stress is off across broken
+//! pairs. One [`CrackEvent`] is logged per pair that breaks (pairs within the support 2h in the
+//! reference configuration), with the mode of the branch that damaged the particle completing
+//! the pair.
+//!
+//! **Heterogeneity**: E_i = E·w_E and strength factor w_S, each w = (−ln(1 − r))^(1/m) with
+//! r = `rng::unit(seed, tag, original id, 0)` (tag 1 strength, tag 2 modulus), so a particle's
+//! draw depends on its id only.
+
+use crate::criterion::{self, StrengthCriterion};
+use crate::damage::DamageLaw;
+use crate::effects::{Gravity, PairOptions, ViscousDamping};
+use crate::kernel::Kernel;
+use crate::GpdError;
+use rayon::prelude::*;
+use saxum_core::neighbor::{Cutoff, VerletList};
+use saxum_core::scene::{EffectConfig, GpdBoundaryConfig, GpdConfig};
+use saxum_core::solver::Link;
+use saxum_core::specimen::Specimen;
+use saxum_core::{
+    integrate, rng, stress, Boundary, CrackEvent, CrackMode, Effect, EffectSet, Energies, Mat3,
+    ParticleSet, Solver, SolverStats, Stage, StageTimers, Vec3,
+};
+
+/// Per-particle material constants.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Props {
+    /// Young's modulus E_i (Pa), after heterogeneity.
+    pub young: f64,
+    /// Bulk modulus K_i (Pa).
+    pub bulk: f64,
+    /// Shear modulus G_i (Pa).
+    pub shear: f64,
+    /// P-wave speed sqrt((K + 4G/3)/ρ0) (m/s).
+    pub cp: f64,
+    /// Reference density ρ0 (kg/m³).
+    pub rho0: f64,
+    /// Strength factor (multiplies σc, c and σt).
+    pub strength: f64,
+}
+
+/// Per-particle evolving material state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MatState {
+    /// Density ρ (kg/m³).
+    pub rho: f64,
+    /// Effective (undamaged) deviatoric stress S̃ (Pa).
+    pub s: Mat3,
+    /// Effective pressure p̃ = K(ρ/ρ0 − 1) (Pa, compression positive).
+    pub p: f64,
+    /// Damage D.
+    pub d: f64,
+    /// Compressive threshold strain εc0 (0 until the first shear failure).
+    pub eps_c0: f64,
+    /// Crack crossing of this step: 0 none, 1 tensile, 2 shear.
+    pub crossed: u8,
+}
+
+/// The state that effects act on: particles plus the GPD fields.
+pub struct GpdState {
+    /// Particles (slot order).
+    pub particles: ParticleSet,
+    /// Material constants per slot.
+    pub props: Vec<Props>,
+    /// Material state per slot.
+    pub mat: Vec<MatState>,
+    /// Nominal stress over ρ², σ/ρ² (tension positive), per slot.
+    pub sig_rho2: Vec<Mat3>,
+    /// Current volume m/ρ per slot (m³, or m² in 2D).
+    pub vol: Vec<f64>,
+    /// Damage per slot (copy of `mat[i].d` for the pair loops).
+    pub dmg: Vec<f64>,
+    /// Lattice spacing dx (m).
+    pub dx: f64,
+    /// Spatial dimension.
+    pub dim: usize,
+    /// Reference angular frequency of the lowest specimen mode (rad/s).
+    pub omega_ref: f64,
+    /// Energy removed by damping so far (J).
+    pub damped: f64,
+}
+
+/// The GPD solver.
+pub struct GpdSolver {
+    st: GpdState,
+    effects: EffectSet<GpdState>,
+    effect_names: Vec<&'static str>,
+    kernel: Kernel,
+    opts: PairOptions,
+    crit: Option<Box<dyn StrengthCriterion>>,
+    law: DamageLaw,
+    poisson: f64,
+    courant: f64,
+    wall_factor: f64,
+    list: VerletList,
+    row: Vec<u32>,
+    grad: Vec<Vec3>,
+    wfac: Option<Vec<f64>>,
+    bmat: Option<Vec<Mat3>>,
+    rart: Option<Vec<Mat3>>,
+    w_dx: f64,
+    cracks: Vec<CrackEvent>,
+    bonds_initial: usize,
+    wall_contacts: usize,
+    time: f64,
+    steps: u64,
+    timers: StageTimers,
+}
+
+impl GpdSolver {
+    /// Builds a solver for a lattice specimen of density `density` (kg/m³) with the scene's
+    /// GPD parameters, effects and seed. Rejects DEM-only effects, naming them.
+    pub fn new(
+        specimen: &Specimen,
+        density: f64,
+        cfg: &GpdConfig,
+        effects: &[EffectConfig],
+        seed: u64,
+    ) -> Result<GpdSolver, GpdError> {
+        let dx = specimen.lattice_spacing.ok_or(GpdError::NoLatticeSpacing)?;
+        if specimen.is_empty() {
+            return Err(GpdError::EmptySpecimen);
+        }
+        let mut v = saxum_core::scene::Validator::default();
+        cfg.validate(&mut v, "gpd");
+        if let Some((f, m)) = v.errors.into_iter().next() {
+            return Err(GpdError::Config(format!("{f}: {m}")));
+        }
+        if !(density.is_finite() && density > 0.0) {
+            return Err(GpdError::Config(format!(
+                "density must be > 0, got {density}"
+            )));
+        }
+        let dim = cfg.dimension as usize;
+        let mut opts = PairOptions::default();
+        let mut fx: Vec<Box<dyn Effect<GpdState>>> = Vec::new();
+        let mut names = Vec::new();
+        for e in effects {
+            match *e {
+                EffectConfig::Rotation | EffectConfig::LocalDamping { .. } => {
+                    return Err(GpdError::UnsupportedEffect(e.name()))
+                }
+                EffectConfig::ViscousDamping { ratio } => {
+                    fx.push(Box::new(ViscousDamping { ratio }))
+                }
+                EffectConfig::Gravity { g } => fx.push(Box::new(Gravity {
+                    g: Vec3::new(g[0], g[1], g[2]),
+                })),
+                EffectConfig::ArtificialViscosity { alpha, beta } => {
+                    opts.viscosity = Some((alpha, beta))
+                }
+                EffectConfig::ArtificialStress { epsilon, n } => {
+                    opts.art_stress = Some((epsilon, n))
+                }
+                EffectConfig::KernelCorrection => opts.correction = true,
+            }
+            names.push(e.name());
+        }
+        // Particles: mass ρ dx^d, radius dx/2.
+        let n = specimen.len();
+        let mut particles =
+            ParticleSet::from_spheres(&specimen.centers, &vec![0.5 * dx; n], density);
+        let m = density * dx.powi(dim as i32);
+        particles.mass.iter_mut().for_each(|x| *x = m);
+        particles.spatial_sort(dx);
+        // Heterogeneity per original id.
+        let nu = cfg.poisson;
+        let draw = |tag: u64, id: u32, mw: f64, norm: bool| -> f64 {
+            let r = rng::unit(seed, tag, id as u64, 0);
+            let u = (-(1.0 - r).ln()).powf(1.0 / mw);
+            if norm {
+                u / gamma_1p(1.0 / mw)
+            } else {
+                u
+            }
+        };
+        let props: Vec<Props> = particles
+            .id
+            .iter()
+            .map(|&id| {
+                let (mut we, mut ws) = (1.0, 1.0);
+                if let Some(w) = &cfg.heterogeneity {
+                    if w.strength {
+                        ws = draw(1, id, w.m, w.normalize_mean);
+                    }
+                    if w.modulus {
+                        we = draw(2, id, w.m, w.normalize_mean);
+                    }
+                }
+                let e = cfg.young * we;
+                let k = e / (3.0 * (1.0 - 2.0 * nu));
+                let g = e / (2.0 * (1.0 + nu));
+                Props {
+                    young: e,
+                    bulk: k,
+                    shear: g,
+                    cp: ((k + 4.0 * g / 3.0) / density).sqrt(),
+                    rho0: density,
+                    strength: ws,
+                }
+            })
+            .collect();
+        let mat = vec![
+            MatState {
+                rho: density,
+                s: Mat3::zeros(),
+                p: 0.0,
+                d: 0.0,
+                eps_c0: 0.0,
+                crossed: 0,
+            };
+            n
+        ];
+        let (lo, hi) = particles.bounds();
+        let lmax = (hi - lo).max();
+        let omega_ref = std::f64::consts::PI * (cfg.young / density).sqrt() / lmax.max(dx);
+        let st = GpdState {
+            vol: vec![m / density; n],
+            dmg: vec![0.0; n],
+            sig_rho2: vec![Mat3::zeros(); n],
+            particles,
+            props,
+            mat,
+            dx,
+            dim,
+            omega_ref,
+            damped: 0.0,
+        };
+        let h = cfg.h_over_dx * dx;
+        let kernel = Kernel::new(cfg.kernel, h, dim);
+        let GpdBoundaryConfig::Penalty { factor } = cfg.boundary;
+        let d = &cfg.damage;
+        let mut s = GpdSolver {
+            effects: EffectSet::new(fx),
+            effect_names: names,
+            kernel,
+            opts,
+            crit: cfg.criterion.as_ref().map(criterion::from_config),
+            law: DamageLaw {
+                residual: d.residual,
+                ultimate: d.ultimate_tensile_ratio,
+                crack_damage: d.crack_damage,
+                unilateral: d.unilateral,
+            },
+            poisson: nu,
+            courant: cfg.courant,
+            wall_factor: factor,
+            list: VerletList::new(Cutoff::Fixed(kernel.support()), 0.3 * dx, false),
+            row: Vec::new(),
+            grad: Vec::new(),
+            wfac: opts.art_stress.map(|_| Vec::new()),
+            bmat: opts.correction.then(|| vec![Mat3::identity(); n]),
+            rart: opts.art_stress.map(|_| vec![Mat3::zeros(); n]),
+            w_dx: kernel.w(dx),
+            cracks: Vec::new(),
+            bonds_initial: 0,
+            wall_contacts: 0,
+            time: 0.0,
+            steps: 0,
+            timers: StageTimers::default(),
+            st,
+        };
+        s.rebuild_if_needed(true);
+        let sup2 = kernel.support().powi(2);
+        let p = &s.st.particles;
+        s.bonds_initial = (0..n)
+            .map(|i| {
+                s.list
+                    .neighbours(i)
+                    .iter()
+                    .filter(|&&j| (p.pos0[i] - p.pos0[j as usize]).norm_squared() < sup2)
+                    .count()
+            })
+            .sum::<usize>()
+            / 2;
+        Ok(s)
+    }
+
+    /// The GPD state (particles, per-particle properties and material state).
+    pub fn state(&self) -> &GpdState {
+        &self.st
+    }
+
+    /// Mutable GPD state (initial velocities or stresses for verification cases).
+    pub fn state_mut(&mut self) -> &mut GpdState {
+        &mut self.st
+    }
+
+    /// The kernel in use.
+    pub fn kernel(&self) -> &Kernel {
+        &self.kernel
+    }
+
+    /// Smallest distance between listed neighbours over dx (a clumping measure).
+    pub fn min_pair_distance_over_dx(&self) -> f64 {
+        let p = &self.st.particles;
+        let mut m = f64::INFINITY;
+        for i in 0..p.len() {
+            for &j in self.list.neighbours(i) {
+                m = m.min((p.pos[i] - p.pos[j as usize]).norm());
+            }
+        }
+        m / self.st.dx
+    }
+
+    /// Number of connected fragments: components of the graph of pairs closer than
+    /// `factor`·dx (current configuration).
+    pub fn fragments(&self, factor: f64) -> usize {
+        let p = &self.st.particles;
+        let n = p.len();
+        let mut parent: Vec<usize> = (0..n).collect();
+        fn find(p: &mut [usize], mut x: usize) -> usize {
+            while p[x] != x {
+                p[x] = p[p[x]];
+                x = p[x];
+            }
+            x
+        }
+        let lim = (factor * self.st.dx).powi(2);
+        for i in 0..n {
+            for &j in self.list.neighbours(i) {
+                let j = j as usize;
+                if (p.pos[i] - p.pos[j]).norm_squared() < lim {
+                    let (a, b) = (find(&mut parent, i), find(&mut parent, j));
+                    if a != b {
+                        parent[a.max(b)] = a.min(b);
+                    }
+                }
+            }
+        }
+        (0..n).filter(|&i| find(&mut parent, i) == i).count()
+    }
+
+    fn rebuild_if_needed(&mut self, force: bool) {
+        let p = &self.st.particles;
+        let rebuilt = if force {
+            self.list.rebuild(&p.pos, &p.radius);
+            true
+        } else {
+            self.list.update(&p.pos, &p.radius)
+        };
+        if rebuilt {
+            let n = p.len();
+            let len = self.list.len();
+            self.row.clear();
+            self.row.reserve(len);
+            for i in 0..n {
+                let c = self.list.neighbours(i).len();
+                self.row.extend(std::iter::repeat(i as u32).take(c));
+            }
+            self.grad.resize(len, Vec3::zeros());
+            if let Some(w) = &mut self.wfac {
+                w.resize(len, 0.0);
+            }
+        }
+    }
+
+    fn pair_pass(&mut self) {
+        let pos = &self.st.particles.pos;
+        let kern = self.kernel;
+        let (row, nbr) = (&self.row, &self.list.nbr);
+        match (&mut self.wfac, self.opts.art_stress) {
+            (Some(wf), Some((_, nexp))) => {
+                let inv = 1.0 / self.w_dx;
+                self.grad
+                    .par_iter_mut()
+                    .zip(wf.par_iter_mut())
+                    .enumerate()
+                    .for_each(|(k, (g, w))| {
+                        let xij = pos[row[k] as usize] - pos[nbr[k] as usize];
+                        let r = xij.norm();
+                        *g = if r > 0.0 {
+                            xij * (kern.dw(r) / r)
+                        } else {
+                            Vec3::zeros()
+                        };
+                        *w = (kern.w(r) * inv).powf(nexp);
+                    });
+            }
+            _ => {
+                self.grad.par_iter_mut().enumerate().for_each(|(k, g)| {
+                    let xij = pos[row[k] as usize] - pos[nbr[k] as usize];
+                    let r = xij.norm();
+                    *g = if r > 0.0 {
+                        xij * (kern.dw(r) / r)
+                    } else {
+                        Vec3::zeros()
+                    };
+                });
+            }
+        }
+    }
+
+    fn correction_pass<const DMG: bool>(&mut self) {
+        let Some(bm) = &mut self.bmat else { return };
+        let p = &self.st.particles;
+        let (pos, pos0) = (&p.pos, &p.pos0);
+        let (vol, dmg) = (&self.st.vol, &self.st.dmg);
+        let (list, grad) = (&self.list, &self.grad);
+        let cd = self.law.crack_damage;
+        let dim = self.st.dim;
+        bm.par_iter_mut().enumerate().for_each(|(i, b)| {
+            let s0 = list.start[i] as usize;
+            let mut a = Mat3::zeros();
+            for (k, &j) in list.neighbours(i).iter().enumerate() {
+                let j = j as usize;
+                if DMG && broken_open(i, j, pos, pos0, dmg, cd) {
+                    continue;
+                }
+                let xji = pos[j] - pos[i];
+                a += outer(&(xji * vol[j]), &grad[s0 + k]);
+            }
+            if dim == 2 {
+                a[(2, 2)] = 1.0;
+            }
+            *b = match a.try_inverse() {
+                Some(inv) if a.determinant().abs() > 1e-2 => inv.transpose(),
+                _ => Mat3::identity(),
+            };
+        });
+    }
+
+    fn material_pass<const KC: bool, const DMG: bool>(&mut self, dt: f64) {
+        let p = &self.st.particles;
+        let (pos, pos0, vel, mass) = (&p.pos, &p.pos0, &p.vel, &p.mass);
+        let (vol, dmg, props) = (&self.st.vol, &self.st.dmg, &self.st.props);
+        let (list, grad) = (&self.list, &self.grad);
+        let bm = self.bmat.as_deref();
+        let crit = self.crit.as_deref();
+        let law = self.law;
+        let nu = self.poisson;
+        let cd = law.crack_damage;
+        self.st
+            .mat
+            .par_iter_mut()
+            .zip(self.st.sig_rho2.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (ms, sr))| {
+                let s0 = list.start[i] as usize;
+                let vi = vel[i];
+                let bi = if KC {
+                    bm.map(|b| b[i]).unwrap_or_else(Mat3::identity)
+                } else {
+                    Mat3::identity()
+                };
+                let mut l = Mat3::zeros();
+                let mut drho = 0.0;
+                for (k, &j) in list.neighbours(i).iter().enumerate() {
+                    let j = j as usize;
+                    if DMG && broken_open(i, j, pos, pos0, dmg, cd) {
+                        continue;
+                    }
+                    let g = if KC { bi * grad[s0 + k] } else { grad[s0 + k] };
+                    let dv = vel[j] - vi;
+                    l += outer(&(dv * vol[j]), &g);
+                    drho -= mass[j] * dv.dot(&g);
+                }
+                let pr = &props[i];
+                let eps = 0.5 * (l + l.transpose());
+                let om = 0.5 * (l - l.transpose());
+                let tr = eps.trace();
+                let dev = eps - Mat3::identity() * (tr / 3.0);
+                let ds = dev * (2.0 * pr.shear) + ms.s * om.transpose() + om * ms.s;
+                ms.s += ds * dt;
+                // Keep S̃ symmetric and traceless against round-off.
+                ms.s = 0.5 * (ms.s + ms.s.transpose());
+                let t = ms.s.trace() / 3.0;
+                ms.s -= Mat3::identity() * t;
+                ms.rho += drho * dt;
+                ms.p = pr.bulk * (ms.rho / pr.rho0 - 1.0);
+                ms.crossed = 0;
+                let sig = if DMG {
+                    if let Some(c) = crit {
+                        let eff = ms.s - Mat3::identity() * ms.p;
+                        let s = stress::rock_principal(&eff);
+                        let d0 = ms.d;
+                        let (dn, mode) =
+                            law.update(d0, s, pr.young, nu, c, pr.strength, &mut ms.eps_c0);
+                        if dn > d0 {
+                            ms.d = dn;
+                            if d0 < cd && dn >= cd {
+                                ms.crossed = match mode {
+                                    Some(CrackMode::Tensile) => 1,
+                                    _ => 2,
+                                };
+                            }
+                        }
+                    }
+                    let om1 = 1.0 - ms.d;
+                    let pn = if law.unilateral && ms.p > 0.0 {
+                        ms.p
+                    } else {
+                        om1 * ms.p
+                    };
+                    ms.s * om1 - Mat3::identity() * pn
+                } else {
+                    ms.s - Mat3::identity() * ms.p
+                };
+                *sr = sig / (ms.rho * ms.rho);
+            });
+        // Copy pass: volumes and damage for the next pair loops.
+        let mass = &self.st.particles.mass;
+        let mat = &self.st.mat;
+        self.st
+            .vol
+            .par_iter_mut()
+            .zip(self.st.dmg.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (v, d))| {
+                *v = mass[i] / mat[i].rho;
+                *d = mat[i].d;
+            });
+    }
+
+    fn art_stress_pass(&mut self) {
+        let (Some(ra), Some((eps, _))) = (&mut self.rart, self.opts.art_stress) else {
+            return;
+        };
+        let (sr, mat) = (&self.st.sig_rho2, &self.st.mat);
+        ra.par_iter_mut().enumerate().for_each(|(i, r)| {
+            let rho2 = mat[i].rho * mat[i].rho;
+            let sig = sr[i] * rho2;
+            let (vals, vecs) = stress::principal(&sig);
+            if vals[0] <= 0.0 {
+                *r = Mat3::zeros();
+                return;
+            }
+            let mut d = Vec3::zeros();
+            for k in 0..3 {
+                if vals[k] > 0.0 {
+                    d[k] = -eps * vals[k] / rho2;
+                }
+            }
+            *r = vecs * Mat3::from_diagonal(&d) * vecs.transpose();
+        });
+    }
+
+    fn momentum_pass<const KC: bool, const AV: bool, const AS: bool, const DMG: bool>(&mut self) {
+        let p = &mut self.st.particles;
+        let (pos, pos0, vel, mass) = (&p.pos, &p.pos0, &p.vel, &p.mass);
+        let (vol, dmg, props, sr) = (
+            &self.st.vol,
+            &self.st.dmg,
+            &self.st.props,
+            &self.st.sig_rho2,
+        );
+        let (list, grad) = (&self.list, &self.grad);
+        let bm = self.bmat.as_deref();
+        let ra = self.rart.as_deref();
+        let wf = self.wfac.as_deref();
+        let cd = self.law.crack_damage;
+        let (alpha, beta) = self.opts.viscosity.unwrap_or((0.0, 0.0));
+        let h = self.kernel.h;
+        p.force.par_iter_mut().enumerate().for_each(|(i, f)| {
+            let s0 = list.start[i] as usize;
+            let si = sr[i];
+            let bi = if KC { bm.unwrap()[i] } else { Mat3::identity() };
+            let mut acc = Vec3::zeros();
+            for (k, &j) in list.neighbours(i).iter().enumerate() {
+                let j = j as usize;
+                let mut brk = false;
+                if DMG && dmg[i] >= cd && dmg[j] >= cd {
+                    if (pos[i] - pos[j]).norm_squared() >= (pos0[i] - pos0[j]).norm_squared() {
+                        continue;
+                    }
+                    brk = true;
+                }
+                let g = grad[s0 + k];
+                let mut t = Mat3::zeros();
+                if AV {
+                    let xij = pos[i] - pos[j];
+                    let vij = vel[i] - vel[j];
+                    let vx = vij.dot(&xij);
+                    if vx < 0.0 {
+                        let mu = h * vx / (xij.norm_squared() + 0.01 * h * h);
+                        let cbar = 0.5 * (props[i].cp + props[j].cp);
+                        let rbar = 0.5 * (mass[i] / vol[i] + mass[j] / vol[j]);
+                        let pi = (-alpha * cbar * mu + beta * mu * mu) / rbar;
+                        t -= Mat3::identity() * pi;
+                    }
+                }
+                if AS && !brk {
+                    let ra = ra.unwrap();
+                    t += (ra[i] + ra[j]) * wf.unwrap()[s0 + k];
+                }
+                let a = if KC {
+                    // Work-conjugate to the corrected velocity gradient: σ_i B_i + σ_j B_j.
+                    let bm = bm.unwrap();
+                    si * (bi * g) + sr[j] * (bm[j] * g) + t * g
+                } else {
+                    (si + sr[j] + t) * g
+                };
+                acc += a * mass[j];
+            }
+            *f = acc * mass[i];
+        });
+    }
+
+    fn forces(&mut self, dt: f64) {
+        self.pair_pass();
+        let dmg_on = self.crit.is_some();
+        let kc = self.opts.correction;
+        if kc {
+            if dmg_on {
+                self.correction_pass::<true>();
+            } else {
+                self.correction_pass::<false>();
+            }
+        }
+        match (kc, dmg_on) {
+            (false, false) => self.material_pass::<false, false>(dt),
+            (false, true) => self.material_pass::<false, true>(dt),
+            (true, false) => self.material_pass::<true, false>(dt),
+            (true, true) => self.material_pass::<true, true>(dt),
+        }
+        self.art_stress_pass();
+        let av = self.opts.viscosity.is_some();
+        let as_ = self.opts.art_stress.is_some();
+        macro_rules! mom {
+            ($($kc:literal $av:literal $as:literal $d:literal),*) => {
+                match (kc, av, as_, dmg_on) {
+                    $(($kc, $av, $as, $d) => self.momentum_pass::<$kc, $av, $as, $d>(),)*
+                }
+            };
+        }
+        mom!(false false false false, false false false true, false false true false,
+             false false true true, false true false false, false true false true,
+             false true true false, false true true true, true false false false,
+             true false false true, true false true false, true false true true,
+             true true false false, true true false true, true true true false,
+             true true true true);
+    }
+
+    fn walls_and_grips(&mut self, b: &mut Boundary) {
+        b.clear_measurements();
+        let p = &mut self.st.particles;
+        let half = 0.5 * self.st.dx;
+        let area = self.st.dx.powi(self.st.dim as i32 - 1);
+        let mut contacts = 0;
+        for w in b.walls.iter_mut().filter(|w| w.active) {
+            let (ax, sg) = (w.axis, w.sign());
+            for i in 0..p.len() {
+                let overlap = half - sg * (p.pos[i][ax] - w.pos);
+                if overlap > 0.0 {
+                    let pr = &self.st.props[i];
+                    let k = self.wall_factor * pr.young * area / half;
+                    let f = k * overlap * sg;
+                    p.force[i][ax] += f;
+                    w.force[ax] -= f;
+                    w.stiffness += k;
+                    w.contacts += 1;
+                    contacts += 1;
+                }
+            }
+        }
+        self.wall_contacts = contacts;
+        for g in &mut b.grips {
+            let mut f = Vec3::zeros();
+            for i in 0..p.len() {
+                if p.flags[i] & g.flag != 0 {
+                    f += p.force[i];
+                }
+            }
+            g.force = f;
+        }
+    }
+
+    fn log_cracks(&mut self) {
+        let p = &self.st.particles;
+        let cd = self.law.crack_damage;
+        let sup2 = self.kernel.support().powi(2);
+        let area = self.st.dx.powi(self.st.dim as i32 - 1);
+        for i in 0..p.len() {
+            let c = self.st.mat[i].crossed;
+            if c == 0 {
+                continue;
+            }
+            for &j in self.list.neighbours(i) {
+                let j = j as usize;
+                if self.st.dmg[j] < cd || (p.pos0[i] - p.pos0[j]).norm_squared() >= sup2 {
+                    continue;
+                }
+                let cj = self.st.mat[j].crossed;
+                if cj != 0 && p.id[j] < p.id[i] {
+                    continue; // logged from j
+                }
+                let mode = if cj != 0 && p.id[j] < p.id[i] { cj } else { c };
+                let xij = p.pos[j] - p.pos[i];
+                let r = xij.norm().max(1e-300);
+                let mid = 0.5 * (p.pos[i] + p.pos[j]);
+                self.cracks.push(CrackEvent {
+                    step: self.steps,
+                    time: self.time,
+                    pos: [mid.x, mid.y, mid.z],
+                    mode: if mode == 1 {
+                        CrackMode::Tensile
+                    } else {
+                        CrackMode::Shear
+                    },
+                    normal: [xij.x / r, xij.y / r, xij.z / r],
+                    area,
+                    ids: [p.id[i].min(p.id[j]), p.id[i].max(p.id[j])],
+                });
+            }
+        }
+    }
+}
+
+/// True when the pair (i, j) is broken and opening.
+#[inline]
+fn broken_open(i: usize, j: usize, pos: &[Vec3], pos0: &[Vec3], dmg: &[f64], cd: f64) -> bool {
+    dmg[i] >= cd
+        && dmg[j] >= cd
+        && (pos[i] - pos[j]).norm_squared() >= (pos0[i] - pos0[j]).norm_squared()
+}
+
+#[inline]
+fn outer(a: &Vec3, b: &Vec3) -> Mat3 {
+    Mat3::new(
+        a.x * b.x,
+        a.x * b.y,
+        a.x * b.z,
+        a.y * b.x,
+        a.y * b.y,
+        a.y * b.z,
+        a.z * b.x,
+        a.z * b.y,
+        a.z * b.z,
+    )
+}
+
+/// Γ(1 + x) for x in (0, 2] (Lanczos approximation, |rel. error| < 1e-13).
+pub fn gamma_1p(x: f64) -> f64 {
+    const G: f64 = 7.0;
+    const C: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    // Γ(1 + x) = x Γ(x); Lanczos for Γ(z), z = 1 + x ≥ 1.
+    let z = x; // Γ(z + 1) with Lanczos in the (z) form
+    let mut a = C[0];
+    let t = z + G + 0.5;
+    for (k, c) in C.iter().enumerate().skip(1) {
+        a += c / (z + k as f64);
+    }
+    (2.0 * std::f64::consts::PI).sqrt() * t.powf(z + 0.5) * (-t).exp() * a
+}
+
+impl Solver for GpdSolver {
+    fn method(&self) -> &'static str {
+        "gpd"
+    }
+    fn particles(&self) -> &ParticleSet {
+        &self.st.particles
+    }
+    fn particles_mut(&mut self) -> &mut ParticleSet {
+        &mut self.st.particles
+    }
+    fn stable_dt(&self) -> f64 {
+        let h = self.kernel.h;
+        let p = &self.st.particles;
+        let m = (0..p.len())
+            .map(|i| h / (self.st.props[i].cp + p.vel[i].norm()))
+            .fold(f64::INFINITY, f64::min);
+        self.courant * m
+    }
+    fn time(&self) -> f64 {
+        self.time
+    }
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+    fn step(&mut self, dt: f64, boundary: &mut Boundary) {
+        let t0 = std::time::Instant::now();
+        integrate::kick(&mut self.st.particles, 0.5 * dt);
+        {
+            let p = &mut self.st.particles;
+            for g in &boundary.grips {
+                for i in 0..p.len() {
+                    if p.flags[i] & g.flag != 0 {
+                        p.vel[i] = g.vel;
+                    }
+                }
+            }
+        }
+        integrate::drift(&mut self.st.particles, dt);
+        self.effects.run(Stage::PreForce, &mut self.st, dt);
+        let t1 = std::time::Instant::now();
+        self.timers.add("integrate", t1 - t0);
+        self.rebuild_if_needed(false);
+        let t2 = std::time::Instant::now();
+        self.timers.add("neighbours", t2 - t1);
+        self.forces(dt);
+        let t3 = std::time::Instant::now();
+        self.timers.add("sph forces", t3 - t2);
+        self.walls_and_grips(boundary);
+        self.effects.run(Stage::Force, &mut self.st, dt);
+        self.effects.run(Stage::PostForce, &mut self.st, dt);
+        integrate::kick(&mut self.st.particles, 0.5 * dt);
+        self.time += dt;
+        self.steps += 1;
+        self.effects.run(Stage::PostStep, &mut self.st, dt);
+        if self.crit.is_some() {
+            self.log_cracks();
+        }
+        self.timers.add("boundary+effects", t3.elapsed());
+    }
+    fn stress(&self, out: &mut Vec<Mat3>) {
+        out.clear();
+        out.extend(
+            self.st
+                .sig_rho2
+                .iter()
+                .zip(&self.st.mat)
+                .map(|(s, m)| s * (m.rho * m.rho)),
+        );
+    }
+    fn damage(&self, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(self.st.mat.iter().map(|m| m.d));
+    }
+    fn volumes(&self, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend_from_slice(&self.st.vol);
+    }
+    fn cracks(&self) -> &[CrackEvent] {
+        &self.cracks
+    }
+    fn links(&self, out: &mut Vec<Link>) {
+        out.clear();
+        let p = &self.st.particles;
+        out.extend(self.cracks.iter().map(|c| Link {
+            a: p.slot_of(c.ids[0]) as u32,
+            b: p.slot_of(c.ids[1]) as u32,
+            broken: true,
+        }));
+    }
+    fn energies(&self) -> Energies {
+        let mut strain = 0.0;
+        for (i, m) in self.st.mat.iter().enumerate() {
+            let pr = &self.st.props[i];
+            let om1 = 1.0 - m.d;
+            let pn = if self.law.unilateral && m.p > 0.0 {
+                m.p
+            } else {
+                om1 * m.p
+            };
+            let e =
+                pn * m.p / (2.0 * pr.bulk) + om1 * m.s.component_mul(&m.s).sum() / (4.0 * pr.shear);
+            strain += e * self.st.vol[i];
+        }
+        Energies {
+            kinetic: self.st.particles.kinetic_energy(),
+            strain,
+            damped: self.st.damped,
+        }
+    }
+    fn stats(&self) -> SolverStats {
+        let n = self.st.particles.len();
+        SolverStats {
+            particles: n,
+            bonds_initial: self.bonds_initial,
+            bonds_intact: self.bonds_initial.saturating_sub(self.cracks.len()),
+            contacts: self.wall_contacts,
+            neighbour_pairs: self.list.len() / 2,
+            coordination: 2.0 * self.bonds_initial as f64 / n.max(1) as f64,
+        }
+    }
+    fn timers(&self) -> &StageTimers {
+        &self.timers
+    }
+    fn effect_names(&self) -> Vec<&'static str> {
+        self.effect_names.clone()
+    }
+}

@@ -1,0 +1,301 @@
+//! Strength criteria, damage law, Weibull draws, thread-count independence and the
+//! Dunham dolomite fit.
+mod common;
+use common::*;
+use saxum_core::scene::{CriterionConfig, EffectConfig, WeibullConfig};
+use saxum_core::{Boundary, Side, Solver, Vec3, Wall};
+use saxum_gpd::criterion::*;
+use saxum_gpd::damage::*;
+use saxum_gpd::fit;
+use saxum_gpd::GpdSolver;
+
+fn lcg(s: &mut u64) -> f64 {
+    *s = s
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    (*s >> 11) as f64 / (1u64 << 53) as f64
+}
+
+#[test]
+fn unified_max_equals_yu_piecewise_on_random_states() {
+    let mut seed = 42u64;
+    for _ in 0..10_000 {
+        let mut v = [
+            lcg(&mut seed) * 300.0 - 50.0,
+            lcg(&mut seed) * 300.0 - 50.0,
+            lcg(&mut seed) * 300.0 - 50.0,
+        ];
+        v.sort_by(|a, b| b.total_cmp(a));
+        let k = 1.0 + 5.0 * lcg(&mut seed);
+        let b = lcg(&mut seed);
+        let (f1, f2) = unified_f(v, k, b);
+        assert!((f1.max(f2) - yu_piecewise(v, k, b)).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn b0_is_mohr_coulomb_and_hoek_brown_b1_twin_shear() {
+    let mc = MohrCoulomb::new(10e6, 30.0, 1e6);
+    let lu = LinearUnified {
+        sigma_c: mc.sigma_c,
+        k: mc.k,
+        b: 0.0,
+        tensile: 1e6,
+    };
+    let ts = LinearUnified { b: 1.0, ..lu };
+    for (s2, s3) in [(5e6, 1e6), (40e6, 2e6), (80e6, 20e6)] {
+        assert!((lu.strength(s2, s3, 1.0) - mc.strength(s2, s3, 1.0)).abs() < 1e-6);
+        // Twin shear: σ1 = min(σc + k(σ2+σ3)/2, 2(σc + kσ3) − σ2).
+        let tw = (mc.sigma_c + mc.k * (s2 + s3) / 2.0).min(2.0 * (mc.sigma_c + mc.k * s3) - s2);
+        assert!((ts.strength(s2, s3, 1.0) - tw).abs() < 1e-6);
+        // Nonlinear b = 0: Hoek–Brown σ1 = σ3 + sqrt(mσcσ3 + sσc²).
+        let hb = NonlinearUnified {
+            sigma_c: 100e6,
+            m: 10.0,
+            s: 1.0,
+            b: 0.0,
+            tensile: 5e6,
+        };
+        let want = s3 + (10.0 * 100e6 * s3 + 1e16f64).sqrt();
+        assert!((hb.strength(s2, s3, 1.0) - want).abs() < 1e-3);
+    }
+    // MC σc = 2c cos φ/(1 − sin φ) = 2c sqrt(k).
+    assert!((mc.sigma_c - 2.0 * 10e6 * mc.k.sqrt()).abs() < 1.0);
+}
+
+#[test]
+fn sigma2_dependence_rises_then_falls_for_b_positive() {
+    let s3 = 20.0;
+    for b in [0.0, 0.5, 1.0] {
+        let c = NonlinearUnified {
+            sigma_c: 150.0,
+            m: 8.0,
+            s: 1.0,
+            b,
+            tensile: 5.0,
+        };
+        let l = LinearUnified {
+            sigma_c: 150.0,
+            k: 3.0,
+            b,
+            tensile: 5.0,
+        };
+        for crit in [&c as &dyn StrengthCriterion, &l] {
+            let curve: Vec<f64> = (0..=60)
+                .map(|k| crit.strength(s3 + 5.0 * k as f64, s3, 1.0))
+                .collect();
+            let (imax, &vmax) = curve
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.total_cmp(b.1))
+                .unwrap();
+            if b == 0.0 {
+                assert!(
+                    curve.iter().all(|v| (v - curve[0]).abs() < 1e-9),
+                    "flat at b = 0"
+                );
+            } else {
+                assert!(imax > 0 && imax < 60, "{} b={b}: peak inside", crit.name());
+                assert!(vmax > curve[0] + 1.0 && vmax > curve[60] + 1.0);
+            }
+        }
+    }
+}
+
+#[test]
+fn damage_law_branches_and_monotone() {
+    assert_eq!(tensile_damage(0.9, 0.1, 5.0), 0.0);
+    assert!((tensile_damage(1.0, 0.1, 5.0) - 0.9).abs() < 1e-12);
+    assert_eq!(tensile_damage(5.0, 0.1, 5.0), 1.0);
+    assert!((shear_damage(1e-3, 2e-3, 0.1) - 0.95).abs() < 1e-12);
+    let law = DamageLaw {
+        residual: 0.1,
+        ultimate: 5.0,
+        crack_damage: 0.95,
+        unilateral: true,
+    };
+    let crit = MohrCoulomb::new(10e6, 30.0, 2e6);
+    let (mut d, mut e0) = (0.0, 0.0);
+    let mut last = 0.0;
+    // Increasing then decreasing load: damage never decreases.
+    for k in (0..100).chain((0..100).rev()) {
+        let s1 = k as f64 * 1e6;
+        let (dn, _) = law.update(d, [s1, 0.0, 0.0], 10e9, 0.25, &crit, 1.0, &mut e0);
+        assert!(dn >= last);
+        d = dn;
+        last = dn;
+    }
+    assert!(d > 0.9);
+}
+
+fn cube_solver(seed: u64, het: bool, shuffle: bool) -> GpdSolver {
+    let mut spec = box_lattice([6, 8, 6], 0.01, Vec3::zeros());
+    if shuffle {
+        spec.centers.reverse();
+    }
+    let mut cfg = elastic(10e9, 0.25);
+    cfg.criterion = Some(CriterionConfig::NonlinearUnified {
+        sigma_c: 60e6,
+        m: 10.0,
+        s: 1.0,
+        b: 0.5,
+        tensile_strength: 5e6,
+    });
+    if het {
+        cfg.heterogeneity = Some(WeibullConfig {
+            m: 3.0,
+            strength: true,
+            modulus: true,
+            normalize_mean: false,
+        });
+    }
+    let fx = [
+        EffectConfig::KernelCorrection,
+        EffectConfig::ArtificialViscosity {
+            alpha: 0.5,
+            beta: 0.0,
+        },
+        EffectConfig::ViscousDamping { ratio: 0.2 },
+    ];
+    GpdSolver::new(&spec, 2500.0, &cfg, &fx, seed).unwrap()
+}
+
+#[test]
+fn weibull_draws_reproducible_and_independent_of_particle_order() {
+    let a = cube_solver(7, true, false);
+    let b = cube_solver(7, true, true);
+    let c = cube_solver(8, true, false);
+    let n = a.particles().len();
+    // Same original id ↔ same draw, although the ids sit at other positions and slots.
+    let pa = a.particles();
+    let pb = b.particles();
+    let mut diff = 0;
+    for id in 0..n as u32 {
+        let (sa, sb) = (pa.slot_of(id), pb.slot_of(id));
+        assert_eq!(a.state().props[sa].young, b.state().props[sb].young);
+        assert_eq!(a.state().props[sa].strength, b.state().props[sb].strength);
+        if a.state().props[sa].young != c.state().props[c.particles().slot_of(id)].young {
+            diff += 1;
+        }
+    }
+    assert!(diff > n * 9 / 10, "another seed gives other draws");
+    // Weibull mean (−ln(1−r))^(1/m) → Γ(1 + 1/m).
+    let mean = a.state().props.iter().map(|p| p.strength).sum::<f64>() / n as f64;
+    assert!(
+        (mean - saxum_gpd::solver::gamma_1p(1.0 / 3.0)).abs() < 0.05,
+        "mean {mean}"
+    );
+}
+
+fn compress(s: &mut GpdSolver, steps: usize) -> (Boundary, Vec<Vec<f64>>) {
+    let ly = 0.08;
+    let mut b = Boundary {
+        walls: vec![Wall::new(1, Side::Low, 0.0), Wall::new(1, Side::High, ly)],
+        grips: vec![],
+    };
+    let dt = s.stable_dt();
+    b.walls[1].vel = -0.02 * ly / (steps as f64 * dt);
+    let mut hist = Vec::new();
+    let mut d = Vec::new();
+    for k in 0..steps {
+        s.step(dt, &mut b);
+        b.advance(dt);
+        if k % 50 == 0 {
+            s.damage(&mut d);
+            hist.push(d.clone());
+        }
+    }
+    (b, hist)
+}
+
+#[test]
+fn compression_damages_monotonically_and_logs_cracks() {
+    let mut s = cube_solver(3, true, false);
+    let (_b, hist) = compress(&mut s, 3000);
+    for w in hist.windows(2) {
+        assert!(
+            w[0].iter().zip(&w[1]).all(|(a, b)| b >= a),
+            "damage decreased"
+        );
+    }
+    let last = hist.last().unwrap();
+    let damaged = last.iter().filter(|&&d| d > 0.0).count();
+    let cr = s.cracks();
+    let (t, sh) = (
+        cr.iter()
+            .filter(|c| c.mode == saxum_core::CrackMode::Tensile)
+            .count(),
+        cr.iter()
+            .filter(|c| c.mode == saxum_core::CrackMode::Shear)
+            .count(),
+    );
+    println!("compressed cube 6x8x6 to 2%: {damaged} damaged particles, {} crack pairs ({t} tensile, {sh} shear), intact {}/{}", cr.len(), s.stats().bonds_intact, s.stats().bonds_initial);
+    assert!(damaged > 0);
+    // One event per pair.
+    let mut ids: Vec<[u32; 2]> = cr.iter().map(|c| c.ids).collect();
+    ids.sort();
+    let n = ids.len();
+    ids.dedup();
+    assert_eq!(ids.len(), n);
+}
+
+#[test]
+fn results_are_bit_identical_for_one_and_two_threads() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut s = cube_solver(5, true, false);
+            let (b, _) = compress(&mut s, 1200);
+            let mut st = Vec::new();
+            s.stress(&mut st);
+            (
+                s.particles().pos.clone(),
+                st,
+                b.walls[1].force,
+                s.cracks().len(),
+            )
+        })
+    };
+    let (a, b) = (run(1), run(2));
+    assert_eq!(a.0, b.0);
+    assert_eq!(a.1, b.1);
+    assert_eq!(a.2, b.2);
+    assert_eq!(a.3, b.3);
+}
+
+#[test]
+fn fit_dunham_dolomite() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/dunham-dolomite-true-triaxial.csv");
+    let data = fit::read_csv(&path).unwrap();
+    assert_eq!(data.len(), 52);
+    let r = fit::fit_all(&data);
+    let (nu, hb, lu, mc) = (
+        r.nonlinear_unified,
+        r.hoek_brown,
+        r.linear_unified,
+        r.mohr_coulomb,
+    );
+    println!(
+        "nonlinear unified: b = {:.2}, sigma_c = {:.1} MPa, m = {:.2}, RMS = {:.1} MPa",
+        nu.b, nu.sigma_c, nu.m, nu.rms
+    );
+    println!(
+        "Hoek-Brown (b=0):  sigma_c = {:.1} MPa, m = {:.2}, RMS = {:.1} MPa",
+        hb.sigma_c, hb.m, hb.rms
+    );
+    println!(
+        "linear unified:    b = {:.2}, sigma_c = {:.1} MPa, phi = {:.1} deg, RMS = {:.1} MPa",
+        lu.b, lu.sigma_c, lu.friction_deg, lu.rms
+    );
+    println!(
+        "Mohr-Coulomb:      sigma_c = {:.1} MPa, phi = {:.1} deg, RMS = {:.1} MPa",
+        mc.sigma_c, mc.friction_deg, mc.rms
+    );
+    assert!(nu.rms <= hb.rms + 1e-9 && lu.rms <= mc.rms + 1e-9);
+    assert!(nu.b > 0.0, "σ2 matters for Dunham dolomite");
+    assert!(nu.rms < 0.6 * hb.rms);
+}
