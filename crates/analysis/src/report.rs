@@ -7,7 +7,9 @@
 //!    incremental deviatoric strain ([`crate::strain`], neighbour radius 3 × mean radius,
 //!    Gaussian weights) and its concentration index; the onset of localization follows the rule
 //!    of [`crate::localization`] (seed 001 computes such fields every 10,000 iterations: the
-//!    snapshot interval of the run plays that role);
+//!    snapshot interval of the run plays that role). Only interior particles count: those
+//!    whose reference position lies at least one strain radius inside the reference bounding
+//!    box (surface particles have one-sided neighbourhoods and spall off dynamically);
 //! 3. fits bands and classifies the failure mode on the cumulative deviatoric strain from the
 //!    first loading snapshot to the last one ("final" pattern, as seed 001 reports the final
 //!    band orientation), on the incremental field at the onset frame, and on the damage field
@@ -257,10 +259,30 @@ pub fn report_with(run_dir: &Path, opts: &ReportOptions) -> Result<ReportSummary
             half_width: Some(opts.bands.half_width.unwrap_or(radius)),
             ..opts.bands
         };
+        // Interior mask: particles whose reference position lies at least one strain radius
+        // inside the specimen's reference bounding box. Surface particles have one-sided
+        // neighbourhoods and spall off dynamically, which would dominate the top-10% share.
+        let (blo, bhi) = bbox(&fr[0].pos);
+        let interior: Vec<bool> = fr[0]
+            .pos
+            .iter()
+            .map(|p| (0..3).all(|k| p[k] - blo[k] >= radius && bhi[k] - p[k] >= radius))
+            .collect();
+        let masked = |mut v: Vec<f64>| -> Vec<f64> {
+            if interior.iter().filter(|&&b| b).count() >= 10 {
+                for (x, &inside) in v.iter_mut().zip(&interior) {
+                    if !inside {
+                        *x = f64::NAN;
+                    }
+                }
+            }
+            v
+        };
         let mut index_frames = Vec::new();
         let mut fields = Vec::new();
         for w in fr.windows(2) {
-            let f = incremental_strain(&w[0].pos, &w[1].pos, &sopts);
+            let mut f = incremental_strain(&w[0].pos, &w[1].pos, &sopts);
+            f.deviatoric = masked(std::mem::take(&mut f.deviatoric));
             let q = stress_at(&loading, sign, w[1].step);
             index_frames.push(IndexFrame {
                 step: w[1].step,
@@ -279,7 +301,8 @@ pub fn report_with(run_dir: &Path, opts: &ReportOptions) -> Result<ReportSummary
             .zip(&last.pos)
             .map(|(a, b)| b - a)
             .collect();
-        let cum = displacement_gradient(&fr[0].pos, &disp, &sopts);
+        let mut cum = displacement_gradient(&fr[0].pos, &disp, &sopts);
+        cum.deviatoric = masked(std::mem::take(&mut cum.deviatoric));
         let final_bands = fit_bands(&fr[0].pos, &cum.deviatoric, a, &bopts);
         maps.push((
             "strain_final_midplane".into(),

@@ -735,30 +735,66 @@ impl Controller {
     /// Fills the strains that the boundary cannot measure (NaN after [`measure`](Self::measure):
     /// axes without walls, e.g. the lateral strains of uniaxial, Brazilian and direct tension
     /// tests) with the homogeneous strain fitted to the particle displacements: for axis k,
-    /// ε_k = −slope of the least-squares line u_k(x0_k) over all particles that are neither
+    /// ε_k = −slope of the least-squares line u_k(x0_k) over the particles that are neither
     /// gripped nor boundary particles (shortening positive). Recomputes eps_v.
+    ///
+    /// The fit is robust, like a lab extensometer that ignores a spalled grain: after a first
+    /// fit, particles whose residual exceeds 5 × the median absolute residual (particles
+    /// ejected from the surface when their last bonds break) are dropped and the line is
+    /// refitted, twice.
     pub fn measure_particles(&self, p: &ParticleSet, row: &mut CurveRow) {
         let skip = flags::GRIP_LOW | flags::GRIP_HIGH | flags::BOUNDARY;
+        let members: Vec<usize> = (0..p.len())
+            .filter(|&j| p.flags.get(j).is_none_or(|f| f & skip == 0))
+            .collect();
+        let mut resid: Vec<f64> = Vec::with_capacity(members.len());
         for (i, &k) in self.axes.iter().enumerate() {
             if !row.eps[i].is_nan() {
                 continue;
             }
-            let (mut n, mut sx, mut su, mut sxx, mut sxu) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
-            for j in 0..p.len() {
-                if p.flags.get(j).is_some_and(|f| f & skip != 0) {
-                    continue;
+            let mut keep = vec![true; members.len()];
+            let mut slope = f64::NAN;
+            for pass in 0..3 {
+                let (mut n, mut sx, mut su, mut sxx, mut sxu) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
+                for (m, &j) in members.iter().enumerate() {
+                    if !keep[m] {
+                        continue;
+                    }
+                    let x = p.pos0[j][k];
+                    let u = p.pos[j][k] - x;
+                    n += 1.0;
+                    sx += x;
+                    su += u;
+                    sxx += x * x;
+                    sxu += x * u;
                 }
-                let x = p.pos0[j][k];
-                let u = p.pos[j][k] - x;
-                n += 1.0;
-                sx += x;
-                su += u;
-                sxx += x * x;
-                sxu += x * u;
+                let var = sxx - sx * sx / n.max(1.0);
+                if n < 2.0 || var <= 0.0 {
+                    break;
+                }
+                slope = (sxu - sx * su / n) / var;
+                let icpt = (su - slope * sx) / n;
+                if pass == 2 {
+                    break;
+                }
+                resid.clear();
+                resid.extend(members.iter().map(|&j| {
+                    let x = p.pos0[j][k];
+                    (p.pos[j][k] - x - (icpt + slope * x)).abs()
+                }));
+                let mut sorted = resid.clone();
+                let mid = sorted.len() / 2;
+                let med = *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
+                let lim = 5.0 * med;
+                if lim <= 0.0 {
+                    break;
+                }
+                for (m, r) in resid.iter().enumerate() {
+                    keep[m] = *r <= lim;
+                }
             }
-            let var = sxx - sx * sx / n.max(1.0);
-            if n >= 2.0 && var > 0.0 {
-                row.eps[i] = -(sxu - sx * su / n) / var;
+            if slope.is_finite() {
+                row.eps[i] = -slope;
             }
         }
         row.eps_v = row.eps.iter().sum();
