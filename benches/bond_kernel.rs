@@ -19,6 +19,20 @@ fn bench(c: &mut Criterion) {
         s.coordination(),
         rayon::current_num_threads()
     );
+    // Direct estimate: wall and process CPU time per bond update.
+    let reps = 400;
+    let c0 = common_dem::cpu_time();
+    let t = std::time::Instant::now();
+    for _ in 0..reps {
+        s.kernel_pass(dt);
+    }
+    let per = t.elapsed().as_secs_f64() / reps as f64;
+    let cpu = (common_dem::cpu_time() - c0) / reps as f64;
+    eprintln!(
+        "bond_kernel: wall {:.2} ns/bond, CPU {:.2} ns/bond",
+        per * 1e9 / nb as f64,
+        cpu * 1e9 / nb as f64
+    );
     let mut g = c.benchmark_group("bond_kernel");
     g.throughput(Throughput::Elements(nb as u64));
     g.warm_up_time(Duration::from_secs(1));

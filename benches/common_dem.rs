@@ -54,3 +54,27 @@ pub fn solver(n_target: usize, effects: &[EffectConfig]) -> DemSolver {
     }
     s
 }
+
+/// CPU time of the whole process (user + system, all threads) in seconds, from
+/// `/proc/self/stat` (clock-tick resolution); NaN where unavailable. On a loaded machine this
+/// is a steadier cost measure than wall time.
+#[allow(dead_code)]
+pub fn cpu_time() -> f64 {
+    let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // Fields after the command name (which is in parentheses and may contain spaces).
+    let rest = match s.rfind(')') {
+        Some(k) => &s[k + 2..],
+        None => return f64::NAN,
+    };
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    // utime and stime are fields 14 and 15 of the full line, 12 and 13 here.
+    match (
+        f.get(11).and_then(|x| x.parse::<f64>().ok()),
+        f.get(12).and_then(|x| x.parse::<f64>().ok()),
+    ) {
+        (Some(u), Some(st)) => (u + st) / 100.0,
+        _ => f64::NAN,
+    }
+}

@@ -24,19 +24,26 @@ fn bench(c: &mut Criterion) {
         let mut b = Boundary::default();
         let (np, nb) = (s.particles().len(), s.interactions().len());
         // Direct estimate, printed for the report.
-        let reps = (2_000_000 / np).max(5);
+        // Wall time and process CPU time (all threads; clock-tick resolution, so the run is
+        // sized to a few seconds at the optimised speed): on a loaded machine the CPU time is the steadier figure.
+        let reps = (10_000_000 / np).max(20);
+        let c0 = common_dem::cpu_time();
         let t = Instant::now();
         for _ in 0..reps {
             s.step(dt, &mut b);
         }
         let per = t.elapsed().as_secs_f64() / reps as f64;
+        let cpu = (common_dem::cpu_time() - c0) / reps as f64;
         eprintln!(
-            "dem_step {n}: {np} spheres, {nb} bonds, {} threads: {:.3} ms/step, {:.2} ns/bond/step, {:.3e} particle-steps/s",
+            "dem_step {n}: {np} spheres, {nb} interactions, {} threads: wall {:.3} ms/step, {:.2} ns/bond/step, {:.3e} particle-steps/s; CPU {:.2} ns/bond/step ({:.3e} particle-steps per CPU-s)",
             rayon::current_num_threads(),
             per * 1e3,
             per * 1e9 / nb as f64,
-            np as f64 / per
+            np as f64 / per,
+            cpu * 1e9 / nb as f64,
+            np as f64 / cpu
         );
+        eprintln!("{}", s.timers().report());
         g.throughput(Throughput::Elements(np as u64));
         g.bench_function(format!("{}k", n / 1000), |bch| {
             bch.iter(|| s.step(dt, &mut b))

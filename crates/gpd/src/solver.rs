@@ -57,6 +57,14 @@ use saxum_core::{
     ParticleSet, Solver, SolverStats, Stage, StageTimers, Vec3,
 };
 
+/// Where the wall contact face of a particle lies (from [`GpdBoundaryConfig`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum WallFace {
+    HalfCell,
+    Deformed,
+    Compensated,
+}
+
 /// Per-particle material constants.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Props {
@@ -89,6 +97,9 @@ pub struct MatState {
     pub eps_c0: f64,
     /// Crack crossing of this step: 0 none, 1 tensile, 2 shear.
     pub crossed: u8,
+    /// Stretch λ of the particle's cell along x, y, z (current/initial length), integrated
+    /// from the diagonal of the velocity gradient; places the cell faces for the walls.
+    pub stretch: Vec3,
 }
 
 /// The state that effects act on: particles plus the GPD fields.
@@ -127,6 +138,7 @@ pub struct GpdSolver {
     poisson: f64,
     courant: f64,
     wall_factor: f64,
+    wall_face: WallFace,
     list: VerletList,
     row: Vec<u32>,
     grad: Vec<Vec3>,
@@ -243,6 +255,7 @@ impl GpdSolver {
                 d: 0.0,
                 eps_c0: 0.0,
                 crossed: 0,
+                stretch: Vec3::repeat(1.0),
             };
             n
         ];
@@ -263,7 +276,14 @@ impl GpdSolver {
         };
         let h = cfg.h_over_dx * dx;
         let kernel = Kernel::new(cfg.kernel, h, dim);
-        let GpdBoundaryConfig::Penalty { factor } = cfg.boundary;
+        let factor = cfg.boundary.factor();
+        let wall_face = match cfg.boundary {
+            GpdBoundaryConfig::Penalty { .. } => WallFace::HalfCell,
+            GpdBoundaryConfig::FacePenalty {
+                compensate: false, ..
+            } => WallFace::Deformed,
+            GpdBoundaryConfig::FacePenalty { .. } => WallFace::Compensated,
+        };
         let d = &cfg.damage;
         let mut s = GpdSolver {
             effects: EffectSet::new(fx),
@@ -280,6 +300,7 @@ impl GpdSolver {
             poisson: nu,
             courant: cfg.courant,
             wall_factor: factor,
+            wall_face,
             list: VerletList::new(Cutoff::Fixed(kernel.support()), 0.3 * dx, false),
             row: Vec::new(),
             grad: Vec::new(),
@@ -502,6 +523,9 @@ impl GpdSolver {
                 let t = ms.s.trace() / 3.0;
                 ms.s -= Mat3::identity() * t;
                 ms.rho += drho * dt;
+                for a in 0..3 {
+                    ms.stretch[a] *= 1.0 + l[(a, a)] * dt;
+                }
                 ms.p = pr.bulk * (ms.rho / pr.rho0 - 1.0);
                 ms.crossed = 0;
                 let sig = if DMG {
@@ -675,10 +699,23 @@ impl GpdSolver {
         for w in b.walls.iter_mut().filter(|w| w.active) {
             let (ax, sg) = (w.axis, w.sign());
             for i in 0..p.len() {
-                let overlap = half - sg * (p.pos[i][ax] - w.pos);
+                let pr = &self.st.props[i];
+                let k = self.wall_factor * pr.young * area / half;
+                let d = sg * (p.pos[i][ax] - w.pos);
+                if d > 2.0 * half {
+                    continue;
+                }
+                let ms = &self.st.mat[i];
+                let overlap = match self.wall_face {
+                    WallFace::HalfCell => half - d,
+                    WallFace::Deformed => half * ms.stretch[ax] - d,
+                    WallFace::Compensated => {
+                        // Compressive normal stress of the particle on the wall's plane.
+                        let sig = self.st.sig_rho2[i][(ax, ax)] * ms.rho * ms.rho;
+                        half * ms.stretch[ax] - d + (-sig).max(0.0) * area / k
+                    }
+                };
                 if overlap > 0.0 {
-                    let pr = &self.st.props[i];
-                    let k = self.wall_factor * pr.young * area / half;
                     let f = k * overlap * sg;
                     p.force[i][ax] += f;
                     w.force[ax] -= f;

@@ -115,24 +115,63 @@ fn yes() -> bool {
     true
 }
 
-/// How GPD particles meet the rigid walls.
+/// How GPD particles meet the rigid walls: a frictionless, compression-only penalty force
+/// F = k·δ along the wall normal on every particle whose contact face overlaps the wall by
+/// δ > 0, k = factor · E_i · A/(dx/2) (E_i the particle's Young's modulus, A = dx^(d−1) its
+/// face area). `wall.stiffness` reports k per contact (the instantaneous response that the
+/// servo relies on). The variants differ in where the contact face lies; d is the distance
+/// of the particle's centre to the wall.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum GpdBoundaryConfig {
-    /// A frictionless penalty force on particles whose half-spacing cell overlaps the wall:
-    /// F = k·δ along the wall normal, δ = dx/2 − (distance of the centre to the wall),
-    /// k = factor · E_i · A/(dx/2), E_i the particle's Young's modulus (the half cell next to a
-    /// frictionless wall is in uniaxial stress),
-    /// A = dx^(d−1) its face area and dx/2 the length of material between its centre and the
-    /// wall, so the contact spring stands for that half cell and does not soften the specimen.
+    /// Contact at the particle's **deformed cell face**, λ_i·dx/2 from the centre (λ_i the
+    /// stretch of the cell along the wall normal, current/initial length, integrated from
+    /// the SPH velocity gradient): δ = λ_i·dx/2 − d, plus (with `compensate`, the default)
+    /// the penalty's own compression at the particle's compressive normal stress σ_nn,i,
+    /// δ = λ_i·dx/2 + σ_nn,i·A/k − d. The SPH particle carries the strain energy of its
+    /// whole cell, the half cell between centre and wall included, so the wall must add no
+    /// material: at rest the compensated penalty gives F = σ_nn,i·A with the wall exactly on
+    /// the deformed face (no added stiffness or compliance); without `compensate` the
+    /// penalty adds the compliance of a half cell of modulus factor·E_i per wall (an n-layer
+    /// specimen measures E·n/(n + 1/factor)). Default, [reconstructed].
+    FacePenalty {
+        /// Stiffness multiplier (default 1).
+        #[serde(default = "one")]
+        factor: f64,
+        /// Add back the penalty's compression (default true).
+        #[serde(default = "yes")]
+        compensate: bool,
+    },
+    /// The first model: contact a fixed dx/2 from the centre, δ = dx/2 − d, the spring
+    /// standing for the half cell of material between centre and wall. Since the SPH
+    /// particle already carries that half cell's strain energy it counts twice, and an
+    /// n-layer specimen between two walls measures E·n²/(n² − n + 1) with factor 1 (+9% at
+    /// 10 layers). Kept for comparison.
     Penalty {
         /// Stiffness multiplier.
         factor: f64,
     },
 }
 
+fn one() -> f64 {
+    1.0
+}
+
 impl Default for GpdBoundaryConfig {
     fn default() -> Self {
-        GpdBoundaryConfig::Penalty { factor: 1.0 }
+        GpdBoundaryConfig::FacePenalty {
+            factor: 1.0,
+            compensate: true,
+        }
+    }
+}
+
+impl GpdBoundaryConfig {
+    /// The stiffness multiplier.
+    pub fn factor(&self) -> f64 {
+        match *self {
+            GpdBoundaryConfig::FacePenalty { factor, .. }
+            | GpdBoundaryConfig::Penalty { factor } => factor,
+        }
     }
 }
 
@@ -263,7 +302,6 @@ impl GpdConfig {
             self.dimension == 2 || self.dimension == 3,
             || format!("must be 2 or 3, got {}", self.dimension),
         );
-        let GpdBoundaryConfig::Penalty { factor } = self.boundary;
-        v.positive(&format!("{p}.boundary.factor"), factor);
+        v.positive(&format!("{p}.boundary.factor"), self.boundary.factor());
     }
 }

@@ -1,0 +1,220 @@
+//! End-to-end tests of the `saxum` command line and the run folder.
+
+use saxum::run::{run_scene, RunOptions};
+use saxum_core::record::{read_cracks, read_curve};
+use saxum_core::scene;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn saxum() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_saxum"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("saxum-e2e-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn ron_files(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn check_passes_on_every_shipped_scene() {
+    let files = ron_files(&root().join("configs"));
+    assert!(files.len() >= 5);
+    let out = saxum().arg("check").args(&files).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn bad_scenes_exit_nonzero_with_file_line_and_field_never_panic() {
+    for f in ron_files(&root().join("tests/scenes/bad")) {
+        let out = saxum().arg("check").arg(&f).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        let name = f.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(!out.status.success(), "{name} passed check");
+        assert_eq!(out.status.code(), Some(1), "{name}: {err}");
+        assert!(!err.contains("panicked"), "{name} panicked: {err}");
+        assert!(
+            err.contains(&format!("{name}:")),
+            "{name}: no file:line in {err}"
+        );
+        // The same errors stop `run` and `info` before any work.
+        let out = saxum().arg("run").arg(&f).output().unwrap();
+        assert!(
+            !out.status.success() && !String::from_utf8_lossy(&out.stderr).contains("panicked")
+        );
+    }
+    // A scene that does not exist, and a bad --set.
+    let out = saxum()
+        .args(["check", "no/such/scene.ron"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let good = root().join("tests/scenes/good/small-dem.ron");
+    let out = saxum()
+        .arg("check")
+        .arg(&good)
+        .args(["--set", "method.young=-3"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("method.Dem.young"),
+        "{err}"
+    );
+}
+
+fn small_scene(sets: &[&str]) -> scene::LoadedScene {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    scene::load_with(&root().join("tests/scenes/good/small-dem.ron"), &sets).unwrap()
+}
+
+#[test]
+fn run_writes_a_complete_run_folder() {
+    let dir = tmp("folder");
+    let out = saxum()
+        .arg("run")
+        .arg(root().join("tests/scenes/good/small-dem.ron"))
+        .arg("--out")
+        .arg(&dir)
+        .args([
+            "--set",
+            "stop.max_steps=3000",
+            "--set",
+            "output.snapshot_every=1000",
+        ])
+        .args(["--threads", "2"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in [
+        "scene.ron",
+        "curve.csv",
+        "cracks.csv",
+        "summary.json",
+        "report.md",
+        "analysis.json",
+        "vtu/particles.pvd",
+        "vtu/bonds.pvd",
+        "figures/stress_strain.png",
+    ] {
+        assert!(dir.join(f).is_file(), "missing {f}");
+    }
+    // The resolved scene parses and carries the override.
+    let resolved = scene::load(&dir.join("scene.ron")).unwrap();
+    assert_eq!(resolved.scene.stop.max_steps, 3000);
+    let curve = read_curve(&std::fs::read_to_string(dir.join("curve.csv")).unwrap()).unwrap();
+    assert_eq!(curve.last().unwrap().step, 3000);
+    assert!(
+        curve.last().unwrap().sig[0] > 0.0,
+        "the platens compress the specimen"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 3000);
+    assert_eq!(summary["particles"], 500);
+    assert!(
+        summary["performance"]["particle_steps_per_s"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    // No temporary file is left behind.
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let n = e.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!n.ends_with(".tmp"), "left {n}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// One run on a pool of `threads`; returns the run folder.
+fn run_with_threads(threads: usize, name: &str) -> PathBuf {
+    let dir = tmp(name);
+    let loaded = small_scene(&[
+        "stop.max_steps=4000",
+        "output.snapshot_every=2000",
+        "output.plots=false",
+    ]);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        run_scene(
+            &loaded,
+            &RunOptions {
+                out: Some(dir.clone()),
+                ..Default::default()
+            },
+        )
+        .unwrap()
+    });
+    dir
+}
+
+#[test]
+fn outputs_are_in_id_order_and_independent_of_thread_count() {
+    let a = run_with_threads(1, "t1");
+    let b = run_with_threads(2, "t2");
+    let read = |d: &Path, f: &str| std::fs::read_to_string(d.join(f)).unwrap();
+    // Curves and crack logs are identical (bit for bit: same text).
+    assert_eq!(read(&a, "curve.csv"), read(&b, "curve.csv"));
+    assert_eq!(read(&a, "cracks.csv"), read(&b, "cracks.csv"));
+    read_cracks(&read(&a, "cracks.csv")).unwrap();
+    // Particle snapshots list particles in original id order, with identical data.
+    let fa = saxum_analysis::vtu::read_vtu(&a.join("vtu/particles_000004000.vtu")).unwrap();
+    let fb = saxum_analysis::vtu::read_vtu(&b.join("vtu/particles_000004000.vtu")).unwrap();
+    let ids = fa.ids();
+    assert_eq!(ids, (0..ids.len() as u32).collect::<Vec<_>>());
+    assert_eq!(
+        fa.points, fb.points,
+        "positions differ between 1 and 2 threads"
+    );
+    for (name, arr) in &fa.point_data {
+        let bits = |a: &saxum_analysis::vtu::Array| -> Vec<u64> {
+            a.values.iter().map(|x| x.to_bits()).collect()
+        };
+        assert!(
+            bits(arr) == bits(&fb.point_data[name]),
+            "array {name} differs between 1 and 2 threads"
+        );
+    }
+    // The first snapshot's positions are the generated specimen in its own (id) order.
+    let l = small_scene(&[]);
+    let sp = saxum_core::specimen::generate(&l.scene.specimen, l.scene.seed, &l.base_dir).unwrap();
+    let f1 = saxum_analysis::vtu::read_vtu(&a.join("vtu/particles_000000001.vtu")).unwrap();
+    let disp = &f1.point_data["displacement"];
+    assert_eq!(disp.components, 3);
+    for (k, c) in sp.centers.iter().enumerate() {
+        let d = saxum_core::Vec3::new(
+            disp.values[3 * k],
+            disp.values[3 * k + 1],
+            disp.values[3 * k + 2],
+        );
+        let p0 = f1.points[k] - d;
+        assert!((p0 - c).norm() < 1e-12, "particle {k} is out of id order");
+    }
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
