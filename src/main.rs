@@ -59,6 +59,12 @@ enum Cmd {
         /// Run folder.
         dir: PathBuf,
     },
+    /// Fit strength criteria (nonlinear and linear unified, Hoek-Brown, Mohr-Coulomb) to
+    /// true-triaxial failure data: a CSV of sigma3, sigma2, sigma1 in MPa, compression positive.
+    Fit {
+        /// CSV file (`#` comments and a header line allowed).
+        csv: PathBuf,
+    },
 }
 
 fn threads(n: Option<usize>) -> Result<(), String> {
@@ -131,6 +137,7 @@ fn main() -> ExitCode {
                 );
             })
             .map_err(|e| format!("{}: {e}", dir.display())),
+        Cmd::Fit { csv } => fit(&csv),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -139,6 +146,30 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+fn fit(csv: &PathBuf) -> Result<(), String> {
+    let data = saxum_gpd::fit::read_csv(csv).map_err(|e| format!("{}: {e}", csv.display()))?;
+    let r = saxum_gpd::fit::fit_all(&data);
+    println!("{} tests from {}", data.len(), csv.display());
+    println!("criterion              b      sigma_c (MPa)  m / phi       RMS (MPa)");
+    let nl = |name: &str, f: &saxum_gpd::fit::NonlinearFit| {
+        println!(
+            "{name:<22} {:<6.3} {:<14.1} m = {:<9.3} {:.1}",
+            f.b, f.sigma_c, f.m, f.rms
+        )
+    };
+    let li = |name: &str, f: &saxum_gpd::fit::LinearFit| {
+        println!(
+            "{name:<22} {:<6.3} {:<14.1} phi = {:<7.2} {:.1}",
+            f.b, f.sigma_c, f.friction_deg, f.rms
+        )
+    };
+    nl("nonlinear unified", &r.nonlinear_unified);
+    nl("Hoek-Brown (b = 0)", &r.hoek_brown);
+    li("linear unified", &r.linear_unified);
+    li("Mohr-Coulomb (b = 0)", &r.mohr_coulomb);
+    Ok(())
 }
 
 fn info(path: &PathBuf, sets: &[String]) -> Result<(), String> {

@@ -23,8 +23,9 @@
 //! In the step in which a bond breaks it already acts as a frictional contact (in tension: no
 //! force; in shear: the shear force is clipped to the residual Coulomb limit), as in JCFpm.
 //!
-//! Sign convention of the stored values: `Out::f` is the force **on x** (the first sphere),
-//! `−f` acts on y; `Out::t = n × F_s`, so the torques are `l_x·t` on x and `l_y·t` on y (`Out::la`, `Out::lb`).
+//! Sign convention of the evaluated values: `Eval::f` is the force **on x** (the first sphere),
+//! `−f` acts on y; `Eval::t = n × F_s`, so the torques are `l_x·t` on x and `l_y·t` on y
+//! (`Eval::la`, `Eval::lb`). `k_n` is precomputed per interaction and passed in.
 
 use saxum_core::Vec3;
 
@@ -58,9 +59,19 @@ pub struct Inter {
     pub state: u8,
 }
 
-/// Per-step result of one interaction, read by the per-particle gather.
+/// Per-step record of one interaction kept for its second sphere `b` (the `a` side is summed
+/// directly into the particle arrays by the kernel, see [`crate::solver`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Out {
+    /// Total force on `a` (N); `−f` acts on `b`.
+    pub f: Vec3,
+    /// Torque on `b` (N·m): `l_b·(n × F_s)` (zero without rotation).
+    pub tb: Vec3,
+}
+
+/// Result of one evaluation of [`interact`].
+#[derive(Debug, Clone, Copy)]
+pub struct Eval {
     /// Total force on `a` (N); `−f` on `b`.
     pub f: Vec3,
     /// `n × F_s` (N); torques are `l_a·t` on `a` and `l_b·t` on `b`.
@@ -69,6 +80,8 @@ pub struct Out {
     pub la: f64,
     /// Lever arm l_b (m) from the centre of `b`; `l_a + l_b = D`.
     pub lb: f64,
+    /// 1 when a bond broke in this call, else 0.
+    pub broke: u32,
 }
 
 /// Micro-parameters of the law, derived once from the scene.
@@ -114,85 +127,163 @@ pub struct Kin<'a> {
     pub radius: &'a [f64],
 }
 
-/// Evaluates one interaction; returns 1 when a bond broke in this call, else 0.
+/// Plain three-component vector for the kernel: scalar code kept in registers (the
+/// nalgebra temporaries of the shear update went through the stack with mismatched load and
+/// store widths, stalling store forwarding, as measured with `perf annotate`).
+#[derive(Clone, Copy)]
+struct V3 {
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+impl V3 {
+    #[inline(always)]
+    fn of(v: &Vec3) -> V3 {
+        V3 {
+            x: v.x,
+            y: v.y,
+            z: v.z,
+        }
+    }
+    #[inline(always)]
+    fn vec(self) -> Vec3 {
+        Vec3::new(self.x, self.y, self.z)
+    }
+    #[inline(always)]
+    fn sub(self, o: V3) -> V3 {
+        V3 {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+    #[inline(always)]
+    fn add(self, o: V3) -> V3 {
+        V3 {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
+    }
+    #[inline(always)]
+    fn scale(self, s: f64) -> V3 {
+        V3 {
+            x: self.x * s,
+            y: self.y * s,
+            z: self.z * s,
+        }
+    }
+    #[inline(always)]
+    fn dot(self, o: V3) -> f64 {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+    #[inline(always)]
+    fn cross(self, o: V3) -> V3 {
+        V3 {
+            x: self.y * o.z - self.z * o.y,
+            y: self.z * o.x - self.x * o.z,
+            z: self.x * o.y - self.y * o.x,
+        }
+    }
+}
+
+/// Evaluates one interaction of normal stiffness `kn` (= [`Law::kn`] of its radii).
 /// `ROT` includes the rotational terms (spin of the shear force, rotation in Δu_s).
 #[inline(always)]
-pub fn interact<const ROT: bool>(it: &mut Inter, o: &mut Out, k: &Kin, law: &Law, dt: f64) -> u32 {
+pub fn interact<const ROT: bool>(it: &mut Inter, kn: f64, k: &Kin, law: &Law, dt: f64) -> Eval {
     let a = it.a as usize;
     let b = it.b as usize;
     let (ra, rb) = (k.radius[a], k.radius[b]);
-    let dvec = k.pos[b] - k.pos[a];
-    let dist = dvec.norm();
-    let n = dvec / dist;
+    let dvec = V3::of(&k.pos[b]).sub(V3::of(&k.pos[a]));
+    let dist = dvec.dot(dvec).sqrt();
+    let n = dvec.scale(dist.recip());
     let la = 0.5 * (dist + ra - rb);
     let lb = dist - la;
-    o.la = la;
-    o.lb = lb;
-    let frictional = it.state != INTACT;
-    if frictional && dist >= ra + rb {
+    if it.state != INTACT && dist >= ra + rb {
         // Separated broken bond or open contact: no force, shear history dropped.
         it.fs = Vec3::zeros();
-        it.nrm = n;
-        o.f = Vec3::zeros();
-        o.t = Vec3::zeros();
-        return 0;
+        it.nrm = n.vec();
+        return Eval {
+            f: Vec3::zeros(),
+            t: Vec3::zeros(),
+            la,
+            lb,
+            broke: 0,
+        };
     }
     // Rotate the stored shear force into the current tangent plane (Yade ScGeom::rotate).
-    let mut fs = it.fs;
-    let axis = it.nrm.cross(&n);
-    fs -= fs.cross(&axis);
+    let mut fs = V3::of(&it.fs);
+    let axis = V3::of(&it.nrm).cross(n);
+    fs = fs.sub(fs.cross(axis));
+    let zero = V3 {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+    };
     let (wa, wb) = if ROT {
-        (k.angvel[a], k.angvel[b])
+        (V3::of(&k.angvel[a]), V3::of(&k.angvel[b]))
     } else {
-        (Vec3::zeros(), Vec3::zeros())
+        (zero, zero)
     };
     if ROT {
-        let twist = n * (0.5 * dt * n.dot(&(wa + wb)));
-        fs -= fs.cross(&twist);
+        let twist = n.scale(0.5 * dt * n.dot(wa.add(wb)));
+        fs = fs.sub(fs.cross(twist));
     }
-    fs -= n * fs.dot(&n);
-    it.nrm = n;
+    fs = fs.sub(n.scale(fs.dot(n)));
+    it.nrm = n.vec();
     // Relative velocity of y's contact point with respect to x's, tangential part.
-    let mut vrel = k.vel[b] - k.vel[a];
+    let mut vrel = V3::of(&k.vel[b]).sub(V3::of(&k.vel[a]));
     if ROT {
-        vrel -= wb.cross(&(n * lb)) + wa.cross(&(n * la));
+        vrel = vrel.sub(wb.cross(n.scale(lb)).add(wa.cross(n.scale(la))));
     }
-    let vt = vrel - n * vrel.dot(&n);
-    let kn = law.kn(ra, rb);
+    let vt = vrel.sub(n.scale(vrel.dot(n)));
     let ks = law.ratio * kn;
-    fs += vt * (ks * dt);
+    let mut fs = fs.add(vt.scale(ks * dt)).vec();
     let mut broke = 0;
-    let fnrm;
-    if !frictional {
+    let fnrm = if it.state == INTACT {
         let f_n = kn * (it.d_eq - dist);
         let area = Law::area(ra, rb);
         if -f_n >= law.tensile * area {
-            it.state = JUST_TENSILE;
             broke = 1;
+            break_bond(it, JUST_TENSILE, &mut fs, kn, ra + rb - dist, law)
         } else {
             let lim = law.cohesion * area + f_n * law.tan_phi;
             if fs.norm_squared() >= lim * lim || lim <= 0.0 {
-                it.state = JUST_SHEAR;
                 broke = 1;
+                break_bond(it, JUST_SHEAR, &mut fs, kn, ra + rb - dist, law)
+            } else {
+                f_n
             }
         }
-        if broke == 0 {
-            fnrm = f_n;
-        } else {
-            fnrm = frictional_normal(kn, ra + rb - dist);
-            clip(&mut fs, fnrm * law.tan_res);
-        }
     } else {
-        fnrm = frictional_normal(kn, ra + rb - dist);
+        let fnrm = frictional_normal(kn, ra + rb - dist);
         clip(&mut fs, fnrm * law.tan_res);
-    }
-    if broke == 1 && fnrm == 0.0 {
-        fs = Vec3::zeros();
-    }
+        fnrm
+    };
     it.fs = fs;
-    o.f = fs - n * fnrm;
-    o.t = n.cross(&fs);
-    broke
+    let fsv = V3::of(&fs);
+    Eval {
+        f: fsv.sub(n.scale(fnrm)).vec(),
+        t: n.cross(fsv).vec(),
+        la,
+        lb,
+        broke,
+    }
+}
+
+/// A bond breaking in this step: marks it and returns its frictional normal force, the shear
+/// force clipped to the residual Coulomb limit (zero when the spheres do not touch).
+#[cold]
+#[inline(never)]
+fn break_bond(it: &mut Inter, code: u8, fs: &mut Vec3, kn: f64, un: f64, law: &Law) -> f64 {
+    it.state = code;
+    let fnrm = frictional_normal(kn, un);
+    clip(fs, fnrm * law.tan_res);
+    if fnrm == 0.0 {
+        *fs = Vec3::zeros();
+    }
+    fnrm
 }
 
 #[inline(always)]

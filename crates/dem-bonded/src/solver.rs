@@ -4,11 +4,20 @@
 //! Particles are spatially sorted (Morton order, [`ParticleSet::spatial_sort`]) at setup.
 //! All interactions live in one flat array: the bonds created at setup first
 //! (`0..bonds_initial`, kept for the whole run, intact or broken), then the new frictional
-//! contacts found by the Verlet list. A step computes every interaction independently into a
-//! per-interaction [`Out`] record (rayon, no shared writes), then gathers the per-particle
-//! force and torque through a per-particle incidence list (CSR of `(interaction << 1) | side`,
-//! in ascending interaction order). No float atomics, no reduction whose order depends on the
-//! thread count: the result is bit-for-bit the same with any number of threads.
+//! contacts found by the Verlet list. Both ranges are sorted by their first sphere `a`, so the
+//! interactions of each particle as `a` are two contiguous runs (CSR offsets by `a`), and
+//! `k_n` is precomputed per interaction. The force stage has two passes, both parallel over
+//! particles (rayon, no shared writes):
+//!
+//! 1. for each particle `i`, evaluate its bonds then its contacts with `a = i` in ascending
+//!    order, summing the `a`-side force and torque directly into `force[i]`, `torque[i]` and
+//!    writing the `b`-side record ([`Out`]: force and torque on `b`) per interaction;
+//! 2. for each particle, subtract/add the records of the interactions with `b = i` through a
+//!    CSR incidence list in ascending interaction order.
+//!
+//! Every per-particle sum thus has a fixed order whatever the partition of the particles
+//! among threads. No float atomics, no reduction whose order depends on the thread count: the
+//! result is bit-for-bit the same with any number of threads.
 //!
 //! ## Double-counting rule for broken bonds
 //! A bond record is never removed: after breaking it stays in the bond range as a frictional,
@@ -23,7 +32,12 @@
 //! incremental tangential force (`k_s = P·k_n`) with Coulomb slip `|F_s| ≤ μ·F_n`, kept per
 //! particle–wall pair and dropped when the contact opens. The lever arm is `R − δ/2` (midpoint
 //! of the overlap, as for sphere pairs). Wall contacts are evaluated in a sequential loop
-//! (walls outer, particles inner) so the wall measurements have a fixed summation order.
+//! (walls outer, particles inner, ascending) so the wall measurements have a fixed summation
+//! order. Only candidate particles are visited: those within 1.5 Verlet skins of the wall
+//! plane, listed whenever the neighbour list is rebuilt, the wall set changes or a wall has
+//! moved more than half a skin since the listing (a particle moves at most one skin and the
+//! wall half a skin before the list is renewed, so no touching particle is missed). A
+//! particle that leaves the list has its wall shear force reset, as for an opened contact.
 //!
 //! ## Time step
 //! [`Solver::stable_dt`] is Yade's P-wave estimate `s·R_min·sqrt(ρ/Y)` (s =
@@ -39,8 +53,9 @@
 //! `σ_i = (1/V_i)·Σ_c l_c ⊗ f_c` (tension positive), `l_c` the branch vector from the centre to
 //! the contact point, `f_c` the force on i; the symmetric part is returned. `V_i` is the
 //! sphere volume divided by `(1 − porosity)` (each particle owns its share of the voids), the
-//! porosity being `1 − ΣV_sphere/V_box` of the specimen bounding box at setup. Wall contacts
-//! are not included (only particle–particle interactions).
+//! porosity being `1 − ΣV_sphere/V_box` of the specimen bounding box at setup. Contacts with
+//! the rigid walls of the last step are included (branch −n_w·(R − δ/2), the wall force on
+//! the particle), so the volume average of the particle stresses balances the platen loads.
 
 use crate::effects::{DemState, Gravity, LocalDamping, Rotation, ViscousDamping};
 use crate::law::{
@@ -50,8 +65,9 @@ use crate::law::{
 use crate::setup::detect_bonds;
 use crate::DemError;
 use rayon::prelude::*;
-use saxum_core::integrate::{drift, kick, pwave_dt};
+use saxum_core::integrate::pwave_dt;
 use saxum_core::neighbor::{Cutoff, VerletList};
+use saxum_core::particles::flags;
 use saxum_core::scene::{DemConfig, EffectConfig, Validator};
 use saxum_core::solver::Link;
 use saxum_core::specimen::Specimen;
@@ -61,8 +77,11 @@ use saxum_core::{
 };
 use std::time::Instant;
 
-/// Minimum number of interactions per rayon task.
-const MIN_LEN: usize = 1024;
+/// Minimum number of particles per rayon task.
+const MIN_LEN: usize = 512;
+
+/// Particles whose velocity is prescribed (not integrated), as in [`saxum_core::integrate`].
+const PRESCRIBED: u8 = flags::FIXED | flags::GRIP_LOW | flags::GRIP_HIGH;
 
 /// The bonded-particle DEM solver.
 pub struct DemSolver {
@@ -73,11 +92,17 @@ pub struct DemSolver {
     safety: f64,
     seed: u64,
     inters: Vec<Inter>,
+    kn: Vec<f64>,
     outs: Vec<Out>,
     nbonds: usize,
     intact: usize,
-    inc_start: Vec<u32>,
-    inc: Vec<u32>,
+    /// Bonds with `a = i`: `a_bond[i]..a_bond[i + 1]` (fixed at setup).
+    a_bond: Vec<u32>,
+    /// Contacts with `a = i`: `a_cont[i]..a_cont[i + 1]` (absolute interaction indices).
+    a_cont: Vec<u32>,
+    /// Interactions with `b = i`, ascending: `b_inc[b_start[i]..b_start[i + 1]]`.
+    b_start: Vec<u32>,
+    b_inc: Vec<u32>,
     bond_start: Vec<u32>,
     bond_nbr: Vec<u32>,
     verlet: VerletList,
@@ -89,6 +114,13 @@ pub struct DemSolver {
     coordination: f64,
     porosity: f64,
     wall_fs: Vec<Vec<Vec3>>,
+    /// Candidate particles of each wall (ascending) and the wall position when listed.
+    wall_cand: Vec<Vec<u32>>,
+    /// The walls of the last step (geometry, for the Love–Weber stress of wall contacts).
+    last_walls: Vec<saxum_core::Wall>,
+    wall_ref: Vec<(usize, f64, f64)>,
+    wall_stale: bool,
+    skin: f64,
     wall_energy: f64,
     friction_work: f64,
 }
@@ -157,6 +189,13 @@ impl DemSolver {
             })
             .collect();
         let nbonds = inters.len();
+        let mut a_bond = vec![0u32; n + 1];
+        for &(a, _) in &bonds.pairs {
+            a_bond[a as usize + 1] += 1;
+        }
+        for i in 0..n {
+            a_bond[i + 1] += a_bond[i];
+        }
         // Sorted bonded partners of each particle (both directions).
         let mut cnt = vec![0u32; n + 1];
         for &(a, b) in &bonds.pairs {
@@ -205,6 +244,10 @@ impl DemSolver {
             tan_phi: cfg.friction_deg.to_radians().tan(),
             tan_res: cfg.residual_friction().to_radians().tan(),
         };
+        let kn: Vec<f64> = inters
+            .iter()
+            .map(|it| law.kn(p.radius[it.a as usize], p.radius[it.b as usize]))
+            .collect();
         let mut s = DemSolver {
             state: DemState {
                 particles: p,
@@ -217,11 +260,14 @@ impl DemSolver {
             safety: cfg.timestep_safety,
             seed,
             outs: vec![Out::default(); nbonds],
+            kn,
             inters,
             nbonds,
             intact: nbonds,
-            inc_start: Vec::new(),
-            inc: Vec::new(),
+            a_bond,
+            a_cont: Vec::new(),
+            b_start: Vec::new(),
+            b_inc: Vec::new(),
             bond_start: cnt,
             bond_nbr,
             verlet: VerletList::new(Cutoff::RadiusSum(1.0), cfg.skin * rmin, true),
@@ -233,6 +279,11 @@ impl DemSolver {
             coordination: bonds.coordination,
             porosity,
             wall_fs: Vec::new(),
+            wall_cand: Vec::new(),
+            last_walls: Vec::new(),
+            wall_ref: Vec::new(),
+            wall_stale: true,
+            skin: cfg.skin * rmin,
             wall_energy: 0.0,
             friction_work: 0.0,
         };
@@ -303,6 +354,15 @@ impl DemSolver {
         -self.outs[k].f.dot(&(d / d.norm()))
     }
 
+    /// Lever arms `(l_a, l_b)` of interaction `it` at the current positions.
+    fn levers(&self, it: &Inter) -> (f64, f64) {
+        let p = &self.state.particles;
+        let (a, b) = (it.a as usize, it.b as usize);
+        let d = (p.pos[b] - p.pos[a]).norm();
+        let la = 0.5 * (d + p.radius[a] - p.radius[b]);
+        (la, d - la)
+    }
+
     /// Shear force on the first sphere of interaction `k` (N).
     pub fn shear_force(&self, k: usize) -> Vec3 {
         self.inters[k].fs
@@ -314,9 +374,10 @@ impl DemSolver {
         self.friction_work
     }
 
-    /// Evaluates every bond and contact into the per-interaction buffers (the bonded kernel
-    /// alone, no gather); returns the number of bonds that broke. Public for benchmarks:
-    /// calling it outside [`Solver::step`] advances the incremental shear state.
+    /// Evaluates every bond and contact (pass 1 of the force stage: the `a`-side sums into the
+    /// particle force and torque arrays and the `b`-side records, no `b`-side gather); returns
+    /// the number of bonds that broke. Public for benchmarks: calling it outside
+    /// [`Solver::step`] advances the incremental shear state and overwrites the forces.
     pub fn kernel_pass(&mut self, dt: f64) -> u32 {
         if self.state.particles.has_rotation() {
             self.kernel::<true>(dt)
@@ -332,20 +393,38 @@ impl DemSolver {
     }
 
     fn kernel<const ROT: bool>(&mut self, dt: f64) -> u32 {
-        let p = &self.state.particles;
+        let p = &mut self.state.particles;
+        let n = p.len();
         let kin = Kin {
             pos: &p.pos,
             vel: &p.vel,
             angvel: &p.angvel,
             radius: &p.radius,
         };
-        let law = self.law;
-        self.inters
-            .par_iter_mut()
-            .zip(self.outs.par_iter_mut())
-            .with_min_len(MIN_LEN)
-            .map(|(it, o)| interact::<ROT>(it, o, &kin, &law, dt))
-            .sum::<u32>()
+        let (bonds, conts) = self.inters.split_at_mut(self.nbonds);
+        let (bouts, couts) = self.outs.split_at_mut(self.nbonds);
+        let ctx = Ctx {
+            kin,
+            law: self.law,
+            dt,
+            kn: &self.kn,
+            a_bond: &self.a_bond,
+            a_cont: &self.a_cont,
+        };
+        let torque: &mut [Vec3] = if ROT { &mut p.torque } else { &mut [] };
+        let part = Part {
+            p0: 0,
+            p1: n,
+            b0: 0,
+            c0: self.nbonds,
+            bonds,
+            bouts,
+            conts,
+            couts,
+            force: &mut p.force,
+            torque,
+        };
+        run::<ROT>(&ctx, part)
     }
 
     /// The whole force stage for the current positions and velocities, as in a step: bonds and
@@ -368,6 +447,7 @@ impl DemSolver {
         self.timers.add("gather", t2 - t1);
         boundary.clear_measurements();
         if boundary.walls.iter().any(|w| w.active) {
+            self.refresh_wall_candidates(boundary);
             if self.state.particles.has_rotation() {
                 self.walls::<true>(boundary, dt);
             } else {
@@ -414,41 +494,37 @@ impl DemSolver {
         }
     }
 
+    /// Pass 2 of the force stage: adds the `b`-side records to the particle sums.
     fn gather<const ROT: bool>(&mut self) {
         let p = &mut self.state.particles;
-        let (start, inc, outs) = (&self.inc_start, &self.inc, &self.outs);
-        let sum = |i: usize| -> (Vec3, Vec3) {
-            let mut f = Vec3::zeros();
-            let mut t = Vec3::zeros();
-            for &e in &inc[start[i] as usize..start[i + 1] as usize] {
-                let o = &outs[(e >> 1) as usize];
-                if e & 1 == 0 {
-                    f += o.f;
-                    if ROT {
-                        t += o.t * o.la;
-                    }
-                } else {
-                    f -= o.f;
-                    if ROT {
-                        t += o.t * o.lb;
-                    }
-                }
-            }
-            (f, t)
-        };
+        let (start, inc, outs) = (&self.b_start, &self.b_inc, &self.outs);
         if ROT {
             p.force
                 .par_iter_mut()
                 .zip(p.torque.par_iter_mut())
                 .enumerate()
                 .with_min_len(MIN_LEN)
-                .for_each(|(i, (f, t))| (*f, *t) = sum(i));
+                .for_each(|(i, (f, t))| {
+                    let (mut fi, mut ti) = (*f, *t);
+                    for &k in &inc[start[i] as usize..start[i + 1] as usize] {
+                        let o = &outs[k as usize];
+                        fi -= o.f;
+                        ti += o.tb;
+                    }
+                    (*f, *t) = (fi, ti);
+                });
         } else {
             p.force
                 .par_iter_mut()
                 .enumerate()
                 .with_min_len(MIN_LEN)
-                .for_each(|(i, f)| *f = sum(i).0);
+                .for_each(|(i, f)| {
+                    let mut fi = *f;
+                    for &k in &inc[start[i] as usize..start[i + 1] as usize] {
+                        fi -= outs[k as usize].f;
+                    }
+                    *f = fi;
+                });
         }
     }
 
@@ -460,6 +536,7 @@ impl DemSolver {
             self.wall_fs.resize(boundary.walls.len(), Vec::new());
         }
         let mut energy = 0.0;
+        let cands = &self.wall_cand;
         for (wi, w) in boundary.walls.iter_mut().enumerate() {
             if !w.active {
                 continue;
@@ -472,7 +549,8 @@ impl DemSolver {
                 fsv.resize(n, Vec3::zeros());
             }
             let (mut wf, mut wk, mut wc) = (Vec3::zeros(), 0.0, 0usize);
-            for i in 0..n {
+            for &i in &cands[wi] {
+                let i = i as usize;
                 let r = p.radius[i];
                 let delta = w.overlap(&p.pos[i], r);
                 if delta <= 0.0 {
@@ -520,35 +598,159 @@ impl DemSolver {
             w.contacts = wc;
         }
         self.wall_energy = energy;
+        // Kept for the Love–Weber stress of particles touching a wall (clone_from reuses the
+        // allocation: no allocation per step once the wall set is known).
+        self.last_walls.clone_from(&boundary.walls);
     }
 
+    /// Lists the candidate particles of every wall when the neighbour list was rebuilt, the
+    /// wall set changed or a wall moved more than half a skin (see the module docs).
+    fn refresh_wall_candidates(&mut self, boundary: &Boundary) {
+        let half = 0.5 * self.skin;
+        let same = self.wall_ref.len() == boundary.walls.len()
+            && boundary
+                .walls
+                .iter()
+                .zip(&self.wall_ref)
+                .all(|(w, &(axis, sign, pos))| {
+                    w.axis == axis && w.sign() == sign && (w.pos - pos).abs() <= half
+                });
+        if same && !self.wall_stale {
+            return;
+        }
+        let p = &self.state.particles;
+        let n = p.len();
+        let margin = 1.5 * self.skin;
+        self.wall_ref.clear();
+        self.wall_ref
+            .extend(boundary.walls.iter().map(|w| (w.axis, w.sign(), w.pos)));
+        self.wall_cand.resize(boundary.walls.len(), Vec::new());
+        for (wi, w) in boundary.walls.iter().enumerate() {
+            let c = &mut self.wall_cand[wi];
+            c.clear();
+            c.extend(
+                (0..n as u32)
+                    .filter(|&i| w.overlap(&p.pos[i as usize], p.radius[i as usize]) > -margin),
+            );
+            // A particle leaving the list has no contact: its shear history is dropped.
+            if let Some(fsv) = self.wall_fs.get_mut(wi) {
+                if fsv.len() == n {
+                    let mut j = 0;
+                    for (i, fs) in fsv.iter_mut().enumerate() {
+                        if j < c.len() && c[j] as usize == i {
+                            j += 1;
+                        } else {
+                            *fs = Vec3::zeros();
+                        }
+                    }
+                }
+            }
+        }
+        self.wall_stale = false;
+    }
+
+    /// Sums the force on the members of every grip (ascending particle order), one pass.
     fn measure_grips(&mut self, boundary: &mut Boundary) {
         if boundary.grips.is_empty() {
             return;
         }
         let p = &self.state.particles;
-        for g in &mut boundary.grips {
-            let mut f = Vec3::zeros();
-            for i in 0..p.len() {
-                if p.flags[i] & g.flag != 0 {
-                    f += p.force[i];
-                }
-            }
-            g.force = f;
+        let gmask = boundary.grips.iter().fold(0u8, |m, g| m | g.flag);
+        for g in boundary.grips.iter_mut() {
+            g.force = Vec3::zeros();
         }
-    }
-
-    fn apply_grip_velocities(&mut self, boundary: &Boundary) {
-        let p = &mut self.state.particles;
-        for g in &boundary.grips {
-            for i in 0..p.len() {
-                if p.flags[i] & g.flag != 0 {
-                    p.vel[i] = g.vel;
-                    if !p.angvel.is_empty() {
-                        p.angvel[i] = Vec3::zeros();
+        for (i, &fl) in p.flags.iter().enumerate() {
+            if fl & gmask != 0 {
+                for g in boundary.grips.iter_mut() {
+                    if fl & g.flag != 0 {
+                        g.force += p.force[i];
                     }
                 }
             }
+        }
+    }
+
+    /// First half kick `v += F/m·dt/2`, `ω += T/I·dt/2` (prescribed particles skipped), the
+    /// grip velocities (members get the grip velocity and no spin), then the drift `x += v·dt`:
+    /// one pass over the particles.
+    fn kick_drift(&mut self, dt: f64, boundary: &Boundary) {
+        let h = 0.5 * dt;
+        let grips = &boundary.grips[..];
+        let gmask = grips.iter().fold(0u8, |m, g| m | g.flag);
+        let p = &mut self.state.particles;
+        let (force, mass, fl) = (&p.force, &p.mass, &p.flags);
+        if p.has_rotation() {
+            let (torque, inertia) = (&p.torque, &p.inertia);
+            p.pos
+                .par_iter_mut()
+                .zip(p.vel.par_iter_mut())
+                .zip(p.angvel.par_iter_mut())
+                .enumerate()
+                .with_min_len(MIN_LEN)
+                .for_each(|(i, ((x, v), w))| {
+                    if fl[i] & PRESCRIBED == 0 {
+                        *v += force[i] * (h / mass[i]);
+                        *w += torque[i] * (h / inertia[i]);
+                    }
+                    if fl[i] & gmask != 0 {
+                        for g in grips {
+                            if fl[i] & g.flag != 0 {
+                                *v = g.vel;
+                                *w = Vec3::zeros();
+                            }
+                        }
+                    }
+                    *x += *v * dt;
+                });
+        } else {
+            p.pos
+                .par_iter_mut()
+                .zip(p.vel.par_iter_mut())
+                .enumerate()
+                .with_min_len(MIN_LEN)
+                .for_each(|(i, (x, v))| {
+                    if fl[i] & PRESCRIBED == 0 {
+                        *v += force[i] * (h / mass[i]);
+                    }
+                    if fl[i] & gmask != 0 {
+                        for g in grips {
+                            if fl[i] & g.flag != 0 {
+                                *v = g.vel;
+                            }
+                        }
+                    }
+                    *x += *v * dt;
+                });
+        }
+    }
+
+    /// Second half kick (velocities and spins in one pass).
+    fn kick(&mut self, h: f64) {
+        let p = &mut self.state.particles;
+        let (force, mass, fl) = (&p.force, &p.mass, &p.flags);
+        if p.has_rotation() {
+            let (torque, inertia) = (&p.torque, &p.inertia);
+            p.vel
+                .par_iter_mut()
+                .zip(p.angvel.par_iter_mut())
+                .enumerate()
+                .with_min_len(MIN_LEN)
+                .for_each(|(i, (v, w))| {
+                    if fl[i] & PRESCRIBED == 0 {
+                        *v += force[i] * (h / mass[i]);
+                        *w += torque[i] * (h / inertia[i]);
+                    }
+                });
+        } else {
+            p.vel
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(MIN_LEN)
+                .for_each(|(i, v)| {
+                    if fl[i] & PRESCRIBED == 0 {
+                        *v += force[i] * (h / mass[i]);
+                    }
+                });
         }
     }
 
@@ -589,27 +791,40 @@ impl DemSolver {
             }
         }
         self.outs.resize(self.inters.len(), Out::default());
-        // Incidence CSR, ascending interaction index per particle.
+        let law = self.law;
+        self.kn.truncate(self.nbonds);
+        self.kn.extend(
+            self.inters[self.nbonds..]
+                .iter()
+                .map(|it| law.kn(p.radius[it.a as usize], p.radius[it.b as usize])),
+        );
+        // CSR offsets of the contacts by `a` (they were pushed in ascending `a`), and the
+        // `b`-side incidence list, ascending interaction index per particle.
         let n = p.len();
-        self.inc_start.clear();
-        self.inc_start.resize(n + 1, 0);
+        self.a_cont.clear();
+        self.a_cont.resize(n + 1, 0);
+        self.b_start.clear();
+        self.b_start.resize(n + 1, 0);
+        for it in &self.inters[self.nbonds..] {
+            self.a_cont[it.a as usize + 1] += 1;
+        }
         for it in &self.inters {
-            self.inc_start[it.a as usize + 1] += 1;
-            self.inc_start[it.b as usize + 1] += 1;
+            self.b_start[it.b as usize + 1] += 1;
         }
+        self.a_cont[0] = self.nbonds as u32;
         for i in 0..n {
-            self.inc_start[i + 1] += self.inc_start[i];
+            self.a_cont[i + 1] += self.a_cont[i];
+            self.b_start[i + 1] += self.b_start[i];
         }
-        let mut fill = self.inc_start.clone();
-        self.inc.clear();
-        self.inc.resize(2 * self.inters.len(), 0);
+        let mut fill = self.b_start.clone();
+        self.b_inc.clear();
+        self.b_inc.resize(self.inters.len(), 0);
         for (k, it) in self.inters.iter().enumerate() {
-            let (a, b) = (it.a as usize, it.b as usize);
-            self.inc[fill[a] as usize] = (k as u32) << 1;
-            fill[a] += 1;
-            self.inc[fill[b] as usize] = ((k as u32) << 1) | 1;
+            let b = it.b as usize;
+            self.b_inc[fill[b] as usize] = k as u32;
             fill[b] += 1;
         }
+        self.wall_stale = true;
     }
 
     /// The stiffness check of [`Solver::stable_dt`]: `2/sqrt(λ_G)`, where `λ_G` bounds the
@@ -663,6 +878,123 @@ impl DemSolver {
     fn per_particle_volume(&self, r: f64) -> f64 {
         4.0 / 3.0 * std::f64::consts::PI * r * r * r / (1.0 - self.porosity)
     }
+}
+
+/// Read-only inputs of pass 1 of the force stage.
+struct Ctx<'a> {
+    kin: Kin<'a>,
+    law: Law,
+    dt: f64,
+    kn: &'a [f64],
+    a_bond: &'a [u32],
+    a_cont: &'a [u32],
+}
+
+/// The particles `p0..p1` with their bonds (from `b0`) and contacts (from `c0`) as `a`, and
+/// the matching slices of the interaction, record and particle arrays.
+struct Part<'a> {
+    p0: usize,
+    p1: usize,
+    b0: usize,
+    c0: usize,
+    bonds: &'a mut [Inter],
+    bouts: &'a mut [Out],
+    conts: &'a mut [Inter],
+    couts: &'a mut [Out],
+    force: &'a mut [Vec3],
+    /// Empty without rotation.
+    torque: &'a mut [Vec3],
+}
+
+impl<'a> Part<'a> {
+    /// Splits at particle `mid` (`p0 < mid < p1`).
+    fn split(self, mid: usize, ctx: &Ctx) -> (Part<'a>, Part<'a>) {
+        let kb = ctx.a_bond[mid] as usize - self.b0;
+        let kc = ctx.a_cont[mid] as usize - self.c0;
+        let (bl, br) = self.bonds.split_at_mut(kb);
+        let (bol, bor) = self.bouts.split_at_mut(kb);
+        let (cl, cr) = self.conts.split_at_mut(kc);
+        let (col, cor) = self.couts.split_at_mut(kc);
+        let (fl, fr) = self.force.split_at_mut(mid - self.p0);
+        let (tl, tr) = if self.torque.is_empty() {
+            (&mut [][..], &mut [][..])
+        } else {
+            self.torque.split_at_mut(mid - self.p0)
+        };
+        (
+            Part {
+                p0: self.p0,
+                p1: mid,
+                b0: self.b0,
+                c0: self.c0,
+                bonds: bl,
+                bouts: bol,
+                conts: cl,
+                couts: col,
+                force: fl,
+                torque: tl,
+            },
+            Part {
+                p0: mid,
+                p1: self.p1,
+                b0: self.b0 + kb,
+                c0: self.c0 + kc,
+                bonds: br,
+                bouts: bor,
+                conts: cr,
+                couts: cor,
+                force: fr,
+                torque: tr,
+            },
+        )
+    }
+}
+
+/// Pass 1 over a particle range, split in halves in parallel down to [`MIN_LEN`] particles.
+/// Each particle's sums are sequential in interaction order, whatever the split.
+fn run<const ROT: bool>(ctx: &Ctx, part: Part) -> u32 {
+    if part.p1 - part.p0 > MIN_LEN {
+        let mid = part.p0 + (part.p1 - part.p0) / 2;
+        let (l, r) = part.split(mid, ctx);
+        let (x, y) = rayon::join(|| run::<ROT>(ctx, l), || run::<ROT>(ctx, r));
+        return x + y;
+    }
+    let mut broke = 0;
+    let (law, dt, kin) = (&ctx.law, ctx.dt, &ctx.kin);
+    for i in part.p0..part.p1 {
+        let mut f = Vec3::zeros();
+        let mut t = Vec3::zeros();
+        let bs = ctx.a_bond[i] as usize - part.b0..ctx.a_bond[i + 1] as usize - part.b0;
+        let kn = &ctx.kn[part.b0..];
+        for k in bs {
+            let e = interact::<ROT>(&mut part.bonds[k], kn[k], kin, law, dt);
+            broke += e.broke;
+            f += e.f;
+            let o = &mut part.bouts[k];
+            o.f = e.f;
+            if ROT {
+                t += e.t * e.la;
+                o.tb = e.t * e.lb;
+            }
+        }
+        let cs = ctx.a_cont[i] as usize - part.c0..ctx.a_cont[i + 1] as usize - part.c0;
+        let kn = &ctx.kn[part.c0..];
+        for k in cs {
+            let e = interact::<ROT>(&mut part.conts[k], kn[k], kin, law, dt);
+            f += e.f;
+            let o = &mut part.couts[k];
+            o.f = e.f;
+            if ROT {
+                t += e.t * e.la;
+                o.tb = e.t * e.lb;
+            }
+        }
+        part.force[i - part.p0] = f;
+        if ROT {
+            part.torque[i - part.p0] = t;
+        }
+    }
+    broke
 }
 
 fn build_effects(list: &[EffectConfig]) -> Result<EffectSet<DemState>, DemError> {
@@ -729,11 +1061,7 @@ impl Solver for DemSolver {
 
     fn step(&mut self, dt: f64, boundary: &mut Boundary) {
         let t0 = Instant::now();
-        kick(&mut self.state.particles, 0.5 * dt);
-        if !boundary.grips.is_empty() {
-            self.apply_grip_velocities(boundary);
-        }
-        drift(&mut self.state.particles, dt);
+        self.kick_drift(dt, boundary);
         self.timers.add("integrate", t0.elapsed());
         if !self.effects.is_empty_at(Stage::PreForce) {
             self.effects.run(Stage::PreForce, &mut self.state, dt);
@@ -747,7 +1075,7 @@ impl Solver for DemSolver {
         self.effects.run(Stage::PostForce, &mut self.state, dt);
         let t3 = Instant::now();
         self.timers.add("effects", t3 - t2);
-        kick(&mut self.state.particles, 0.5 * dt);
+        self.kick(0.5 * dt);
         self.timers.add("integrate", t3.elapsed());
         self.time += dt;
         self.steps += 1;
@@ -763,9 +1091,31 @@ impl Solver for DemSolver {
                 continue;
             }
             let (a, b) = (it.a as usize, it.b as usize);
-            let n = (p.pos[b] - p.pos[a]) / (o.la + o.lb);
-            out[a] += (n * o.la) * o.f.transpose();
-            out[b] += (n * o.lb) * o.f.transpose();
+            let (la, lb) = self.levers(it);
+            let n = (p.pos[b] - p.pos[a]) / (la + lb);
+            out[a] += (n * la) * o.f.transpose();
+            out[b] += (n * lb) * o.f.transpose();
+        }
+        // Wall contacts: branch −n_w·(R − δ/2) to the contact point, force n_w·k_n·δ (+ the
+        // tangential force of a frictional wall) on the particle.
+        for (wi, w) in self.last_walls.iter().enumerate() {
+            if !w.active {
+                continue;
+            }
+            let nw = w.normal();
+            for &i in self.wall_cand.get(wi).map(Vec::as_slice).unwrap_or(&[]) {
+                let i = i as usize;
+                let r = p.radius[i];
+                let delta = w.overlap(&p.pos[i], r);
+                if delta <= 0.0 {
+                    continue;
+                }
+                let mut f = nw * (2.0 * self.law.young * r * delta);
+                if let Some(fs) = self.wall_fs.get(wi).and_then(|v| v.get(i)) {
+                    f += fs;
+                }
+                out[i] += (-nw * (r - 0.5 * delta)) * f.transpose();
+            }
         }
         for (i, s) in out.iter_mut().enumerate() {
             let v = self.per_particle_volume(p.radius[i]);
