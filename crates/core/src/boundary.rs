@@ -41,6 +41,14 @@ pub struct Wall {
     pub stiffness: f64,
     /// Number of particles touching the wall in the last step, set by the solver.
     pub contacts: usize,
+    /// Mean penetration of the particles into the wall in the last step (m), set by solvers
+    /// whose wall contact is a numerical spring that is not part of the material (DEM: the
+    /// stiffness-weighted mean overlap Σk·δ/Σk); 0 where the wall treatment models material
+    /// (GPD's penalty stands for the half cell between the particle and the wall). The loading
+    /// controller measures the specimen between its faces, `pos ∓ penetration`, so strains
+    /// exclude the contact-spring compliance.
+    #[serde(default)]
+    pub penetration: f64,
 }
 
 impl Wall {
@@ -56,6 +64,7 @@ impl Wall {
             force: Vec3::zeros(),
             stiffness: 0.0,
             contacts: 0,
+            penetration: 0.0,
         }
     }
 
@@ -91,6 +100,7 @@ impl Wall {
         self.force = Vec3::zeros();
         self.stiffness = 0.0;
         self.contacts = 0;
+        self.penetration = 0.0;
     }
 }
 

@@ -71,14 +71,18 @@ impl LocalDamping {
 
 #[inline(always)]
 fn cundall(f: &mut Vec3, v: &Vec3, lambda: f64) -> f64 {
+    // Branch-free form: the velocity signs are random, so the branches of the plain
+    // `if v > 0 {..} else if v < 0 {..}` mispredicted about half the time. `f − copysign(d, v)`
+    // is exactly `f − d` or `f + d`; `v = ±0` (and NaN) leave `f` unchanged as before.
     let mut e = 0.0;
     for k in 0..3 {
         let d = lambda * f[k].abs();
-        if v[k] > 0.0 {
-            f[k] -= d;
-        } else if v[k] < 0.0 {
-            f[k] += d;
-        }
+        let s = if v[k].abs() > 0.0 {
+            d.copysign(v[k])
+        } else {
+            0.0
+        };
+        f[k] -= s;
         e += d * v[k].abs();
     }
     e

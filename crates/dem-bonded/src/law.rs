@@ -25,7 +25,8 @@
 //!
 //! Sign convention of the evaluated values: `Eval::f` is the force **on x** (the first sphere),
 //! `−f` acts on y; `Eval::t = n × F_s`, so the torques are `l_x·t` on x and `l_y·t` on y
-//! (`Eval::la`, `Eval::lb`). `k_n` is precomputed per interaction and passed in.
+//! (`Eval::la`, `Eval::lb`). `k_n` and the strength limits `t·A_int`, `c·A_int` are precomputed
+//! per interaction ([`Par`]) and passed in.
 
 use saxum_core::Vec3;
 
@@ -113,6 +114,40 @@ impl Law {
         let r = ra.min(rb);
         std::f64::consts::PI * r * r
     }
+    /// The per-interaction constants of a pair of radii `ra`, `rb`.
+    pub fn par(&self, ra: f64, rb: f64) -> Par {
+        let area = Law::area(ra, rb);
+        Par {
+            kn: self.kn(ra, rb),
+            ft: self.tensile * area,
+            fc: self.cohesion * area,
+        }
+    }
+}
+
+/// Constants of one interaction, precomputed when it is created ([`Law::par`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Par {
+    /// k_n (N/m), [`Law::kn`].
+    pub kn: f64,
+    /// Tensile limit `t·A_int` (N).
+    pub ft: f64,
+    /// Cohesive part of the shear limit `c·A_int` (N).
+    pub fc: f64,
+}
+
+/// The first sphere `a` of the interactions evaluated in a row (all interactions of one
+/// particle as `a`), loaded once by the caller instead of once per interaction.
+#[derive(Debug, Clone, Copy)]
+pub struct First {
+    /// Position of `a`.
+    pub pos: Vec3,
+    /// Velocity of `a`.
+    pub vel: Vec3,
+    /// Angular velocity of `a` (zero without rotation).
+    pub angvel: Vec3,
+    /// Radius of `a`.
+    pub radius: f64,
 }
 
 /// Read-only particle data the kernel needs.
@@ -188,14 +223,22 @@ impl V3 {
     }
 }
 
-/// Evaluates one interaction of normal stiffness `kn` (= [`Law::kn`] of its radii).
+/// Evaluates one interaction with constants `par` (= [`Law::par`] of its radii); `fa` is the
+/// data of its first sphere `it.a` (the rest is read from `k`).
 /// `ROT` includes the rotational terms (spin of the shear force, rotation in Δu_s).
 #[inline(always)]
-pub fn interact<const ROT: bool>(it: &mut Inter, kn: f64, k: &Kin, law: &Law, dt: f64) -> Eval {
-    let a = it.a as usize;
+pub fn interact<const ROT: bool>(
+    it: &mut Inter,
+    par: &Par,
+    fa: &First,
+    k: &Kin,
+    law: &Law,
+    dt: f64,
+) -> Eval {
+    let kn = par.kn;
     let b = it.b as usize;
-    let (ra, rb) = (k.radius[a], k.radius[b]);
-    let dvec = V3::of(&k.pos[b]).sub(V3::of(&k.pos[a]));
+    let (ra, rb) = (fa.radius, k.radius[b]);
+    let dvec = V3::of(&k.pos[b]).sub(V3::of(&fa.pos));
     let dist = dvec.dot(dvec).sqrt();
     let n = dvec.scale(dist.recip());
     let la = 0.5 * (dist + ra - rb);
@@ -222,7 +265,7 @@ pub fn interact<const ROT: bool>(it: &mut Inter, kn: f64, k: &Kin, law: &Law, dt
         z: 0.0,
     };
     let (wa, wb) = if ROT {
-        (V3::of(&k.angvel[a]), V3::of(&k.angvel[b]))
+        (V3::of(&fa.angvel), V3::of(&k.angvel[b]))
     } else {
         (zero, zero)
     };
@@ -233,7 +276,7 @@ pub fn interact<const ROT: bool>(it: &mut Inter, kn: f64, k: &Kin, law: &Law, dt
     fs = fs.sub(n.scale(fs.dot(n)));
     it.nrm = n.vec();
     // Relative velocity of y's contact point with respect to x's, tangential part.
-    let mut vrel = V3::of(&k.vel[b]).sub(V3::of(&k.vel[a]));
+    let mut vrel = V3::of(&k.vel[b]).sub(V3::of(&fa.vel));
     if ROT {
         vrel = vrel.sub(wb.cross(n.scale(lb)).add(wa.cross(n.scale(la))));
     }
@@ -243,12 +286,11 @@ pub fn interact<const ROT: bool>(it: &mut Inter, kn: f64, k: &Kin, law: &Law, dt
     let mut broke = 0;
     let fnrm = if it.state == INTACT {
         let f_n = kn * (it.d_eq - dist);
-        let area = Law::area(ra, rb);
-        if -f_n >= law.tensile * area {
+        if -f_n >= par.ft {
             broke = 1;
             break_bond(it, JUST_TENSILE, &mut fs, kn, ra + rb - dist, law)
         } else {
-            let lim = law.cohesion * area + f_n * law.tan_phi;
+            let lim = par.fc + f_n * law.tan_phi;
             if fs.norm_squared() >= lim * lim || lim <= 0.0 {
                 broke = 1;
                 break_bond(it, JUST_SHEAR, &mut fs, kn, ra + rb - dist, law)

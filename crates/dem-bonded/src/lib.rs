@@ -28,7 +28,7 @@ pub mod solver;
 
 pub use effects::DemState;
 pub use error::DemError;
-pub use law::{Eval, Inter, Law, Out};
+pub use law::{Eval, Inter, Law, Out, Par};
 pub use solver::DemSolver;
 
 #[cfg(test)]

@@ -6,8 +6,8 @@
 //! (`0..bonds_initial`, kept for the whole run, intact or broken), then the new frictional
 //! contacts found by the Verlet list. Both ranges are sorted by their first sphere `a`, so the
 //! interactions of each particle as `a` are two contiguous runs (CSR offsets by `a`), and
-//! `k_n` is precomputed per interaction. The force stage has two passes, both parallel over
-//! particles (rayon, no shared writes):
+//! `k_n`, `t·A_int` and `c·A_int` are precomputed per interaction ([`Par`]). The force stage
+//! has two passes, both parallel over particles (rayon, no shared writes):
 //!
 //! 1. for each particle `i`, evaluate its bonds then its contacts with `a = i` in ascending
 //!    order, summing the `a`-side force and torque directly into `force[i]`, `torque[i]` and
@@ -59,8 +59,8 @@
 
 use crate::effects::{DemState, Gravity, LocalDamping, Rotation, ViscousDamping};
 use crate::law::{
-    interact, strain_energy, Inter, Kin, Law, Out, BROKEN_SHEAR, BROKEN_TENSILE, CONTACT, INTACT,
-    JUST_SHEAR, JUST_TENSILE,
+    interact, strain_energy, First, Inter, Kin, Law, Out, Par, BROKEN_SHEAR, BROKEN_TENSILE,
+    CONTACT, INTACT, JUST_SHEAR, JUST_TENSILE,
 };
 use crate::setup::detect_bonds;
 use crate::DemError;
@@ -92,7 +92,8 @@ pub struct DemSolver {
     safety: f64,
     seed: u64,
     inters: Vec<Inter>,
-    kn: Vec<f64>,
+    /// Per-interaction constants of the kernel (k_n, t·A_int, c·A_int), same order.
+    par: Vec<Par>,
     outs: Vec<Out>,
     nbonds: usize,
     intact: usize,
@@ -244,9 +245,9 @@ impl DemSolver {
             tan_phi: cfg.friction_deg.to_radians().tan(),
             tan_res: cfg.residual_friction().to_radians().tan(),
         };
-        let kn: Vec<f64> = inters
+        let par: Vec<Par> = inters
             .iter()
-            .map(|it| law.kn(p.radius[it.a as usize], p.radius[it.b as usize]))
+            .map(|it| law.par(p.radius[it.a as usize], p.radius[it.b as usize]))
             .collect();
         let mut s = DemSolver {
             state: DemState {
@@ -260,7 +261,7 @@ impl DemSolver {
             safety: cfg.timestep_safety,
             seed,
             outs: vec![Out::default(); nbonds],
-            kn,
+            par,
             inters,
             nbonds,
             intact: nbonds,
@@ -407,7 +408,7 @@ impl DemSolver {
             kin,
             law: self.law,
             dt,
-            kn: &self.kn,
+            par: &self.par,
             a_bond: &self.a_bond,
             a_cont: &self.a_cont,
         };
@@ -548,7 +549,7 @@ impl DemSolver {
                 fsv.clear();
                 fsv.resize(n, Vec3::zeros());
             }
-            let (mut wf, mut wk, mut wc) = (Vec3::zeros(), 0.0, 0usize);
+            let (mut wf, mut wk, mut wc, mut wkd) = (Vec3::zeros(), 0.0, 0usize, 0.0);
             for &i in &cands[wi] {
                 let i = i as usize;
                 let r = p.radius[i];
@@ -591,11 +592,14 @@ impl DemSolver {
                 p.force[i] += f;
                 wf -= f;
                 wk += kn;
+                wkd += kn * delta;
                 wc += 1;
             }
             w.force = wf;
             w.stiffness = wk;
             w.contacts = wc;
+            // Σ k·δ / Σ k: the wall contacts are numerical springs, not rock (see Wall docs).
+            w.penetration = if wk > 0.0 { wkd / wk } else { 0.0 };
         }
         self.wall_energy = energy;
         // Kept for the Love–Weber stress of particles touching a wall (clone_from reuses the
@@ -792,11 +796,11 @@ impl DemSolver {
         }
         self.outs.resize(self.inters.len(), Out::default());
         let law = self.law;
-        self.kn.truncate(self.nbonds);
-        self.kn.extend(
+        self.par.truncate(self.nbonds);
+        self.par.extend(
             self.inters[self.nbonds..]
                 .iter()
-                .map(|it| law.kn(p.radius[it.a as usize], p.radius[it.b as usize])),
+                .map(|it| law.par(p.radius[it.a as usize], p.radius[it.b as usize])),
         );
         // CSR offsets of the contacts by `a` (they were pushed in ascending `a`), and the
         // `b`-side incidence list, ascending interaction index per particle.
@@ -885,7 +889,7 @@ struct Ctx<'a> {
     kin: Kin<'a>,
     law: Law,
     dt: f64,
-    kn: &'a [f64],
+    par: &'a [Par],
     a_bond: &'a [u32],
     a_cont: &'a [u32],
 }
@@ -964,10 +968,17 @@ fn run<const ROT: bool>(ctx: &Ctx, part: Part) -> u32 {
     for i in part.p0..part.p1 {
         let mut f = Vec3::zeros();
         let mut t = Vec3::zeros();
+        // Every interaction of this row has `a = i` (CSR by `a`).
+        let fa = First {
+            pos: kin.pos[i],
+            vel: kin.vel[i],
+            angvel: if ROT { kin.angvel[i] } else { Vec3::zeros() },
+            radius: kin.radius[i],
+        };
         let bs = ctx.a_bond[i] as usize - part.b0..ctx.a_bond[i + 1] as usize - part.b0;
-        let kn = &ctx.kn[part.b0..];
+        let par = &ctx.par[part.b0..];
         for k in bs {
-            let e = interact::<ROT>(&mut part.bonds[k], kn[k], kin, law, dt);
+            let e = interact::<ROT>(&mut part.bonds[k], &par[k], &fa, kin, law, dt);
             broke += e.broke;
             f += e.f;
             let o = &mut part.bouts[k];
@@ -978,9 +989,9 @@ fn run<const ROT: bool>(ctx: &Ctx, part: Part) -> u32 {
             }
         }
         let cs = ctx.a_cont[i] as usize - part.c0..ctx.a_cont[i + 1] as usize - part.c0;
-        let kn = &ctx.kn[part.c0..];
+        let par = &ctx.par[part.c0..];
         for k in cs {
-            let e = interact::<ROT>(&mut part.conts[k], kn[k], kin, law, dt);
+            let e = interact::<ROT>(&mut part.conts[k], &par[k], &fa, kin, law, dt);
             f += e.f;
             let o = &mut part.couts[k];
             o.f = e.f;

@@ -12,8 +12,8 @@
 //!     the pair term f_ijⁿ(R_i + R_j), f_ij = W(r_ij)/W(dx); switched off across cracks;
 //!   - `KernelCorrection` — Randles–Libersky / Bonet–Lok normalisation
 //!     B_i = (Σ_j V_j (x_j − x_i) ⊗ ∇_iW_ij)^(−T), ∇̃W = B_i∇W in the velocity gradient and
-//!     continuity, ½(B_i + B_j)∇W in the momentum equation (antisymmetric, so linear momentum
-//!     is conserved) **[reconstructed: not confirmed as part of GPD]**.
+//!     continuity, the work-conjugate σ_iB_i + σ_jB_j in the momentum equation (antisymmetric,
+//!     so linear momentum is conserved) **[reconstructed: not confirmed as part of GPD]**.
 //! * **stage effects** implementing [`saxum_core::Effect`] on [`GpdState`]:
 //!   [`Gravity`] (Force stage: F += m g) and [`ViscousDamping`] (PostForce stage:
 //!   F −= c m v, c = 2·ratio·ω_ref with ω_ref = π sqrt(E/ρ)/L_max, the first longitudinal mode of

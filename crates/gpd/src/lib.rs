@@ -24,7 +24,7 @@
 //! | closed cracks carry pressure (unilateral) | `DamageConfig::unilateral` | true |
 //! | Weibull scale = input value (RFPA) vs. mean = input | `WeibullConfig::normalize_mean` | false |
 //! | kernel-gradient correction | effect `KernelCorrection` | off unless listed |
-//! | wall penalty k = factor·M·A/(dx/2) | `GpdBoundaryConfig::Penalty { factor }` | 1.0 |
+//! | walls: mirror images (frictionless symmetry planes); or the half-cell penalty | `GpdBoundaryConfig::{Mirror, Penalty}` | `Mirror { factor: 1.0 }` |
 //! | 2D plane strain for verification | `GpdConfig::dimension` | 3 |
 
 pub mod criterion;

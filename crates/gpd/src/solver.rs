@@ -3,31 +3,52 @@
 //!
 //! Per step (inside the fixed stage order of [`saxum_core::solver`]), with x(t+dt) and
 //! v(t+dt/2) after the drift:
-//! 1. pair pass: ∇_iW_ij for every listed (directed) pair, cached in a flat array aligned with
-//!    the neighbour list and reused by the following passes (and W-ratios f_ijⁿ when the
-//!    artificial stress is on);
+//! 0. (mirror walls) the image pairs of the particles near walls in contact (see Walls);
+//! 1. pair pass: the listed (directed) pairs within the support 2h, compacted to the front of
+//!    each particle's row (the Verlet skin pairs drop out here), with ∇_iW_ij (and the
+//!    W-ratio f_ijⁿ when the artificial stress is on), reused by the following passes;
 //! 2. (kernel correction) B_i;
 //! 3. particle pass: velocity gradient L_i = Σ_j V_j (v_j − v_i) ⊗ ∇̃_iW_ij, continuity
 //!    dρ_i/dt = Σ_j m_j v_ij·∇̃_iW_ij; strain rate ε̇ = ½(L + Lᵀ), spin Ω = ½(L − Lᵀ);
 //!    Jaumann update dS/dt = 2G(ε̇ − ⅓tr ε̇ I) + SΩᵀ + ΩS; p = K(ρ/ρ0 − 1); damage; nominal
 //!    σ = −pI + S (tension positive);
 //! 4. (artificial stress) R_i;
-//! 5. momentum: dv_i/dt = Σ_j m_j (σ_i/ρ_i² + σ_j/ρ_j² − Π_ij I + f_ijⁿ(R_i + R_j))·∇̃W_ij;
-//! 6. walls and grips. Walls: frictionless penalty on particles whose half cell overlaps the
-//!    wall, F = k δ along the normal, δ = dx/2 − distance of the centre to the wall,
-//!    k = factor·E_i·A/(dx/2), A = dx^(d−1): the spring stands for the half cell of material
-//!    (in uniaxial stress next to a frictionless wall) between the centre and the wall, so the
-//!    wall adds no compliance (test: E of a compressed bar within 5%).
+//! 5. momentum: dv_i/dt = Σ_j m_j (C_i + C_j − Π_ij I + f_ijⁿ(R_i + R_j))·∇W_ij with
+//!    C_i = σ_i/ρ_i² (or σ_i/ρ_i² B_i with kernel correction, see below), formed once per
+//!    particle at the end of the particle pass;
+//! 6. walls and grips (the wall loads).
+//!
+//! **Walls [reconstructed]** (`GpdBoundaryConfig::Mirror`, default): a frictionless rigid wall
+//! is a plane of symmetry, so it is modelled with mirror images. Before the passes, every
+//! particle j within the support 2h of a wall in contact gets images reflected across that
+//! wall and, near edges and corners, across two or three walls of different axes: position
+//! and velocity mirrored about the moving wall, same mass and volume, σ' = RσR, B' = RBR (R
+//! the reflection). Image pairs (i, j') join the kernel correction, L, continuity and the
+//! momentum sum of the real particle i (no artificial stress across the images); the wall
+//! load is the sum of the normal components of the image forces (slot order, serial). With
+//! the images a particle next to a wall has a full support, so an elastic cube between
+//! platens measures the input E, ν and K (tests/loading.rs: within 0.1% at 6 layers). A wall
+//! holds while its load is compressive; when it would pull, that step's image forces are
+//! taken back and it lets go until a particle's deformed cell face (λ_i·dx/2 from the centre,
+//! λ_i the stretch along the normal integrated from L_aa) reaches it again.
+//! `wall.stiffness` reports factor·2(K + 4G/3)·A/dx per first-layer particle.
+//! The earlier penalty (`GpdBoundaryConfig::Penalty`: F = k δ on particles whose half cell
+//! overlaps the wall, δ = dx/2 − distance, k = factor·E_i·dx^(d−1)/(dx/2), the spring
+//! standing for the half cell of material) is kept for comparison: the SPH particle already
+//! carries that half cell's energy and the near-wall particles have a one-sided support,
+//! which made a 10-layer cube 9% too stiff.
 //!
 //! Kernel correction (when listed): L and continuity use B_i∇W; the momentum equation uses
 //! the work-conjugate form Σ m_j (σ_i/ρ_i² B_i + σ_j/ρ_j² B_j)∇W (antisymmetric in i, j, so
 //! momentum is conserved; the cross form ½(B_i + B_j)(σ_i + σ_j) was tried and is unstable at
 //! walls and too stiff).
 //!
-//! Every pass is a gather over the full neighbour list (rows sorted), run in parallel over
-//! particles with rayon and without atomics; reductions (wall forces, energies) run serially
-//! in slot order, so results are bit-identical for any thread count. Arrays are sized at setup
-//! and at neighbour-list rebuilds only; the step loop does not allocate otherwise.
+//! Every pass is a gather over each particle's row of pairs (rows sorted), run in parallel
+//! over particles (image forces: over image pairs) with rayon and without atomics;
+//! reductions (wall forces, energies) run serially in slot order, so results are
+//! bit-identical for any thread count. Arrays are sized at setup and at neighbour-list
+//! rebuilds; the image-pair lists are rebuilt serially each step in reused buffers (they
+//! grow only when more images are needed).
 //!
 //! **Cracks [reconstructed]**: a pair is *broken* when both particles have D ≥
 //! `crack_damage`. A broken pair interacts only while it is closed (|x_ij| < |X_ij|, the
@@ -60,9 +81,8 @@ use saxum_core::{
 /// Where the wall contact face of a particle lies (from [`GpdBoundaryConfig`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum WallFace {
+    Mirror,
     HalfCell,
-    Deformed,
-    Compensated,
 }
 
 /// Per-particle material constants.
@@ -139,10 +159,23 @@ pub struct GpdSolver {
     courant: f64,
     wall_factor: f64,
     wall_face: WallFace,
+    /// Mirror walls: (axis, position, velocity along the axis) of each wall slot, its contact
+    /// state, and the image pairs (j, wall slot) of each particle (rows `gstart`), with their
+    /// kernel gradients and the forces the images exert.
+    gwall: Vec<(usize, f64, f64)>,
+    gon: Vec<bool>,
+    gstart: Vec<u32>,
+    gpair: Vec<(u32, u32, u32)>,
+    ggrad: Vec<Vec3>,
+    gforce: Vec<Vec3>,
     list: VerletList,
-    row: Vec<u32>,
-    grad: Vec<Vec3>,
-    wfac: Option<Vec<f64>>,
+    /// Pairs within the support this step: one row per particle (its listed neighbours plus
+    /// one spare slot, rows at `sstart`), the active pairs first, the count in the row's
+    /// last slot.
+    slots: Vec<Slot>,
+    sstart: Vec<u32>,
+    /// σ_i/ρ_i² B_i (σ_i/ρ_i² without kernel correction), per slot, for the momentum sum.
+    cmat: Vec<Mat3>,
     bmat: Option<Vec<Mat3>>,
     rart: Option<Vec<Mat3>>,
     w_dx: f64,
@@ -278,11 +311,8 @@ impl GpdSolver {
         let kernel = Kernel::new(cfg.kernel, h, dim);
         let factor = cfg.boundary.factor();
         let wall_face = match cfg.boundary {
+            GpdBoundaryConfig::Mirror { .. } => WallFace::Mirror,
             GpdBoundaryConfig::Penalty { .. } => WallFace::HalfCell,
-            GpdBoundaryConfig::FacePenalty {
-                compensate: false, ..
-            } => WallFace::Deformed,
-            GpdBoundaryConfig::FacePenalty { .. } => WallFace::Compensated,
         };
         let d = &cfg.damage;
         let mut s = GpdSolver {
@@ -301,10 +331,16 @@ impl GpdSolver {
             courant: cfg.courant,
             wall_factor: factor,
             wall_face,
+            gwall: Vec::new(),
+            gon: Vec::new(),
+            gstart: vec![0; n + 1],
+            gpair: Vec::new(),
+            ggrad: Vec::new(),
+            gforce: Vec::new(),
             list: VerletList::new(Cutoff::Fixed(kernel.support()), 0.3 * dx, false),
-            row: Vec::new(),
-            grad: Vec::new(),
-            wfac: opts.art_stress.map(|_| Vec::new()),
+            slots: Vec::new(),
+            sstart: Vec::new(),
+            cmat: vec![Mat3::zeros(); n],
             bmat: opts.correction.then(|| vec![Mat3::identity(); n]),
             rart: opts.art_stress.map(|_| vec![Mat3::zeros(); n]),
             w_dx: kernel.w(dx),
@@ -398,53 +434,180 @@ impl GpdSolver {
         if rebuilt {
             let n = p.len();
             let len = self.list.len();
-            self.row.clear();
-            self.row.reserve(len);
+            self.sstart.clear();
+            self.sstart
+                .extend((0..=n).map(|i| self.list.start[i] + i as u32));
+            self.slots.clear();
+            self.slots.reserve(len + n);
             for i in 0..n {
-                let c = self.list.neighbours(i).len();
-                self.row.extend(std::iter::repeat(i as u32).take(c));
-            }
-            self.grad.resize(len, Vec3::zeros());
-            if let Some(w) = &mut self.wfac {
-                w.resize(len, 0.0);
+                let c = self.list.neighbours(i).len() + 1;
+                self.slots.extend(std::iter::repeat_n(
+                    Slot {
+                        i: i as u32,
+                        j: 0,
+                        g: Vec3::zeros(),
+                        f: 0.0,
+                    },
+                    c,
+                ));
             }
         }
     }
 
+    /// Pair pass: the listed pairs within the support, with ∇_iW_ij (and f_ijⁿ), compacted
+    /// to the front of each particle's row.
     fn pair_pass(&mut self) {
         let pos = &self.st.particles.pos;
         let kern = self.kernel;
-        let (row, nbr) = (&self.row, &self.list.nbr);
-        match (&mut self.wfac, self.opts.art_stress) {
-            (Some(wf), Some((_, nexp))) => {
-                let inv = 1.0 / self.w_dx;
-                self.grad
-                    .par_iter_mut()
-                    .zip(wf.par_iter_mut())
-                    .enumerate()
-                    .for_each(|(k, (g, w))| {
-                        let xij = pos[row[k] as usize] - pos[nbr[k] as usize];
-                        let r = xij.norm();
-                        *g = if r > 0.0 {
-                            xij * (kern.dw(r) / r)
-                        } else {
-                            Vec3::zeros()
-                        };
-                        *w = (kern.w(r) * inv).powf(nexp);
-                    });
-            }
-            _ => {
-                self.grad.par_iter_mut().enumerate().for_each(|(k, g)| {
-                    let xij = pos[row[k] as usize] - pos[nbr[k] as usize];
-                    let r = xij.norm();
-                    *g = if r > 0.0 {
-                        xij * (kern.dw(r) / r)
-                    } else {
-                        Vec3::zeros()
-                    };
+        let list = &self.list;
+        let sup2 = kern.support().powi(2);
+        let art = self.opts.art_stress.map(|(_, n)| (n, 1.0 / self.w_dx));
+        self.slots
+            .par_chunk_by_mut(|a, b| a.i == b.i)
+            .for_each(|row| {
+                let i = row[0].i as usize;
+                let xi = pos[i];
+                let mut c = 0;
+                for &j in list.neighbours(i) {
+                    let xij = xi - pos[j as usize];
+                    let r2 = xij.norm_squared();
+                    if r2 < sup2 && r2 > 0.0 {
+                        let r = r2.sqrt();
+                        let s = &mut row[c];
+                        s.j = j;
+                        s.g = xij * (kern.dw(r) / r);
+                        if let Some((nexp, inv)) = art {
+                            s.f = (kern.w(r) * inv).powf(nexp);
+                        }
+                        c += 1;
+                    }
+                }
+                row.last_mut().unwrap().j = c as u32;
+            });
+    }
+
+    /// The active pairs of particle i (after the pair pass).
+    #[inline]
+    fn active<'a>(slots: &'a [Slot], sstart: &[u32], i: usize) -> &'a [Slot] {
+        let (a, b) = (sstart[i] as usize, sstart[i + 1] as usize);
+        &slots[a..a + slots[b - 1].j as usize]
+    }
+
+    /// Mirror walls: contact states and the image pairs of this step (walls at t + dt).
+    fn build_images(&mut self, b: &Boundary) {
+        self.gpair.clear();
+        self.ggrad.clear();
+        self.gwall.clear();
+        let n = self.st.particles.len();
+        self.gstart.clear();
+        self.gstart.resize(n + 1, 0);
+        if self.wall_face != WallFace::Mirror {
+            return;
+        }
+        let p = &self.st.particles;
+        let half = 0.5 * self.st.dx;
+        self.gon.resize(b.walls.len(), false);
+        for (k, w) in b.walls.iter().enumerate() {
+            self.gwall.push((w.axis, w.pos, w.vel));
+            if !w.active {
+                self.gon[k] = false;
+            } else if !self.gon[k] {
+                let (ax, sg) = (w.axis, w.sign());
+                let tol = 1e-9 * self.st.dx;
+                self.gon[k] = (0..n).any(|i| {
+                    sg * (p.pos[i][ax] - w.pos) - half * self.st.mat[i].stretch[ax] <= tol
                 });
             }
         }
+        let sup = self.kernel.support();
+        let kern = self.kernel;
+        let gwall = &self.gwall;
+        for i in 0..n {
+            // Walls in contact within the support of i, per axis (at most two per axis).
+            let mut near = [[NONE; 2]; 3];
+            for (k, w) in b.walls.iter().enumerate() {
+                let (ax, sg) = (w.axis, w.sign());
+                if self.gon[k] && sg * (p.pos[i][ax] - w.pos) < sup {
+                    let e = &mut near[ax];
+                    e[usize::from(e[0] != NONE)] = k as u8;
+                }
+            }
+            if near.iter().all(|e| e[0] == NONE) {
+                self.gstart[i + 1] = self.gpair.len() as u32;
+                continue;
+            }
+            // Every non-empty choice of at most one wall per axis: single, edge and corner
+            // images.
+            for cx in 0..3 {
+                for cy in 0..3 {
+                    for cz in 0..3 {
+                        let c = [cx, cy, cz];
+                        if c == [0, 0, 0] {
+                            continue;
+                        }
+                        let mut code = [NONE; 3];
+                        let mut ok = true;
+                        for ax in 0..3 {
+                            if c[ax] > 0 {
+                                code[ax] = near[ax][c[ax] - 1];
+                                ok &= code[ax] != NONE;
+                            }
+                        }
+                        if !ok {
+                            continue;
+                        }
+                        for &j in std::iter::once(&(i as u32)).chain(self.list.neighbours(i)) {
+                            let xij = p.pos[i] - image_pos(p.pos[j as usize], code, gwall);
+                            let r = xij.norm();
+                            if r < sup && r > 0.0 {
+                                self.gpair.push((i as u32, j, pack(code)));
+                                self.ggrad.push(xij * (kern.dw(r) / r));
+                            }
+                        }
+                    }
+                }
+            }
+            self.gstart[i + 1] = self.gpair.len() as u32;
+        }
+        self.gforce.resize(self.gpair.len(), Vec3::zeros());
+    }
+
+    /// Forces of the images on the real particles (one entry per image pair).
+    fn image_force_pass<const KC: bool, const AV: bool>(&mut self) {
+        if self.gpair.is_empty() {
+            return;
+        }
+        let p = &self.st.particles;
+        let (pos, vel, mass) = (&p.pos, &p.vel, &p.mass);
+        let (vol, props, sr) = (&self.st.vol, &self.st.props, &self.st.sig_rho2);
+        let bm = self.bmat.as_deref();
+        let (gpair, ggrad, gwall) = (&self.gpair, &self.ggrad, &self.gwall);
+        let (alpha, beta) = self.opts.viscosity.unwrap_or((0.0, 0.0));
+        let h = self.kernel.h;
+        self.gforce.par_iter_mut().enumerate().for_each(|(k, f)| {
+            let (i, j, code) = gpair[k];
+            let (i, j, code) = (i as usize, j as usize, unpack(code));
+            let g = ggrad[k];
+            let sj = image_tensor(&sr[j], code);
+            let mut a = if KC {
+                let bm = bm.unwrap();
+                sr[i] * (bm[i] * g) + sj * (image_tensor(&bm[j], code) * g)
+            } else {
+                (sr[i] + sj) * g
+            };
+            if AV {
+                let xij = pos[i] - image_pos(pos[j], code, gwall);
+                let vij = vel[i] - image_vel(vel[j], code, gwall);
+                let vx = vij.dot(&xij);
+                if vx < 0.0 {
+                    let mu = h * vx / (xij.norm_squared() + 0.01 * h * h);
+                    let cbar = 0.5 * (props[i].cp + props[j].cp);
+                    let rbar = 0.5 * (mass[i] / vol[i] + mass[j] / vol[j]);
+                    a -= g * ((-alpha * cbar * mu + beta * mu * mu) / rbar);
+                }
+            }
+            *f = a * (mass[i] * mass[j]);
+        });
     }
 
     fn correction_pass<const DMG: bool>(&mut self) {
@@ -452,19 +615,25 @@ impl GpdSolver {
         let p = &self.st.particles;
         let (pos, pos0) = (&p.pos, &p.pos0);
         let (vol, dmg) = (&self.st.vol, &self.st.dmg);
-        let (list, grad) = (&self.list, &self.grad);
+        let (slots, sstart) = (&self.slots, &self.sstart);
+        let (gstart, gpair, ggrad, gwall) = (&self.gstart, &self.gpair, &self.ggrad, &self.gwall);
         let cd = self.law.crack_damage;
         let dim = self.st.dim;
         bm.par_iter_mut().enumerate().for_each(|(i, b)| {
-            let s0 = list.start[i] as usize;
             let mut a = Mat3::zeros();
-            for (k, &j) in list.neighbours(i).iter().enumerate() {
-                let j = j as usize;
+            for sl in Self::active(slots, sstart, i) {
+                let j = sl.j as usize;
                 if DMG && broken_open(i, j, pos, pos0, dmg, cd) {
                     continue;
                 }
                 let xji = pos[j] - pos[i];
-                a += outer(&(xji * vol[j]), &grad[s0 + k]);
+                a += outer(&(xji * vol[j]), &sl.g);
+            }
+            for k in gstart[i] as usize..gstart[i + 1] as usize {
+                let (_, j, code) = gpair[k];
+                let xji = image_pos(pos[j as usize], unpack(code), gwall) - pos[i];
+                let j = j as usize;
+                a += outer(&(xji * vol[j]), &ggrad[k]);
             }
             if dim == 2 {
                 a[(2, 2)] = 1.0;
@@ -480,7 +649,8 @@ impl GpdSolver {
         let p = &self.st.particles;
         let (pos, pos0, vel, mass) = (&p.pos, &p.pos0, &p.vel, &p.mass);
         let (vol, dmg, props) = (&self.st.vol, &self.st.dmg, &self.st.props);
-        let (list, grad) = (&self.list, &self.grad);
+        let (slots, sstart) = (&self.slots, &self.sstart);
+        let (gstart, gpair, ggrad, gwall) = (&self.gstart, &self.gpair, &self.ggrad, &self.gwall);
         let bm = self.bmat.as_deref();
         let crit = self.crit.as_deref();
         let law = self.law;
@@ -490,9 +660,9 @@ impl GpdSolver {
             .mat
             .par_iter_mut()
             .zip(self.st.sig_rho2.par_iter_mut())
+            .zip(self.cmat.par_iter_mut())
             .enumerate()
-            .for_each(|(i, (ms, sr))| {
-                let s0 = list.start[i] as usize;
+            .for_each(|(i, ((ms, sr), cm))| {
                 let vi = vel[i];
                 let bi = if KC {
                     bm.map(|b| b[i]).unwrap_or_else(Mat3::identity)
@@ -501,13 +671,21 @@ impl GpdSolver {
                 };
                 let mut l = Mat3::zeros();
                 let mut drho = 0.0;
-                for (k, &j) in list.neighbours(i).iter().enumerate() {
-                    let j = j as usize;
+                for sl in Self::active(slots, sstart, i) {
+                    let j = sl.j as usize;
                     if DMG && broken_open(i, j, pos, pos0, dmg, cd) {
                         continue;
                     }
-                    let g = if KC { bi * grad[s0 + k] } else { grad[s0 + k] };
+                    let g = if KC { bi * sl.g } else { sl.g };
                     let dv = vel[j] - vi;
+                    l += outer(&(dv * vol[j]), &g);
+                    drho -= mass[j] * dv.dot(&g);
+                }
+                for k in gstart[i] as usize..gstart[i + 1] as usize {
+                    let (_, j, code) = gpair[k];
+                    let g = if KC { bi * ggrad[k] } else { ggrad[k] };
+                    let dv = image_vel(vel[j as usize], unpack(code), gwall) - vi;
+                    let j = j as usize;
                     l += outer(&(dv * vol[j]), &g);
                     drho -= mass[j] * dv.dot(&g);
                 }
@@ -556,6 +734,7 @@ impl GpdSolver {
                     ms.s - Mat3::identity() * ms.p
                 };
                 *sr = sig / (ms.rho * ms.rho);
+                *cm = if KC { *sr * bi } else { *sr };
             });
         // Copy pass: volumes and damage for the next pair loops.
         let mass = &self.st.particles.mass;
@@ -594,29 +773,21 @@ impl GpdSolver {
         });
     }
 
-    fn momentum_pass<const KC: bool, const AV: bool, const AS: bool, const DMG: bool>(&mut self) {
+    fn momentum_pass<const AV: bool, const AS: bool, const DMG: bool>(&mut self) {
         let p = &mut self.st.particles;
         let (pos, pos0, vel, mass) = (&p.pos, &p.pos0, &p.vel, &p.mass);
-        let (vol, dmg, props, sr) = (
-            &self.st.vol,
-            &self.st.dmg,
-            &self.st.props,
-            &self.st.sig_rho2,
-        );
-        let (list, grad) = (&self.list, &self.grad);
-        let bm = self.bmat.as_deref();
+        let (vol, dmg, props) = (&self.st.vol, &self.st.dmg, &self.st.props);
+        let (slots, sstart, cmat) = (&self.slots, &self.sstart, &self.cmat);
+        let (gstart, gforce) = (&self.gstart, &self.gforce);
         let ra = self.rart.as_deref();
-        let wf = self.wfac.as_deref();
         let cd = self.law.crack_damage;
         let (alpha, beta) = self.opts.viscosity.unwrap_or((0.0, 0.0));
         let h = self.kernel.h;
         p.force.par_iter_mut().enumerate().for_each(|(i, f)| {
-            let s0 = list.start[i] as usize;
-            let si = sr[i];
-            let bi = if KC { bm.unwrap()[i] } else { Mat3::identity() };
+            let ci = cmat[i];
             let mut acc = Vec3::zeros();
-            for (k, &j) in list.neighbours(i).iter().enumerate() {
-                let j = j as usize;
+            for sl in Self::active(slots, sstart, i) {
+                let j = sl.j as usize;
                 let mut brk = false;
                 if DMG && dmg[i] >= cd && dmg[j] >= cd {
                     if (pos[i] - pos[j]).norm_squared() >= (pos0[i] - pos0[j]).norm_squared() {
@@ -624,8 +795,10 @@ impl GpdSolver {
                     }
                     brk = true;
                 }
-                let g = grad[s0 + k];
-                let mut t = Mat3::zeros();
+                let g = sl.g;
+                // σ_i/ρ_i² B_i + σ_j/ρ_j² B_j (work-conjugate to the corrected L), or
+                // σ_i/ρ_i² + σ_j/ρ_j² without correction.
+                let mut t = ci + cmat[j];
                 if AV {
                     let xij = pos[i] - pos[j];
                     let vij = vel[i] - vel[j];
@@ -640,18 +813,15 @@ impl GpdSolver {
                 }
                 if AS && !brk {
                     let ra = ra.unwrap();
-                    t += (ra[i] + ra[j]) * wf.unwrap()[s0 + k];
+                    t += (ra[i] + ra[j]) * sl.f;
                 }
-                let a = if KC {
-                    // Work-conjugate to the corrected velocity gradient: σ_i B_i + σ_j B_j.
-                    let bm = bm.unwrap();
-                    si * (bi * g) + sr[j] * (bm[j] * g) + t * g
-                } else {
-                    (si + sr[j] + t) * g
-                };
+                let a = t * g;
                 acc += a * mass[j];
             }
             *f = acc * mass[i];
+            for gf in &gforce[gstart[i] as usize..gstart[i + 1] as usize] {
+                *f += gf;
+            }
         });
     }
 
@@ -674,20 +844,22 @@ impl GpdSolver {
         }
         self.art_stress_pass();
         let av = self.opts.viscosity.is_some();
+        match (kc, av) {
+            (false, false) => self.image_force_pass::<false, false>(),
+            (false, true) => self.image_force_pass::<false, true>(),
+            (true, false) => self.image_force_pass::<true, false>(),
+            (true, true) => self.image_force_pass::<true, true>(),
+        }
         let as_ = self.opts.art_stress.is_some();
         macro_rules! mom {
-            ($($kc:literal $av:literal $as:literal $d:literal),*) => {
-                match (kc, av, as_, dmg_on) {
-                    $(($kc, $av, $as, $d) => self.momentum_pass::<$kc, $av, $as, $d>(),)*
+            ($($av:literal $as:literal $d:literal),*) => {
+                match (av, as_, dmg_on) {
+                    $(($av, $as, $d) => self.momentum_pass::<$av, $as, $d>(),)*
                 }
             };
         }
-        mom!(false false false false, false false false true, false false true false,
-             false false true true, false true false false, false true false true,
-             false true true false, false true true true, true false false false,
-             true false false true, true false true false, true false true true,
-             true true false false, true true false true, true true true false,
-             true true true true);
+        mom!(false false false, false false true, false true false, false true true,
+             true false false, true false true, true true false, true true true);
     }
 
     fn walls_and_grips(&mut self, b: &mut Boundary) {
@@ -696,7 +868,49 @@ impl GpdSolver {
         let half = 0.5 * self.st.dx;
         let area = self.st.dx.powi(self.st.dim as i32 - 1);
         let mut contacts = 0;
-        for w in b.walls.iter_mut().filter(|w| w.active) {
+        if self.wall_face == WallFace::Mirror {
+            for (k, &(i, j, code)) in self.gpair.iter().enumerate() {
+                let code = unpack(code);
+                let single = code.iter().filter(|&&c| c != NONE).count() == 1;
+                for (ax, &slot) in code.iter().enumerate() {
+                    if slot == NONE {
+                        continue;
+                    }
+                    let wall = &mut b.walls[slot as usize];
+                    wall.force[ax] -= self.gforce[k][ax];
+                    let i = i as usize;
+                    if single
+                        && i == j as usize
+                        && wall.sign() * (p.pos[i][ax] - wall.pos) < 2.0 * half
+                    {
+                        let pr = &self.st.props[i];
+                        wall.stiffness +=
+                            self.wall_factor * 2.0 * (pr.bulk + 4.0 * pr.shear / 3.0) * area
+                                / (2.0 * half);
+                        wall.contacts += 1;
+                        contacts += 1;
+                    }
+                }
+            }
+            // Compression only: a wall whose load would pull lets go (this step's image
+            // forces are taken back).
+            for (k, wall) in b.walls.iter_mut().enumerate() {
+                if self.gon.get(k) == Some(&true) && wall.normal_load() < 0.0 {
+                    self.gon[k] = false;
+                    for (q, &(i, _, code)) in self.gpair.iter().enumerate() {
+                        if unpack(code).contains(&(k as u8)) {
+                            p.force[i as usize] -= self.gforce[q];
+                        }
+                    }
+                    wall.clear_measurements();
+                }
+            }
+        }
+        for w in b
+            .walls
+            .iter_mut()
+            .filter(|w| w.active && self.wall_face != WallFace::Mirror)
+        {
             let (ax, sg) = (w.axis, w.sign());
             for i in 0..p.len() {
                 let pr = &self.st.props[i];
@@ -705,16 +919,7 @@ impl GpdSolver {
                 if d > 2.0 * half {
                     continue;
                 }
-                let ms = &self.st.mat[i];
-                let overlap = match self.wall_face {
-                    WallFace::HalfCell => half - d,
-                    WallFace::Deformed => half * ms.stretch[ax] - d,
-                    WallFace::Compensated => {
-                        // Compressive normal stress of the particle on the wall's plane.
-                        let sig = self.st.sig_rho2[i][(ax, ax)] * ms.rho * ms.rho;
-                        half * ms.stretch[ax] - d + (-sig).max(0.0) * area / k
-                    }
-                };
+                let overlap = half - d;
                 if overlap > 0.0 {
                     let f = k * overlap * sg;
                     p.force[i][ax] += f;
@@ -778,12 +983,100 @@ impl GpdSolver {
     }
 }
 
+/// One pair slot of a particle's row.
+#[derive(Debug, Clone, Copy)]
+struct Slot {
+    /// Owning particle (the row).
+    i: u32,
+    /// Neighbour (the active count in the row's last slot).
+    j: u32,
+    /// ∇_iW_ij.
+    g: Vec3,
+    /// f_ijⁿ = (W(r_ij)/W(dx))ⁿ of the artificial stress (0 without it).
+    f: f64,
+}
+
 /// True when the pair (i, j) is broken and opening.
 #[inline]
 fn broken_open(i: usize, j: usize, pos: &[Vec3], pos0: &[Vec3], dmg: &[f64], cd: f64) -> bool {
     dmg[i] >= cd
         && dmg[j] >= cd
         && (pos[i] - pos[j]).norm_squared() >= (pos0[i] - pos0[j]).norm_squared()
+}
+
+/// No wall (in an image code).
+const NONE: u8 = u8::MAX;
+
+/// Image code: the wall slot reflected across on each axis (NONE: none), packed.
+#[inline]
+fn pack(c: [u8; 3]) -> u32 {
+    u32::from(c[0]) | u32::from(c[1]) << 8 | u32::from(c[2]) << 16
+}
+
+#[inline]
+fn unpack(c: u32) -> [u8; 3] {
+    [c as u8, (c >> 8) as u8, (c >> 16) as u8]
+}
+
+#[inline]
+fn image_pos(mut x: Vec3, code: [u8; 3], walls: &[(usize, f64, f64)]) -> Vec3 {
+    for &s in &code {
+        if s != NONE {
+            let (ax, at, _) = walls[s as usize];
+            x = mirror(x, ax, at);
+        }
+    }
+    x
+}
+
+#[inline]
+fn image_vel(mut v: Vec3, code: [u8; 3], walls: &[(usize, f64, f64)]) -> Vec3 {
+    for &s in &code {
+        if s != NONE {
+            let (ax, _, wv) = walls[s as usize];
+            v = mirror_vel(v, ax, wv);
+        }
+    }
+    v
+}
+
+#[inline]
+fn image_tensor(m: &Mat3, code: [u8; 3]) -> Mat3 {
+    let mut r = *m;
+    for (ax, &s) in code.iter().enumerate() {
+        if s != NONE {
+            r = reflect(&r, ax);
+        }
+    }
+    r
+}
+
+/// `x` reflected across the plane `x[ax] = at`.
+#[inline]
+fn mirror(mut x: Vec3, ax: usize, at: f64) -> Vec3 {
+    x[ax] = 2.0 * at - x[ax];
+    x
+}
+
+/// Velocity of the image of a particle moving at `v` across a wall moving at `wv` along `ax`.
+#[inline]
+fn mirror_vel(mut v: Vec3, ax: usize, wv: f64) -> Vec3 {
+    v[ax] = 2.0 * wv - v[ax];
+    v
+}
+
+/// R m R with R the reflection of axis `ax` (row and column `ax` change sign, the diagonal
+/// stays).
+#[inline]
+fn reflect(m: &Mat3, ax: usize) -> Mat3 {
+    let mut r = *m;
+    for k in 0..3 {
+        if k != ax {
+            r[(ax, k)] = -r[(ax, k)];
+            r[(k, ax)] = -r[(k, ax)];
+        }
+    }
+    r
 }
 
 #[inline]
@@ -867,6 +1160,7 @@ impl Solver for GpdSolver {
         let t1 = std::time::Instant::now();
         self.timers.add("integrate", t1 - t0);
         self.rebuild_if_needed(false);
+        self.build_images(boundary);
         let t2 = std::time::Instant::now();
         self.timers.add("neighbours", t2 - t1);
         self.forces(dt);

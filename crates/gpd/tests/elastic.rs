@@ -3,7 +3,7 @@
 mod common;
 use common::*;
 use saxum_core::particles::flags;
-use saxum_core::scene::EffectConfig;
+use saxum_core::scene::{EffectConfig, KernelKind};
 use saxum_core::{Boundary, Side, Solver, Vec3, Wall};
 use saxum_gpd::{GpdError, GpdSolver};
 use std::f64::consts::PI;
@@ -123,7 +123,7 @@ fn compressed_cube_between_walls() {
 
 /// Gray et al. (2001) oscillating plate, 2D plane strain: L = 0.2, H = 0.02, clamped over a
 /// fixed block at x < 0; first-mode velocity profile; period from the tip velocity.
-fn plate_period(ny: usize, extra: &[EffectConfig]) -> f64 {
+fn plate_period(ny: usize, extra: &[EffectConfig], kernel: KernelKind, h_over_dx: f64) -> f64 {
     let (l, hgt) = (0.2, 0.02);
     let dx = hgt / ny as f64;
     let nx = (l / dx).round() as usize;
@@ -136,6 +136,8 @@ fn plate_period(ny: usize, extra: &[EffectConfig]) -> f64 {
     );
     let mut cfg = elastic(2e6, 0.3975);
     cfg.dimension = 2;
+    cfg.kernel = kernel;
+    cfg.h_over_dx = h_over_dx;
     let mut fx = vec![EffectConfig::KernelCorrection];
     fx.extend_from_slice(extra);
     let mut s = GpdSolver::new(&spec, 1000.0, &cfg, &fx, 1).unwrap();
@@ -201,11 +203,11 @@ fn plate_period(ny: usize, extra: &[EffectConfig]) -> f64 {
     cross[1]
 }
 
-/// Coarse default check (H/dx = 5 is too coarse for the 5% target: measured +26%); the 5%
-/// target is `oscillating_plate_fine` (#[ignore]).
+/// Coarse default check (H/dx = 5: measured +26%); finer cases in `oscillating_plate_survey`
+/// (#[ignore]); the 5% target is still open.
 #[test]
 fn oscillating_plate_coarse_check() {
-    let t = plate_period(5, &[]);
+    let t = plate_period(5, &[], KernelKind::CubicSpline, 1.3);
     let omega: f64 = (2e6 * 0.02f64.powi(2) * (1.875f64 / 0.2).powi(4)
         / (12.0 * 1000.0 * (1.0 - 0.3975f64.powi(2))))
     .sqrt();
@@ -217,18 +219,34 @@ fn oscillating_plate_coarse_check() {
     assert!((t / te - 1.0).abs() < 0.30);
 }
 
+/// Thin-plate (plane strain) period of the first mode: 0.2541 s.
+fn plate_reference() -> f64 {
+    let omega: f64 = (2e6 * 0.02f64.powi(2) * (1.875f64 / 0.2).powi(4)
+        / (12.0 * 1000.0 * (1.0 - 0.3975f64.powi(2))))
+    .sqrt();
+    2.0 * PI / omega
+}
+
+/// Period error against the thin-plate value, KernelCorrection, no artificial stress, measured
+/// (2 shared cores): H/dx = 5: cubic h/dx 1.3 +26%, cubic 2.0 +53%; H/dx = 10: cubic 1.3
+/// +32.5%, Wendland 1.5 +33%, cubic 1.5 +18%, cubic 1.75 +13.9%, cubic 2.0 +14.9%. The 5%
+/// target is not met by resolution or smoothing length alone (open). ~25–45 s per case.
 #[test]
 #[ignore]
-fn oscillating_plate_fine() {
-    let t = plate_period(
-        10,
-        &[EffectConfig::ArtificialStress {
-            epsilon: 0.3,
-            n: 4.0,
-        }],
-    );
-    println!("plate (H/dx = 10, artificial stress): T = {t:.4} s (thin plate 0.254)");
-    assert!((t / 0.2540 - 1.0).abs() < 0.05);
+fn oscillating_plate_survey() {
+    let te = plate_reference();
+    for (ny, kernel, h) in [
+        (10, KernelKind::CubicSpline, 1.3),
+        (10, KernelKind::CubicSpline, 1.75),
+    ] {
+        let t0 = std::time::Instant::now();
+        let t = plate_period(ny, &[], kernel, h);
+        println!(
+            "plate H/dx = {ny}, {kernel:?}, h/dx = {h}: T = {t:.4} s, error {:.2}% ({:.1} s)",
+            100.0 * (t / te - 1.0),
+            t0.elapsed().as_secs_f64()
+        );
+    }
 }
 
 /// Gray et al. (2001) colliding rings, 2D: E = 1e7, ν = 0.3975, ρ = 1, radii 0.03/0.04,

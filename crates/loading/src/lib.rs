@@ -20,8 +20,13 @@
 //!   σ2 and σ3 are the two other coordinate axes in increasing index order; for TrueTriaxial
 //!   `axis2` is given and σ3 is the remaining axis; Hydrostatic and Free use (y, x, z) (y is
 //!   the project's default axial direction). The row records them in `axes`.
-//! * Strain of an axis with two walls: ε = (L0 − L)/L0, L the current wall separation, L0 the
-//!   initial one (the specimen's bounding box extent, where the walls start). Direct tension:
+//! * Strain of an axis with two walls: ε = (L0 − L)/L0, L the current distance between the
+//!   specimen faces — the wall separation plus the two walls' contact penetrations
+//!   (`Wall::penetration`, set by solvers whose wall contact is a numerical spring: DEM) — and
+//!   L0 the initial one (the specimen's bounding box extent, where the walls start). Without
+//!   the penetration term, a bonded DEM sample 12 particles tall reads a platen strain 19%
+//!   larger than its interior strain (measured: 1.51e-3 vs 1.22e-3 at the same load), all of
+//!   it the overlap of the sphere–wall springs. Direct tension:
 //!   ε1 = −(d_high − d_low)/L_g from the grip displacements along the axis, with the gauge
 //!   length L_g = L0 − 2·grip (the free, ungripped length; the grips are rigid). Axes without
 //!   walls report NaN from [`Controller::measure`]; [`Controller::measure_particles`] fills them
@@ -570,9 +575,11 @@ impl Controller {
     }
 
     /// Current wall separation of axis `k` (m), if it has both walls.
+    /// Distance between the specimen faces on axis `k`: the wall separation plus the walls'
+    /// contact penetrations (see `Wall::penetration`).
     fn separation(b: &Boundary, k: usize) -> Option<f64> {
         match (b.wall(k, Side::Low), b.wall(k, Side::High)) {
-            (Some(lo), Some(hi)) => Some(hi.pos - lo.pos),
+            (Some(lo), Some(hi)) => Some(hi.pos - lo.pos + lo.penetration + hi.penetration),
             _ => None,
         }
     }

@@ -115,37 +115,37 @@ fn yes() -> bool {
     true
 }
 
-/// How GPD particles meet the rigid walls: a frictionless, compression-only penalty force
-/// F = k·δ along the wall normal on every particle whose contact face overlaps the wall by
-/// δ > 0, k = factor · E_i · A/(dx/2) (E_i the particle's Young's modulus, A = dx^(d−1) its
-/// face area). `wall.stiffness` reports k per contact (the instantaneous response that the
-/// servo relies on). The variants differ in where the contact face lies; d is the distance
-/// of the particle's centre to the wall.
+/// How GPD particles meet the rigid (frictionless) walls.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum GpdBoundaryConfig {
-    /// Contact at the particle's **deformed cell face**, λ_i·dx/2 from the centre (λ_i the
-    /// stretch of the cell along the wall normal, current/initial length, integrated from
-    /// the SPH velocity gradient): δ = λ_i·dx/2 − d, plus (with `compensate`, the default)
-    /// the penalty's own compression at the particle's compressive normal stress σ_nn,i,
-    /// δ = λ_i·dx/2 + σ_nn,i·A/k − d. The SPH particle carries the strain energy of its
-    /// whole cell, the half cell between centre and wall included, so the wall must add no
-    /// material: at rest the compensated penalty gives F = σ_nn,i·A with the wall exactly on
-    /// the deformed face (no added stiffness or compliance); without `compensate` the
-    /// penalty adds the compliance of a half cell of modulus factor·E_i per wall (an n-layer
-    /// specimen measures E·n/(n + 1/factor)). Default, [reconstructed].
-    FacePenalty {
-        /// Stiffness multiplier (default 1).
+    /// **Mirror (ghost) particles** (default) [reconstructed]: a frictionless wall is a plane
+    /// of symmetry. Every particle j within the kernel support 2h of a wall in contact has
+    /// an image j' reflected across the wall plane: position and velocity mirrored about the
+    /// (moving) wall, same mass and volume, stress and correction matrix reflected
+    /// (σ' = RσR, B' = RBR, R the reflection). Images enter the kernel correction, the
+    /// velocity gradient, continuity and the momentum equation of the real particles, so
+    /// particles next to a wall see a full support (no kernel deficiency at the platens); the
+    /// wall load is the normal part of the force the images exert. A wall is in contact while
+    /// its load is compressive; it lets go when the load would pull, and comes back into
+    /// contact when a particle's deformed cell face (λ_i·dx/2 from its centre, λ_i its
+    /// stretch along the normal) reaches it. `wall.stiffness` reports
+    /// `factor`·2(K_i + 4G_i/3)·A/dx per first-layer particle (A = dx^(d−1); the stress
+    /// response of a cell of length dx squeezed by twice the wall displacement), the bound
+    /// the servo relies on.
+    Mirror {
+        /// Multiplier of the reported contact stiffness (default 1).
         #[serde(default = "one")]
         factor: f64,
-        /// Add back the penalty's compression (default true).
-        #[serde(default = "yes")]
-        compensate: bool,
     },
-    /// The first model: contact a fixed dx/2 from the centre, δ = dx/2 − d, the spring
-    /// standing for the half cell of material between centre and wall. Since the SPH
-    /// particle already carries that half cell's strain energy it counts twice, and an
-    /// n-layer specimen between two walls measures E·n²/(n² − n + 1) with factor 1 (+9% at
-    /// 10 layers). Kept for comparison.
+    /// The first model, kept for comparison: a frictionless penalty F = k·δ on the particles
+    /// whose half cell overlaps the wall, δ = dx/2 − d (d the distance of the centre to the
+    /// wall), k = factor·E_i·A/(dx/2), the spring standing for the half cell of material
+    /// between centre and wall. The SPH particle already carries that half cell's strain
+    /// energy, so it counts twice, and the particles next to the wall have a one-sided
+    /// support (their stress lags the wall load): an elastic cube of 6 / 8 / 10 layers
+    /// measures E 13% / 9% / 7–9% too stiff, ν 7% / 5% low and K 7% / 6% low. A penalty at
+    /// the deformed cell face (with or without adding back the penalty's compression) was
+    /// tried too: still 0–12% off on E and K and up to 17% on ν.
     Penalty {
         /// Stiffness multiplier.
         factor: f64,
@@ -158,10 +158,7 @@ fn one() -> f64 {
 
 impl Default for GpdBoundaryConfig {
     fn default() -> Self {
-        GpdBoundaryConfig::FacePenalty {
-            factor: 1.0,
-            compensate: true,
-        }
+        GpdBoundaryConfig::Mirror { factor: 1.0 }
     }
 }
 
@@ -169,8 +166,7 @@ impl GpdBoundaryConfig {
     /// The stiffness multiplier.
     pub fn factor(&self) -> f64 {
         match *self {
-            GpdBoundaryConfig::FacePenalty { factor, .. }
-            | GpdBoundaryConfig::Penalty { factor } => factor,
+            GpdBoundaryConfig::Mirror { factor } | GpdBoundaryConfig::Penalty { factor } => factor,
         }
     }
 }
