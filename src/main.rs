@@ -199,8 +199,10 @@ fn info(path: &PathBuf, sets: &[String]) -> Result<(), String> {
         100.0 * sp.max_overlap() / sp.rmin()
     );
     println!(
-        "coordination    {:.3} (touching, gamma = 1)",
-        sp.mean_coordination(1.0)
+        "coordination    {:.3} at gamma = 1 (touching), {:.3} at gamma = 1.01 (the final \
+         relaxation leaves contacts just open)",
+        sp.mean_coordination(1.0),
+        sp.mean_coordination(1.01)
     );
     println!(
         "bonds           {} (coordination {:.3})   neighbour pairs {}",
