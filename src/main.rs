@@ -59,11 +59,13 @@ enum Cmd {
         /// Run folder.
         dir: PathBuf,
     },
-    /// Fit strength criteria (nonlinear and linear unified, Hoek-Brown, Mohr-Coulomb) to
-    /// true-triaxial failure data: a CSV of sigma3, sigma2, sigma1 in MPa, compression positive.
+    /// Fit strength envelopes (nonlinear and linear unified, Hoek-Brown, Mohr-Coulomb) to
+    /// failure data: a CSV of sigma3, sigma2, sigma1 in MPa (compression positive), or a set of
+    /// finished run folders (the peak row of each curve.csv gives one point).
     Fit {
-        /// CSV file (`#` comments and a header line allowed).
-        csv: PathBuf,
+        /// One CSV file (`#` comments and a header line allowed), or run folders.
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
     },
 }
 
@@ -137,7 +139,7 @@ fn main() -> ExitCode {
                 );
             })
             .map_err(|e| format!("{}: {e}", dir.display())),
-        Cmd::Fit { csv } => fit(&csv),
+        Cmd::Fit { inputs } => fit(&inputs),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -148,21 +150,57 @@ fn main() -> ExitCode {
     }
 }
 
-fn fit(csv: &PathBuf) -> Result<(), String> {
-    let data = saxum_gpd::fit::read_csv(csv).map_err(|e| format!("{}: {e}", csv.display()))?;
+/// One failure point per run folder: σ1, σ2, σ3 (MPa) of the peak row of phase 1.
+fn run_points(dirs: &[PathBuf]) -> Result<Vec<saxum_gpd::fit::TrueTriaxialPoint>, String> {
+    let mut pts = Vec::new();
+    for d in dirs {
+        let p = d.join("curve.csv");
+        let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+        let rows =
+            saxum_core::record::read_curve(&text).map_err(|e| format!("{}: {e}", p.display()))?;
+        let peak = rows
+            .iter()
+            .filter(|r| r.phase == 1)
+            .max_by(|a, b| a.sig[0].total_cmp(&b.sig[0]))
+            .ok_or_else(|| format!("{}: no axial-loading rows", p.display()))?;
+        let mpa = 1e-6;
+        pts.push(saxum_gpd::fit::TrueTriaxialPoint {
+            s1: peak.sig[0] * mpa,
+            s2: peak.sig[1].max(peak.sig[2]) * mpa,
+            s3: peak.sig[1].min(peak.sig[2]) * mpa,
+        });
+    }
+    Ok(pts)
+}
+
+fn fit(inputs: &[PathBuf]) -> Result<(), String> {
+    let data = if inputs.len() == 1 && inputs[0].is_file() {
+        saxum_gpd::fit::read_csv(&inputs[0]).map_err(|e| format!("{}: {e}", inputs[0].display()))?
+    } else {
+        run_points(inputs)?
+    };
+    if data.len() < 2 {
+        return Err(format!(
+            "need at least 2 failure points, got {}",
+            data.len()
+        ));
+    }
     let r = saxum_gpd::fit::fit_all(&data);
-    println!("{} tests from {}", data.len(), csv.display());
-    println!("criterion              b      sigma_c (MPa)  m / phi       RMS (MPa)");
+    println!("{} failure points (MPa, compression positive)", data.len());
+    println!("criterion              b      sigma_c (MPa)  m / phi, c       RMS (MPa)");
     let nl = |name: &str, f: &saxum_gpd::fit::NonlinearFit| {
         println!(
-            "{name:<22} {:<6.3} {:<14.1} m = {:<9.3} {:.1}",
+            "{name:<22} {:<6.3} {:<14.1} m = {:<12.3} {:.1}",
             f.b, f.sigma_c, f.m, f.rms
         )
     };
     let li = |name: &str, f: &saxum_gpd::fit::LinearFit| {
+        // Mohr-Coulomb cohesion from sigma_c and phi: c = sigma_c (1 - sin phi) / (2 cos phi).
+        let phi = f.friction_deg.to_radians();
+        let c = f.sigma_c * (1.0 - phi.sin()) / (2.0 * phi.cos());
         println!(
-            "{name:<22} {:<6.3} {:<14.1} phi = {:<7.2} {:.1}",
-            f.b, f.sigma_c, f.friction_deg, f.rms
+            "{name:<22} {:<6.3} {:<14.1} phi = {:.2}, c = {:<6.1} {:.1}",
+            f.b, f.sigma_c, f.friction_deg, c, f.rms
         )
     };
     nl("nonlinear unified", &r.nonlinear_unified);

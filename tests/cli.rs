@@ -218,3 +218,35 @@ fn outputs_are_in_id_order_and_independent_of_thread_count() {
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
 }
+
+#[test]
+fn fit_reports_the_unified_envelope_of_dunham_dolomite() {
+    let csv = root().join("crates/gpd/tests/data/dunham-dolomite-true-triaxial.csv");
+    let out = saxum().arg("fit").arg(&csv).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("52 failure points"), "{text}");
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("nonlinear unified"))
+        .unwrap();
+    let f: Vec<&str> = line.split_whitespace().collect();
+    let b: f64 = f[2].parse().unwrap();
+    let rms: f64 = f.last().unwrap().parse().unwrap();
+    assert!(
+        b > 0.2 && b < 0.8,
+        "b = {b}: the intermediate stress matters for dolomite"
+    );
+    assert!(rms < 40.0, "RMS {rms} MPa");
+    // A run folder without a curve is an error, not a panic.
+    let out = saxum()
+        .args(["fit", "/nonexistent-run-a", "/nonexistent-run-b"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
+}
