@@ -102,3 +102,28 @@ fn print_bad_scene_messages() {
         println!("{}", scene::load(&f).unwrap_err());
     }
 }
+
+#[test]
+fn set_overrides_accept_enum_values_and_report_bad_ones() {
+    let f = root().join("tests/scenes/good/small-dem.ron");
+    let l = scene::load_with(
+        &f,
+        &[
+            "loading.rate=StrainRate(0.5)".into(),
+            "method.interaction=Range(1.3)".into(),
+            "specimen.shape=Box(size: (0.1, 0.1, 0.1))".into(),
+        ],
+    )
+    .unwrap();
+    assert!(matches!(
+        l.scene.loading,
+        scene::LoadingConfig::Uniaxial { rate: scene::Rate::StrainRate(r), .. } if r == 0.5
+    ));
+    let scene::MethodConfig::Dem(d) = &l.scene.method else {
+        panic!()
+    };
+    assert_eq!(d.interaction, scene::Interaction::Range(1.3));
+    // A bad enum value is a located error naming the variant.
+    let e = scene::load_with(&f, &["loading.rate=Speed(3.0)".into()]).unwrap_err();
+    assert!(e.to_string().contains("Speed") && e.line > 0, "{e}");
+}

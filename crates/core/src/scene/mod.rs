@@ -260,7 +260,15 @@ pub fn load_with(path: &Path, sets: &[String]) -> Result<LoadedScene, SceneError
     })?;
     let mut scene = parse(&text, &file)?;
     if !sets.is_empty() {
-        scene = validate::apply_sets(scene, sets, &file)?;
+        // Overrides of fields written in the file edit the text (any RON value, enums
+        // included) and re-parse it; the others go through the serialised scene.
+        let (edited, rest) = validate::apply_sets_text(&text, sets);
+        if edited != text {
+            scene = parse(&edited, &format!("{file} (with --set {})", sets.join(" ")))?;
+        }
+        if !rest.is_empty() {
+            scene = validate::apply_sets(scene, &rest, &file)?;
+        }
     }
     let base_dir = path
         .parent()

@@ -126,6 +126,100 @@ pub(super) fn locate(text: &str, field: &str) -> (usize, usize) {
     }
 }
 
+/// Byte offset of the last component of a dotted path when every named component is found in
+/// order (`name:`); None when one is missing or the path indexes a list.
+fn find_path(text: &str, field: &str) -> Option<usize> {
+    let mut at = 0usize;
+    let mut found = None;
+    for comp in field.split('.') {
+        if comp.is_empty() || comp.chars().all(|c| c.is_ascii_digit()) || comp.contains('[') {
+            return None;
+        }
+        if comp.starts_with(|c: char| c.is_ascii_uppercase()) {
+            continue;
+        }
+        let mut search = at;
+        let mut hit = None;
+        while let Some(off) = text[search..].find(comp) {
+            let s = search + off;
+            let before_ok = s == 0
+                || !text[..s]
+                    .chars()
+                    .next_back()
+                    .is_some_and(|c| c.is_alphanumeric() || c == '_');
+            let rest = text[s + comp.len()..].trim_start();
+            if before_ok && rest.starts_with(':') {
+                hit = Some(s);
+                break;
+            }
+            search = s + comp.len();
+        }
+        let s = hit?;
+        at = s + comp.len();
+        found = Some(s);
+    }
+    found
+}
+
+/// The byte range of the value of `field` in RON text: from after `name:` to the `,` or closing
+/// bracket that ends it at nesting depth 0 (strings and comments respected).
+fn value_span(text: &str, field: &str) -> Option<(usize, usize)> {
+    let name_at = find_path(text, field)?;
+    let colon = name_at + text[name_at..].find(':')? + 1;
+    let bytes = text.as_bytes();
+    let mut i = colon;
+    while i < bytes.len() && bytes[i].is_ascii_whitespace() {
+        i += 1;
+    }
+    let start = i;
+    let mut depth = 0i32;
+    let mut in_str = false;
+    while i < bytes.len() {
+        let c = bytes[i];
+        if in_str {
+            if c == b'\\' {
+                i += 1;
+            } else if c == b'"' {
+                in_str = false;
+            }
+        } else if c == b'"' {
+            in_str = true;
+        } else if c == b'/' && bytes.get(i + 1) == Some(&b'/') {
+            break;
+        } else if matches!(c, b'(' | b'[' | b'{') {
+            depth += 1;
+        } else if matches!(c, b')' | b']' | b'}') {
+            if depth == 0 {
+                break;
+            }
+            depth -= 1;
+        } else if c == b',' && depth == 0 {
+            break;
+        }
+        i += 1;
+    }
+    let end = start + text[start..i].trim_end().len();
+    (end > start).then_some((start, end))
+}
+
+/// Rewrites the scene text for every `path=value` whose field is written in the file (the value
+/// replaces the written one, so enum values like `Velocity(0.05)` work); returns the new text
+/// and the overrides that could not be placed (defaulted fields, list indices).
+pub(super) fn apply_sets_text(text: &str, sets: &[String]) -> (String, Vec<String>) {
+    let mut out = text.to_string();
+    let mut rest = Vec::new();
+    for s in sets {
+        match s.split_once('=') {
+            Some((path, value)) => match value_span(&out, path.trim()) {
+                Some((a, b)) => out.replace_range(a..b, value.trim()),
+                None => rest.push(s.clone()),
+            },
+            None => rest.push(s.clone()),
+        }
+    }
+    (out, rest)
+}
+
 /// Applies `path=value` overrides (value in RON syntax) to a parsed scene, then re-validates.
 ///
 /// Paths are dotted field names; enum variant levels may be omitted (`method.young` reaches
