@@ -1,5 +1,7 @@
 //! The bonded force kernel alone (normal + incremental shear with rotation + Mohr–Coulomb),
 //! over a ~10k-sphere bonded specimen with N ≈ 10: time per bond update.
+// criterion_group!/criterion_main! generate undocumented items.
+#![allow(missing_docs)]
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use saxum_core::scene::EffectConfig;
 use saxum_core::Solver;

@@ -1,3 +1,5 @@
+// criterion_group!/criterion_main! generate undocumented items.
+#![allow(missing_docs)]
 // Shared bench specimen: a jittered cubic lattice (the packing generator had not landed when
 // these benches were written), radii uniform in [0.25a, 0.5a] (Rmax/Rmin = 2), Table 2
 // parameters with unbreakable bonds, mean coordination N = 10.

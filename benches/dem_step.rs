@@ -1,6 +1,8 @@
 //! A whole bonded-DEM step (kick, drift, neighbour check, bonds, gather, Rotation, local
 //! damping 0.4) at 10k and 100k spheres. Throughput is particle-steps; the ns per bond per
 //! step is printed from the measured mean.
+// criterion_group!/criterion_main! generate undocumented items.
+#![allow(missing_docs)]
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use saxum_core::scene::EffectConfig;
 use saxum_core::{Boundary, Solver};

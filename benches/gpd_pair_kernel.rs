@@ -1,6 +1,8 @@
 //! GPD pair-interaction cost: one full SPH step on one thread divided by the number of
 //! directed neighbour pairs (each pair is visited by the gradient, material and momentum
 //! passes). Elastic, no optional effects; and with KernelCorrection + ArtificialViscosity.
+// criterion_group!/criterion_main! generate undocumented items.
+#![allow(missing_docs)]
 use criterion::{criterion_group, criterion_main, Criterion};
 use saxum_core::scene::{EffectConfig, GpdConfig, KernelKind};
 use saxum_core::specimen::Specimen;

@@ -1,5 +1,7 @@
 //! A whole GPD step (damage on: nonlinear unified criterion, Weibull heterogeneity, kernel
 //! correction, artificial viscosity, walls) on a 20³ cube, default thread count.
+// criterion_group!/criterion_main! generate undocumented items.
+#![allow(missing_docs)]
 use criterion::{criterion_group, criterion_main, Criterion};
 use saxum_core::scene::{CriterionConfig, EffectConfig, GpdConfig, KernelKind, WeibullConfig};
 use saxum_core::specimen::Specimen;
