@@ -182,6 +182,29 @@ fn sign_of(a: Option<&CurveAnalysis>, rows: &[CurveRow]) -> f64 {
 type Curve = (String, Vec<(f64, f64)>, RGBColor);
 
 /// Draws one x–y panel with several curves and vertical markers.
+/// A white figure holding one panel, legend at the upper left (the same drawing for the PNG
+/// and the SVG backend).
+fn single_panel<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    xdesc: &str,
+    ydesc: &str,
+    curves: &[Curve],
+    marks: &[Marker],
+) -> R {
+    root.fill(&WHITE).map_err(e)?;
+    panel(
+        root,
+        Some(title),
+        xdesc,
+        ydesc,
+        curves,
+        marks,
+        SeriesLabelPosition::UpperLeft,
+        true,
+    )
+}
+
 fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     caption: Option<&str>,
@@ -403,31 +426,12 @@ pub fn cracks_figure(
         ("tensile (mode I)".to_string(), ct, C_MAIN),
         ("shear (mode II)".to_string(), cs, RGBColor(170, 0, 170)),
     ];
+    let (xl, yl) = ("axial strain ε1 (%)", "cracks (count)");
     let draw = |root: &DrawingArea<BitMapBackend, Shift>| -> R {
-        root.fill(&WHITE).map_err(e)?;
-        panel(
-            root,
-            Some(title),
-            "axial strain ε1 (%)",
-            "cracks (count)",
-            &curves,
-            &marks,
-            SeriesLabelPosition::UpperLeft,
-            true,
-        )
+        single_panel(root, title, xl, yl, &curves, &marks)
     };
     let draw_svg = |root: &DrawingArea<SVGBackend, Shift>| -> R {
-        root.fill(&WHITE).map_err(e)?;
-        panel(
-            root,
-            Some(title),
-            "axial strain ε1 (%)",
-            "cracks (count)",
-            &curves,
-            &marks,
-            SeriesLabelPosition::UpperLeft,
-            true,
-        )
+        single_panel(root, title, xl, yl, &curves, &marks)
     };
     both(stem, SIZE, draw, draw_svg)
 }
@@ -697,31 +701,12 @@ pub fn localization_figure(
         ("index (pre-peak increments)".to_string(), pre, C_MAIN),
         ("threshold".to_string(), thr, C_CD),
     ];
+    let (xl, yl) = ("stress (% of peak)", "share of top 10% particles");
     let draw = |root: &DrawingArea<BitMapBackend, Shift>| -> R {
-        root.fill(&WHITE).map_err(e)?;
-        panel(
-            root,
-            Some(title),
-            "stress (% of peak)",
-            "share of top 10% particles",
-            &curves,
-            &marks,
-            SeriesLabelPosition::UpperLeft,
-            true,
-        )
+        single_panel(root, title, xl, yl, &curves, &marks)
     };
     let draw_svg = |root: &DrawingArea<SVGBackend, Shift>| -> R {
-        root.fill(&WHITE).map_err(e)?;
-        panel(
-            root,
-            Some(title),
-            "stress (% of peak)",
-            "share of top 10% particles",
-            &curves,
-            &marks,
-            SeriesLabelPosition::UpperLeft,
-            true,
-        )
+        single_panel(root, title, xl, yl, &curves, &marks)
     };
     both(stem, SIZE, draw, draw_svg)
 }

@@ -194,10 +194,21 @@ enum Kind {
     Free,
 }
 
+/// Buffers of [`Controller::measure_particles`].
+#[derive(Debug, Clone, Default)]
+struct FitScratch {
+    members: Vec<usize>,
+    keep: Vec<bool>,
+    resid: Vec<f64>,
+    sorted: Vec<f64>,
+}
+
 /// The loading controller of one test: builds the walls and grips, drives them step by step
 /// and turns their measurements into curve rows. See the crate docs for the conventions.
 #[derive(Debug, Clone)]
 pub struct Controller {
+    /// Reused buffers of the robust lateral-strain fit (no allocation per recorded row).
+    fit_scratch: std::cell::RefCell<FitScratch>,
     kind: Kind,
     name: &'static str,
     /// Coordinate axes of σ1, σ2, σ3.
@@ -330,6 +341,7 @@ impl Controller {
             [a, b, c]
         };
         let mut c = Controller {
+            fit_scratch: Default::default(),
             kind: Kind::Free,
             name: cfg.name(),
             axes: [1, 0, 2],
@@ -751,15 +763,21 @@ impl Controller {
     /// refitted, twice.
     pub fn measure_particles(&self, p: &ParticleSet, row: &mut CurveRow) {
         let skip = flags::GRIP_LOW | flags::GRIP_HIGH | flags::BOUNDARY;
-        let members: Vec<usize> = (0..p.len())
-            .filter(|&j| p.flags.get(j).is_none_or(|f| f & skip == 0))
-            .collect();
-        let mut resid: Vec<f64> = Vec::with_capacity(members.len());
+        let mut scratch = self.fit_scratch.borrow_mut();
+        let FitScratch {
+            members,
+            keep,
+            resid,
+            sorted,
+        } = &mut *scratch;
+        members.clear();
+        members.extend((0..p.len()).filter(|&j| p.flags.get(j).is_none_or(|f| f & skip == 0)));
         for (i, &k) in self.axes.iter().enumerate() {
             if !row.eps[i].is_nan() {
                 continue;
             }
-            let mut keep = vec![true; members.len()];
+            keep.clear();
+            keep.resize(members.len(), true);
             let mut slope = f64::NAN;
             for pass in 0..3 {
                 let (mut n, mut sx, mut su, mut sxx, mut sxu) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
@@ -789,7 +807,7 @@ impl Controller {
                     let x = p.pos0[j][k];
                     (p.pos[j][k] - x - (icpt + slope * x)).abs()
                 }));
-                let mut sorted = resid.clone();
+                sorted.clone_from(resid);
                 let mid = sorted.len() / 2;
                 let med = *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
                 let lim = 5.0 * med;

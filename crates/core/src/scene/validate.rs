@@ -99,21 +99,9 @@ pub(super) fn locate(text: &str, field: &str) -> (usize, usize) {
         if name.is_empty() || name.starts_with(|c: char| c.is_ascii_uppercase()) {
             continue;
         }
-        let mut search = at;
-        while let Some(off) = text[search..].find(name) {
-            let s = search + off;
-            let before_ok = s == 0
-                || !text[..s]
-                    .chars()
-                    .next_back()
-                    .is_some_and(|c| c.is_alphanumeric() || c == '_');
-            let rest = text[s + name.len()..].trim_start();
-            if before_ok && rest.starts_with(':') {
-                found = Some(s);
-                at = s + name.len();
-                break;
-            }
-            search = s + name.len();
+        if let Some(s) = find_field(text, at, name) {
+            found = Some(s);
+            at = s + name.len();
         }
     }
     match found {
@@ -124,6 +112,24 @@ pub(super) fn locate(text: &str, field: &str) -> (usize, usize) {
         }
         None => (0, 0),
     }
+}
+
+/// Byte offset of the first `name:` (as a whole word followed by a colon) at or after `from`.
+fn find_field(text: &str, from: usize, name: &str) -> Option<usize> {
+    let mut search = from;
+    while let Some(off) = text[search..].find(name) {
+        let s = search + off;
+        let before_ok = s == 0
+            || !text[..s]
+                .chars()
+                .next_back()
+                .is_some_and(|c| c.is_alphanumeric() || c == '_');
+        if before_ok && text[s + name.len()..].trim_start().starts_with(':') {
+            return Some(s);
+        }
+        search = s + name.len();
+    }
+    None
 }
 
 /// Byte offset of the last component of a dotted path when every named component is found in
@@ -138,23 +144,7 @@ fn find_path(text: &str, field: &str) -> Option<usize> {
         if comp.starts_with(|c: char| c.is_ascii_uppercase()) {
             continue;
         }
-        let mut search = at;
-        let mut hit = None;
-        while let Some(off) = text[search..].find(comp) {
-            let s = search + off;
-            let before_ok = s == 0
-                || !text[..s]
-                    .chars()
-                    .next_back()
-                    .is_some_and(|c| c.is_alphanumeric() || c == '_');
-            let rest = text[s + comp.len()..].trim_start();
-            if before_ok && rest.starts_with(':') {
-                hit = Some(s);
-                break;
-            }
-            search = s + comp.len();
-        }
-        let s = hit?;
+        let s = find_field(text, at, comp)?;
         at = s + comp.len();
         found = Some(s);
     }
