@@ -129,184 +129,309 @@ fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
         .unwrap_or(default)
 }
 
-/// Gray et al. (2001) oscillating plate, 2D plane strain: L = 0.2, H = 0.02, clamped over a
-/// fixed block at x < 0; first-mode velocity profile; period from the tip velocity.
-fn plate_period(ny: usize, extra: &[EffectConfig], kernel: KernelKind, h_over_dx: f64) -> f64 {
-    let (l, hgt) = (0.2, 0.02);
-    let dx = hgt / ny as f64;
+/// Support and excitation of the plate (Gray et al. 2001: L = 0.2, H = 0.02, E = 2e6,
+/// ν = 0.3975, ρ = 1000, 2D plane strain).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Plate {
+    /// Clamped over a block of fixed particles at x < 0, first bending mode (kL = 1.875).
+    Cantilever,
+    /// No support, first free–free bending mode (kL = 4.730): the bending stiffness of the
+    /// discretised plate without the clamp.
+    FreeFree,
+    /// Clamped, first longitudinal mode v_x ∝ sin(πx/2L): the plane-strain axial stiffness.
+    Axial,
+}
+
+/// One plate case: support, resolution H/dx, smoothing h/dx, kernel, artificial viscosity α
+/// (β = 0; 0 = off) and further effects (kernel correction is always on unless
+/// `SAXUM_PLATE_NOKC` is set).
+#[derive(Clone, Debug)]
+struct PlateCase {
+    mode: Plate,
+    ny: usize,
+    h: f64,
+    kernel: KernelKind,
+    av: f64,
+    extra: Vec<EffectConfig>,
+}
+
+const PLATE_L: f64 = 0.2;
+const PLATE_H: f64 = 0.02;
+const PLATE_E: f64 = 2e6;
+const PLATE_NU: f64 = 0.3975;
+const PLATE_RHO: f64 = 1000.0;
+
+impl PlateCase {
+    fn new(ny: usize, h: f64, av: f64) -> PlateCase {
+        PlateCase {
+            mode: Plate::Cantilever,
+            ny,
+            h,
+            kernel: KernelKind::CubicSpline,
+            av,
+            extra: Vec::new(),
+        }
+    }
+
+    /// Study switches (environment) override the case: `SAXUM_PLATE_NY` (H/dx),
+    /// `SAXUM_PLATE_H` (h/dx), `SAXUM_PLATE_AV` (α), `SAXUM_PLATE_MODE` (`free`, `axial`).
+    /// Read in [`plate_period`]: `SAXUM_PLATE_AMP` (tip speed / c0, default 0.01),
+    /// `SAXUM_PLATE_NOKC`, `SAXUM_PLATE_CLAMP` (fixed columns, default 4), `SAXUM_PLATE_DT`
+    /// (time step factor), `SAXUM_PLATE_CROSSINGS` (zero crossings to record, default 2),
+    /// `SAXUM_PLATE_TRACE` (tip, kinetic energy and, clamped, the deflection shape near the
+    /// root every `SAXUM_PLATE_EVERY` steps).
+    fn with_env(mut self) -> PlateCase {
+        self.ny = env_or("SAXUM_PLATE_NY", self.ny);
+        self.h = env_or("SAXUM_PLATE_H", self.h);
+        self.av = env_or("SAXUM_PLATE_AV", self.av);
+        match std::env::var("SAXUM_PLATE_MODE").as_deref() {
+            Ok("free") => self.mode = Plate::FreeFree,
+            Ok("axial") => self.mode = Plate::Axial,
+            _ => {}
+        }
+        self
+    }
+
+    /// The analytic period: thin plate (plane strain) ω² = E H² k⁴/(12ρ(1 − ν²)) for the
+    /// bending modes (0.2541 s clamped, 0.0399 s free–free), 4L/c with c² = E/(ρ(1 − ν²))
+    /// for the axial one.
+    fn reference(&self) -> f64 {
+        let e = PLATE_E / (1.0 - PLATE_NU * PLATE_NU);
+        let kl: f64 = match self.mode {
+            Plate::Cantilever => 1.875,
+            Plate::FreeFree => 4.730040744862704,
+            Plate::Axial => return 4.0 * PLATE_L / (e / PLATE_RHO).sqrt(),
+        };
+        let omega = (kl / PLATE_L).powi(2) * (e * PLATE_H * PLATE_H / (12.0 * PLATE_RHO)).sqrt();
+        2.0 * PI / omega
+    }
+}
+
+/// Runs a plate case; returns the periods between successive pairs of zero crossings of the
+/// mean tip displacement (the first from t = 0).
+fn plate_period(c: &PlateCase) -> Vec<f64> {
+    let (l, hgt) = (PLATE_L, PLATE_H);
+    let dx = hgt / c.ny as f64;
     let nx = (l / dx).round() as usize;
-    let nclamp: usize = env_or("SAXUM_PLATE_CLAMP", 4);
+    let nclamp: usize = match c.mode {
+        Plate::FreeFree => 0,
+        _ => env_or("SAXUM_PLATE_CLAMP", 4),
+    };
     let spec = rect_2d(
         nx + nclamp,
-        ny,
+        c.ny,
         dx,
         Vec3::new(-(nclamp as f64) * dx, -0.5 * hgt, 0.0),
     );
-    let mut cfg = elastic(2e6, 0.3975);
+    let mut cfg = elastic(PLATE_E, PLATE_NU);
     cfg.dimension = 2;
-    cfg.kernel = kernel;
-    cfg.h_over_dx = h_over_dx;
+    cfg.kernel = c.kernel;
+    cfg.h_over_dx = c.h;
     let mut fx = if std::env::var("SAXUM_PLATE_NOKC").is_ok() {
         vec![]
     } else {
         vec![EffectConfig::KernelCorrection]
     };
-    fx.extend_from_slice(extra);
-    let mut s = GpdSolver::new(&spec, 1000.0, &cfg, &fx, 1).unwrap();
-    let k = 1.875 / l;
-    let f = |x: f64| {
-        let (m, n) = (
-            (k * l).sin() + (k * l).sinh(),
-            (k * l).cos() + (k * l).cosh(),
-        );
-        m * ((k * x).cos() - (k * x).cosh()) - n * ((k * x).sin() - (k * x).sinh())
+    fx.extend_from_slice(&c.extra);
+    if c.av > 0.0 {
+        fx.push(EffectConfig::ArtificialViscosity {
+            alpha: c.av,
+            beta: 0.0,
+        });
+    }
+    let mut s = GpdSolver::new(&spec, PLATE_RHO, &cfg, &fx, 1).unwrap();
+    // Mode shapes: clamped-free (kL = 1.875), free-free (kL = 4.730) bending.
+    let shape = |kl: f64, clamped: bool| {
+        let k = kl / l;
+        let (m, n) = if clamped {
+            (kl.sin() + kl.sinh(), kl.cos() + kl.cosh())
+        } else {
+            (kl.sinh() - kl.sin(), kl.cosh() - kl.cos())
+        };
+        move |x: f64| {
+            if clamped {
+                m * ((k * x).cos() - (k * x).cosh()) - n * ((k * x).sin() - (k * x).sinh())
+            } else {
+                m * ((k * x).cosh() + (k * x).cos()) - n * ((k * x).sinh() + (k * x).sin())
+            }
+        }
     };
-    let c0 = (2e6 / (3.0 * (1.0 - 2.0 * 0.3975)) / 1000.0f64).sqrt();
-    // Tip speed as a fraction of c0 (Gray et al.: 0.01); `SAXUM_PLATE_AMP` for studies.
+    let f = match c.mode {
+        Plate::FreeFree => shape(4.730040744862704, false),
+        _ => shape(1.875, true),
+    };
+    let c0 = (PLATE_E / (3.0 * (1.0 - 2.0 * PLATE_NU)) / PLATE_RHO).sqrt();
+    // Tip speed as a fraction of c0 (Gray et al.: 0.01).
     let amp: f64 = env_or("SAXUM_PLATE_AMP", 0.01);
-    let mut tip = usize::MAX;
+    let axial = c.mode == Plate::Axial;
     {
         let p = s.particles_mut();
         for i in 0..p.len() {
             if p.pos[i].x < 0.0 {
                 p.flags[i] |= flags::FIXED | flags::BOUNDARY;
+            } else if axial {
+                p.vel[i].x = amp * c0 * (0.5 * PI * p.pos[i].x / l).sin();
             } else {
                 p.vel[i].y = amp * c0 * f(p.pos[i].x) / f(l);
             }
-            if p.pos[i].x > l - dx && (p.pos[i].y).abs() < 0.6 * dx {
-                tip = i;
-            }
-        }
-        if tip == usize::MAX {
-            tip = (0..p.len())
-                .max_by(|&a, &b| p.pos[a].x.total_cmp(&p.pos[b].x))
-                .unwrap();
         }
     }
-    let _ = tip;
-    let tipcol: Vec<usize> = {
+    // Mean displacement of the particle columns at reference x (nearest lattice column).
+    let column = |s: &GpdSolver, x0: f64| {
         let p = s.particles();
-        (0..p.len()).filter(|&i| p.pos0[i].x > l - dx).collect()
+        let (mut sum, mut n) = (0.0, 0);
+        for i in 0..p.len() {
+            if (p.pos0[i].x - x0).abs() <= 0.5 * dx + 1e-12 {
+                sum += if axial {
+                    p.pos[i].x - p.pos0[i].x
+                } else {
+                    p.pos[i].y - p.pos0[i].y
+                };
+                n += 1;
+            }
+        }
+        sum / n as f64
     };
-    let disp = |s: &GpdSolver| {
-        let p = s.particles();
-        tipcol
-            .iter()
-            .map(|&i| p.pos[i].y - p.pos0[i].y)
-            .sum::<f64>()
-            / tipcol.len() as f64
-    };
+    let x_tip = (nx - 1) as f64 * dx;
     let mut b = Boundary::default();
-    let dt = s.stable_dt();
-    let mut prev: f64 = 0.0;
-    let mut cross = Vec::new();
-    let mut t = 0.0;
-    let mut k = 0;
+    let dt = s.stable_dt() * env_or("SAXUM_PLATE_DT", 1.0);
+    let ncross: usize = env_or("SAXUM_PLATE_CROSSINGS", 2);
     let trace = std::env::var("SAXUM_PLATE_TRACE").is_ok();
-    while cross.len() < 2 && t < 1.0 {
+    let every: usize = env_or("SAXUM_PLATE_EVERY", 2000);
+    let (mut prev, mut t, mut k) = (0.0f64, 0.0, 0usize);
+    let mut cross = Vec::new();
+    while cross.len() < ncross && t < 1.0 {
         s.step(dt, &mut b);
         t += dt;
         k += 1;
-        let d = disp(&s);
-        if trace && k % 2000 == 0 {
-            println!("t {t:.4} tip {d:.4e} E_kin {:.4e}", s.energies().kinetic);
+        let d = column(&s, x_tip);
+        if trace && k % every == 0 {
+            print!("t {t:.4} tip {d:.4e} E_kin {:.4e}", s.energies().kinetic);
+            if c.mode == Plate::Cantilever {
+                // Deflection near the root against the clamped mode shape (a soft or
+                // drifting root shows here first).
+                for q in [0.05, 0.1, 0.2] {
+                    let u = column(&s, q * l) / d;
+                    print!(" u({q}L)/tip {u:.4} ({:.4})", f(q * l) / f(l));
+                }
+            }
+            println!();
         }
         if k > 20 && prev.signum() != d.signum() {
             cross.push(t - dt * d / (d - prev));
         }
         prev = d;
     }
-    assert!(cross.len() == 2, "plate did not oscillate");
-    // Zero crossings of the tip displacement at T/2 and T.
-    cross[1]
+    assert!(cross.len() == ncross, "plate did not oscillate");
+    // Zero crossings at T/2, T, 3T/2, ...
+    let mut periods = vec![cross[1]];
+    for q in 1..ncross / 2 {
+        periods.push(cross[2 * q + 1] - cross[2 * q - 1]);
+    }
+    periods
 }
 
-/// Coarse default check (H/dx = 5: measured +26%); finer cases in `oscillating_plate_survey`
-/// (#[ignore]); the 5% target is still open. Study switches (environment): `SAXUM_PLATE_NY`,
-/// `SAXUM_PLATE_H` (h/dx), `SAXUM_PLATE_AMP` (tip speed / c0, default 0.01),
-/// `SAXUM_PLATE_NOKC` (no kernel correction), `SAXUM_PLATE_CLAMP` (fixed columns, default
-/// 4), `SAXUM_PLATE_TRACE`. Measured at H/dx = 5,
-/// h/dx = 1.3: +26.2%; without kernel correction +29.3%; tip speed 0.001·c0 +22.5%; with
-/// the Jaumann spin terms removed (code edit) +26.5%; 8 clamp columns +26.2% (1 column
-/// +21.8%) — none of them is the cause.
+/// One plate case of a study: runs [`plate_period`] (with the environment's study switches),
+/// prints the periods, the error of the first against [`PlateCase::reference`] and the wall
+/// time (`note` describes the variant); returns the relative error of the first period.
+fn plate_study(note: &str, case: PlateCase) -> f64 {
+    let c = case.with_env();
+    let t0 = std::time::Instant::now();
+    let periods = plate_period(&c);
+    let (t, te) = (periods[0], c.reference());
+    println!(
+        "plate {:?} H/dx = {}, {:?}, h/dx = {}, AV α = {}{note}: T = {t:.4} s (analytic {te:.4} s), error {:.2}% ({:.1} s){}",
+        c.mode,
+        c.ny,
+        c.kernel,
+        c.h,
+        c.av,
+        100.0 * (t / te - 1.0),
+        t0.elapsed().as_secs_f64(),
+        if periods.len() > 1 {
+            format!("; successive periods {periods:.4?}")
+        } else {
+            String::new()
+        }
+    );
+    t / te - 1.0
+}
+
+/// Default-suite plate check (H/dx = 5 and 10, h/dx = 1.75, artificial viscosity α = 0.5):
+/// the period error falls with resolution. Measured: H/dx = 5 +40.3%, H/dx = 10 +11.1%
+/// (27 s on two cores); H/dx = 20 +4.0% in `oscillating_plate_fine` (the 5% target).
+/// Without artificial viscosity the clamped plate does not converge (H/dx = 10: +13.9%,
+/// H/dx = 20: +25.0%): from about one period on, the particles next to the clamp drift and
+/// the bending mode sheds energy into noise (`SAXUM_PLATE_TRACE`), while the free–free plate
+/// without any clamp converges without viscosity (+26.0%, +11.9%, +6.9% at H/dx = 5, 10,
+/// 20, of which ≈ 4% is the shear and rotary-inertia correction of a plate with L/H = 5 per
+/// half wave). Earlier checks at H/dx = 5 that were not the cause: kernel correction off
+/// (+29.3%), tip speed 0.001·c0 (+22.5%), Jaumann terms removed (+26.5%), 1 or 8 clamp
+/// columns (+21.8%, +26.2%), time step ÷ 4 (+26.3%).
 #[test]
 fn oscillating_plate_coarse_check() {
-    let ny = env_or("SAXUM_PLATE_NY", 5);
-    let h = env_or("SAXUM_PLATE_H", 1.3);
-    let t = plate_study("", ny, &[], KernelKind::CubicSpline, h);
-    let te = plate_reference();
-    assert!((t / te - 1.0).abs() < 0.30);
-}
-
-/// Thin-plate (plane strain) period of the first mode: 0.2541 s.
-fn plate_reference() -> f64 {
-    let omega: f64 = (2e6 * 0.02f64.powi(2) * (1.875f64 / 0.2).powi(4)
-        / (12.0 * 1000.0 * (1.0 - 0.3975f64.powi(2))))
-    .sqrt();
-    2.0 * PI / omega
-}
-
-/// One plate case of a study: runs [`plate_period`], prints the period, its error against
-/// [`plate_reference`] and the wall time (`note` describes the variant); returns the period.
-fn plate_study(note: &str, ny: usize, extra: &[EffectConfig], kernel: KernelKind, h: f64) -> f64 {
-    let t0 = std::time::Instant::now();
-    let t = plate_period(ny, extra, kernel, h);
-    println!(
-        "plate H/dx = {ny}, {kernel:?}, h/dx = {h}{note}: T = {t:.4} s (thin plate {:.4} s), error {:.2}% ({:.1} s)",
-        plate_reference(),
-        100.0 * (t / plate_reference() - 1.0),
-        t0.elapsed().as_secs_f64()
+    let e5 = plate_study("", PlateCase::new(5, 1.75, 0.5));
+    let e10 = plate_study("", PlateCase::new(10, 1.75, 0.5));
+    assert!(
+        e10.abs() < e5.abs(),
+        "no convergence: {e5} at H/dx = 5, {e10} at 10"
     );
-    t
+    assert!(e10.abs() < 0.15, "H/dx = 10: {e10}");
 }
 
-/// Period error against the thin-plate value, KernelCorrection, no artificial stress, measured
-/// (2 shared cores): H/dx = 5: cubic h/dx 1.3 +26%, cubic 2.0 +53%; H/dx = 10: cubic 1.3
-/// +32.5%, Wendland 1.5 +33%, cubic 1.5 +18%, cubic 1.75 +13.9%, cubic 2.0 +14.9%. The 5%
-/// target is not met by resolution or smoothing length alone (open). ~25–45 s per case.
+/// The bending stiffness of the discretised plate without the clamp: free–free plate at
+/// H/dx = 10, h/dx = 1.75, no viscosity. Measured +11.9% (+26.0% at H/dx = 5, +6.9% at
+/// H/dx = 20, ≈ 4% of it the shear and rotary-inertia correction). With
+/// `SAXUM_PLATE_MODE=axial` the clamped plate's first longitudinal mode checks the
+/// plane-strain axial stiffness: +0.8% (at h/dx = 1.3 the full period is disturbed by the
+/// lateral oscillations the excitation starts; its first quarter period is exact).
+#[test]
+#[ignore]
+fn oscillating_plate_free_free() {
+    let mut c = PlateCase::new(10, 1.75, 0.0);
+    c.mode = Plate::FreeFree;
+    let e = plate_study(", free-free", c);
+    assert!(e.abs() < 0.15, "{e}");
+}
+
+/// Survey of smoothing length and kernel without viscosity (2 shared cores): H/dx = 5:
+/// cubic h/dx 1.3 +26%, cubic 2.0 +53%; H/dx = 10: cubic 1.3 +32.5%, Wendland 1.5 +33%,
+/// cubic 1.5 +18%, cubic 1.75 +13.9%, cubic 2.0 +14.9%; with α = 0.1 / 0.5 at H/dx = 10,
+/// h/dx = 1.75: +11.7% / +11.1%. ~25–45 s per case.
 #[test]
 #[ignore]
 fn oscillating_plate_survey() {
-    for (ny, kernel, h) in [
-        (10, KernelKind::CubicSpline, 1.3),
-        (10, KernelKind::CubicSpline, 1.75),
-    ] {
-        plate_study("", ny, &[], kernel, h);
+    for (ny, h, av) in [(10, 1.3, 0.0), (10, 1.75, 0.0), (10, 1.75, 0.1)] {
+        plate_study("", PlateCase::new(ny, h, av));
     }
 }
 
-/// Resolution trend of the plate period at h/dx = 1.75 (H/dx = 20: ~4,000 particles,
-/// ~38,000 steps, 317 s on one core). Measured: T = 0.3142 s, +23.7% — worse than at
-/// H/dx = 10 (+13.9%): the error does not converge with resolution, so it is not a
-/// discretisation error of the bending stiffness alone (open; see docs/validation.md).
+/// The 5% acceptance case: H/dx = 20 (~4,000 particles, ~38,000 steps), h/dx = 1.75,
+/// artificial viscosity α = 0.5, β = 0. Measured: T = 0.2642 s, **+4.0%** (161 s on two
+/// cores); α = 1.0: +3.8%, α = 0.2: +6.1% (too little to stop the root drift); without
+/// viscosity +25.0% (the clamp-root drift described at `oscillating_plate_coarse_check`).
 #[test]
 #[ignore]
 fn oscillating_plate_fine() {
-    plate_study("", 20, &[], KernelKind::CubicSpline, 1.75);
+    let e = plate_study("", PlateCase::new(20, 1.75, 0.5));
+    assert!(e.abs() < 0.05, "period error {e}");
 }
 
 /// The plate with artificial stress (Gray et al. 2001 used it for the plate: ε = 0.3,
-/// n = 4), H/dx = 10, h/dx = 1.75. Measured (second landing): **fails** — the tip
-/// displacement does not cross zero twice within 1 s (≈ 4 thin-plate periods; 353 s on one
-/// core), so the artificial stress locks or overdamps the bending mode here although it
+/// n = 4), H/dx = 10, h/dx = 1.75, no viscosity. Measured (second landing): **fails** — the
+/// tip displacement does not cross zero twice within 1 s (≈ 4 thin-plate periods; 353 s on
+/// one core), so the artificial stress locks or overdamps the bending mode here although it
 /// keeps the colliding rings intact. At H/dx = 5 (`SAXUM_PLATE_NY=5`, 6 s) it oscillates
-/// with T = 0.3634 s (+43%, vs +26% without). `SAXUM_PLATE_TRACE=1` prints the tip
-/// displacement and kinetic energy every 2000 steps. Open.
+/// with T = 0.3634 s (+43%, vs +26% without). Open.
 #[test]
 #[ignore]
 fn oscillating_plate_artificial_stress() {
-    let fx = [EffectConfig::ArtificialStress {
+    let mut c = PlateCase::new(10, 1.75, 0.0);
+    c.extra = vec![EffectConfig::ArtificialStress {
         epsilon: 0.3,
         n: 4.0,
     }];
-    let ny = env_or("SAXUM_PLATE_NY", 10);
-    plate_study(
-        ", artificial stress",
-        ny,
-        &fx,
-        KernelKind::CubicSpline,
-        1.75,
-    );
+    plate_study(", artificial stress", c);
 }
 
 /// Gray et al. (2001) colliding rings, 2D: E = 1e7, ν = 0.3975, ρ = 1, radii 0.03/0.04,
