@@ -77,6 +77,7 @@ fn bench(c: &mut Criterion) {
         });
         let ns = t.elapsed().as_secs_f64() * 1e9 / (50.0 * pairs as f64);
         eprintln!("gpd_pair_kernel/{name}: {ns:.1} ns per directed pair per step (1 thread, {pairs} pairs)");
+        eprintln!("stages of the 50 steps:\n{}", s.timers().report());
         c.bench_function(
             &format!("gpd_pair_kernel/{name} (step of {pairs} pairs, 1 thread)"),
             |bch| {

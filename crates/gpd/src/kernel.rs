@@ -107,6 +107,36 @@ impl Kernel {
         }
     }
 
+    /// [`Kernel::dw_over_r`] for r > 0 in branch-free form: both pieces of the cubic spline
+    /// are evaluated and selected, so a loop over neighbour candidates carries no
+    /// data-dependent branch (the pair pass). The same value, bit for bit (unit test).
+    #[inline(always)]
+    pub fn dw_over_r_select(&self, r: f64) -> f64 {
+        let q = r * self.inv_h;
+        let c = self.norm * self.inv_h;
+        let v = match self.kind {
+            KernelKind::CubicSpline => {
+                let inner = c * self.inv_h * (-3.0 + 2.25 * q);
+                let t = 2.0 - q;
+                let outer = -c * 0.75 * t * t / r;
+                if q < 1.0 {
+                    inner
+                } else {
+                    outer
+                }
+            }
+            KernelKind::WendlandC2 => {
+                let t = 1.0 - 0.5 * q;
+                -c * self.inv_h * 5.0 * t * t * t
+            }
+        };
+        if q < 2.0 {
+            v
+        } else {
+            0.0
+        }
+    }
+
     /// ∇_i W_ij for x_ij = x_i − x_j.
     #[inline]
     pub fn grad(&self, xij: &Vec3) -> Vec3 {
@@ -121,6 +151,23 @@ impl Kernel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn select_form_equals_dw_over_r() {
+        for kind in [KernelKind::CubicSpline, KernelKind::WendlandC2] {
+            for dim in [2, 3] {
+                let k = Kernel::new(kind, 1.3e-3, dim);
+                for m in 1..=3000 {
+                    let r = m as f64 * 1e-6;
+                    assert_eq!(
+                        k.dw_over_r_select(r).to_bits(),
+                        k.dw_over_r(r).to_bits(),
+                        "{kind:?} r = {r}"
+                    );
+                }
+            }
+        }
+    }
 
     fn integrate(k: &Kernel) -> f64 {
         // Midpoint rule over a lattice covering the support.

@@ -179,6 +179,8 @@ pub struct GpdSolver {
     /// one spare slot, rows at `sstart`), the active pairs first, the count in the row's
     /// last slot.
     slots: Vec<Slot>,
+    /// f_ijⁿ = (W(r_ij)/W(dx))ⁿ of the artificial stress per slot (empty without it).
+    sf: Vec<f64>,
     sstart: Vec<u32>,
     /// σ_i/ρ_i² B_i (σ_i/ρ_i² without kernel correction), per slot, for the momentum sum.
     cmat: Vec<Mat3>,
@@ -348,6 +350,7 @@ impl GpdSolver {
             gforce: Vec::new(),
             list: VerletList::new(Cutoff::Fixed(kernel.support()), 0.3 * dx, false),
             slots: Vec::new(),
+            sf: Vec::new(),
             sstart: Vec::new(),
             cmat: vec![Mat3::zeros(); n],
             bmat: opts.correction.then(|| vec![Mat3::identity(); n]),
@@ -449,14 +452,16 @@ impl GpdSolver {
                 .extend((0..=n).map(|i| self.list.start[i] + i as u32));
             self.slots.clear();
             self.slots.reserve(len + n);
+            if self.opts.art_stress.is_some() {
+                self.sf.clear();
+                self.sf.resize(len + n, 0.0);
+            }
             for i in 0..n {
                 let c = self.list.neighbours(i).len() + 1;
                 self.slots.extend(std::iter::repeat_n(
                     Slot {
-                        i: i as u32,
                         j: 0,
                         g: Vec3::zeros(),
-                        f: 0.0,
                     },
                     c,
                 ));
@@ -472,28 +477,35 @@ impl GpdSolver {
         let list = &self.list;
         let sup2 = kern.support().powi(2);
         let art = self.opts.art_stress.map(|(_, n)| (n, 1.0 / self.w_dx));
-        self.slots
-            .par_chunk_by_mut(|a, b| a.i == b.i)
-            .for_each(|row| {
-                let i = row[0].i as usize;
+        let n = self.sstart.len().saturating_sub(1);
+        for_each_row(
+            &mut self.slots,
+            &mut self.sf,
+            &self.sstart,
+            0,
+            n,
+            &|i, row: &mut [Slot], rf: &mut [f64]| {
                 let xi = pos[i];
                 let mut c = 0;
+                // Branch-free compaction: every candidate is written to the next free slot,
+                // which advances only when the pair is inside the support (the skin pairs
+                // are overwritten; the row has one spare slot for the count).
                 for &j in list.neighbours(i) {
                     let xij = xi - pos[j as usize];
                     let r2 = xij.norm_squared();
-                    if r2 < sup2 && r2 > 0.0 {
-                        let r = r2.sqrt();
-                        let s = &mut row[c];
-                        s.j = j;
-                        s.g = xij * kern.dw_over_r(r);
-                        if let Some((nexp, inv)) = art {
-                            s.f = (kern.w(r) * inv).powf(nexp);
-                        }
-                        c += 1;
+                    let on = r2 < sup2 && r2 > 0.0;
+                    let r = r2.max(f64::MIN_POSITIVE).sqrt();
+                    let s = &mut row[c];
+                    s.j = j;
+                    s.g = xij * kern.dw_over_r_select(r);
+                    if let Some((nexp, inv)) = art {
+                        rf[c] = (kern.w(r) * inv).powf(nexp);
                     }
+                    c += on as usize;
                 }
                 row.last_mut().unwrap().j = c as u32;
-            });
+            },
+        );
     }
 
     /// The active pairs of particle i (after the pair pass).
@@ -811,6 +823,7 @@ impl GpdSolver {
         let (pos, pos0, vel, mass) = (&p.pos, &p.pos0, &p.vel, &p.mass);
         let (vol, dmg, props) = (&self.st.vol, &self.st.dmg, &self.st.props);
         let (slots, sstart, cmat) = (&self.slots, &self.sstart, &self.cmat);
+        let sf = &self.sf;
         let (gstart, gforce) = (&self.gstart, &self.gforce);
         let ra = self.rart.as_deref();
         let cd = self.law.crack_damage;
@@ -838,8 +851,10 @@ impl GpdSolver {
                 }
                 acc = Vec3::new(ax, ay, az) + ci * Vec3::new(sx, sy, sz);
             }
-            for sl in Self::active(slots, sstart, i)
+            let row0 = sstart[i] as usize;
+            for (k, sl) in Self::active(slots, sstart, i)
                 .iter()
+                .enumerate()
                 .filter(|_| AV || AS || DMG)
             {
                 let j = sl.j as usize;
@@ -868,7 +883,7 @@ impl GpdSolver {
                 }
                 if AS && !brk {
                     let ra = ra.unwrap();
-                    t += (ra[i] + ra[j]) * sl.f;
+                    t += (ra[i] + ra[j]) * sf[row0 + k];
                 }
                 let a = t * g;
                 acc += a * mass[j];
@@ -881,7 +896,10 @@ impl GpdSolver {
     }
 
     fn forces(&mut self, dt: f64) {
+        let t0 = std::time::Instant::now();
         self.pair_pass();
+        let t1 = std::time::Instant::now();
+        self.timers.add("sph pairs", t1 - t0);
         let dmg_on = self.crit.is_some();
         let kc = self.opts.correction;
         if kc {
@@ -898,6 +916,8 @@ impl GpdSolver {
             (true, true) => self.material_pass::<true, true>(dt),
         }
         self.art_stress_pass();
+        let t2 = std::time::Instant::now();
+        self.timers.add("sph material", t2 - t1);
         let av = self.opts.viscosity.is_some();
         match (kc, av) {
             (false, false) => self.image_force_pass::<false, false>(),
@@ -915,6 +935,7 @@ impl GpdSolver {
         }
         mom!(false false false, false false true, false true false, false true true,
              true false false, true false true, true true false, true true true);
+        self.timers.add("sph momentum", t2.elapsed());
     }
 
     fn walls_and_grips(&mut self, b: &mut Boundary) {
@@ -1038,17 +1059,52 @@ impl GpdSolver {
     }
 }
 
+/// Particles per task of [`for_each_row`].
+const ROW_CHUNK: usize = 256;
+
+/// Runs `f(i, row, row_f)` for the slot row of every particle in `lo..hi` (`slots` holds
+/// exactly those rows; row i is `sstart[i]..sstart[i + 1]`; `fs` is the matching part of the
+/// artificial-stress factors, or empty without them), in parallel over halves split at row
+/// boundaries down to [`ROW_CHUNK`] particles. Rows are independent, so the result does not
+/// depend on the split. (It replaces a `par_chunk_by_mut` on an owner index stored in every
+/// slot, whose boundary search read all slots: 13% of an elastic step.)
+fn for_each_row<F: Fn(usize, &mut [Slot], &mut [f64]) + Sync>(
+    slots: &mut [Slot],
+    fs: &mut [f64],
+    sstart: &[u32],
+    lo: usize,
+    hi: usize,
+    f: &F,
+) {
+    let with_f = !fs.is_empty();
+    if hi - lo <= ROW_CHUNK {
+        let (mut rest, mut rest_f) = (slots, fs);
+        for i in lo..hi {
+            let len = (sstart[i + 1] - sstart[i]) as usize;
+            let (row, tail) = rest.split_at_mut(len);
+            let (row_f, tail_f) = rest_f.split_at_mut(if with_f { len } else { 0 });
+            f(i, row, row_f);
+            (rest, rest_f) = (tail, tail_f);
+        }
+    } else {
+        let mid = lo + (hi - lo) / 2;
+        let at = (sstart[mid] - sstart[lo]) as usize;
+        let (l, r) = slots.split_at_mut(at);
+        let (lf, rf) = fs.split_at_mut(if with_f { at } else { 0 });
+        rayon::join(
+            || for_each_row(l, lf, sstart, lo, mid, f),
+            || for_each_row(r, rf, sstart, mid, hi, f),
+        );
+    }
+}
+
 /// One pair slot of a particle's row.
 #[derive(Debug, Clone, Copy)]
 struct Slot {
-    /// Owning particle (the row).
-    i: u32,
-    /// Neighbour (the active count in the row's last slot).
-    j: u32,
     /// ∇_iW_ij.
     g: Vec3,
-    /// f_ijⁿ = (W(r_ij)/W(dx))ⁿ of the artificial stress (0 without it).
-    f: f64,
+    /// Neighbour (the active count in the row's last slot).
+    j: u32,
 }
 
 /// True when the pair (i, j) is broken and opening.
@@ -1288,7 +1344,6 @@ impl Solver for GpdSolver {
         self.timers.add("neighbours", t2 - t1);
         self.forces(dt);
         let t3 = std::time::Instant::now();
-        self.timers.add("sph forces", t3 - t2);
         self.walls_and_grips(boundary);
         self.effects.run(Stage::Force, &mut self.st, dt);
         self.effects.run(Stage::PostForce, &mut self.st, dt);
