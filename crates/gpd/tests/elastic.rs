@@ -418,20 +418,21 @@ fn oscillating_plate_fine() {
 }
 
 /// The plate with artificial stress (Gray et al. 2001 used it for the plate: ε = 0.3,
-/// n = 4), H/dx = 10, h/dx = 1.75, no viscosity. Measured (second landing): **fails** — the
-/// tip displacement does not cross zero twice within 1 s (≈ 4 thin-plate periods; 353 s on
-/// one core), so the artificial stress locks or overdamps the bending mode here although it
-/// keeps the colliding rings intact. At H/dx = 5 (`SAXUM_PLATE_NY=5`, 6 s) it oscillates
-/// with T = 0.3634 s (+43%, vs +26% without). Open.
+/// n = 4), H/dx = 10, h/dx = 1.75, with artificial viscosity α = 0.5. Measured: +12.9%
+/// (41 s on two cores; +43.0% at H/dx = 5), against +11.1% with the viscosity alone.
+/// Without the viscosity (`SAXUM_PLATE_AV=0`) the tip does not cross zero twice within 1 s
+/// (second landing, 353 s on one core): the same clamp-root drift as without artificial
+/// stress, which the viscosity damps.
 #[test]
 #[ignore]
 fn oscillating_plate_artificial_stress() {
-    let mut c = PlateCase::new(10, 1.75, 0.0);
+    let mut c = PlateCase::new(10, 1.75, 0.5);
     c.extra = vec![EffectConfig::ArtificialStress {
         epsilon: 0.3,
         n: 4.0,
     }];
-    plate_study(", artificial stress", c);
+    let e = plate_study(", artificial stress", c);
+    assert!(e.abs() < 0.15, "period error {e}");
 }
 
 /// Gray et al. (2001) colliding rings, 2D: E = 1e7, ν = 0.3975, ρ = 1, radii 0.03/0.04,
