@@ -81,37 +81,13 @@ impl Kernel {
         r * self.dw_over_r(r)
     }
 
-    /// `dW/dr / r` (so that ∇_iW_ij = x_ij·dw_over_r(r)), without a division where the
-    /// kernel allows it: cubic spline inner part `c/h·(−3 + 9q/4)` (q = r/h), Wendland C2
-    /// `−5c/h·(1 − q/2)³`; only the cubic spline's outer part divides by r.
-    #[inline]
-    pub fn dw_over_r(&self, r: f64) -> f64 {
-        let q = r * self.inv_h;
-        if q >= 2.0 {
-            return 0.0;
-        }
-        let c = self.norm * self.inv_h;
-        match self.kind {
-            KernelKind::CubicSpline => {
-                if q < 1.0 {
-                    c * self.inv_h * (-3.0 + 2.25 * q)
-                } else {
-                    let t = 2.0 - q;
-                    -c * 0.75 * t * t / r
-                }
-            }
-            KernelKind::WendlandC2 => {
-                let t = 1.0 - 0.5 * q;
-                -c * self.inv_h * 5.0 * t * t * t
-            }
-        }
-    }
-
-    /// [`Kernel::dw_over_r`] for r > 0 in branch-free form: both pieces of the cubic spline
-    /// are evaluated and selected, so a loop over neighbour candidates carries no
-    /// data-dependent branch (the pair pass). The same value, bit for bit (unit test).
+    /// `dW/dr / r` (so that ∇_iW_ij = x_ij·dw_over_r(r)) for r > 0: cubic spline inner part
+    /// `c/h·(−3 + 9q/4)` (q = r/h), outer part `−¾c(2 − q)²/r`, Wendland C2
+    /// `−5c/h·(1 − q/2)³`, 0 outside the support. Branch-free: both pieces of the cubic
+    /// spline are evaluated and one is selected, so the pair pass's loop over neighbour
+    /// candidates carries no data-dependent branch.
     #[inline(always)]
-    pub fn dw_over_r_select(&self, r: f64) -> f64 {
+    pub fn dw_over_r(&self, r: f64) -> f64 {
         let q = r * self.inv_h;
         let c = self.norm * self.inv_h;
         let v = match self.kind {
@@ -151,23 +127,6 @@ impl Kernel {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn select_form_equals_dw_over_r() {
-        for kind in [KernelKind::CubicSpline, KernelKind::WendlandC2] {
-            for dim in [2, 3] {
-                let k = Kernel::new(kind, 1.3e-3, dim);
-                for m in 1..=3000 {
-                    let r = m as f64 * 1e-6;
-                    assert_eq!(
-                        k.dw_over_r_select(r).to_bits(),
-                        k.dw_over_r(r).to_bits(),
-                        "{kind:?} r = {r}"
-                    );
-                }
-            }
-        }
-    }
 
     fn integrate(k: &Kernel) -> f64 {
         // Midpoint rule over a lattice covering the support.

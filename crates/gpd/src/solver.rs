@@ -497,7 +497,7 @@ impl GpdSolver {
                     let r = r2.max(f64::MIN_POSITIVE).sqrt();
                     let s = &mut row[c];
                     s.j = j;
-                    s.g = xij * kern.dw_over_r_select(r);
+                    s.g = xij * kern.dw_over_r(r);
                     if let Some((nexp, inv)) = art {
                         rf[c] = (kern.w(r) * inv).powf(nexp);
                     }
