@@ -27,13 +27,11 @@ fn bench(c: &mut Criterion) {
     // Direct estimate: wall and process CPU time per bond update.
     let reps = 400;
     let c0 = common_dem::cpu_time();
-    let t = std::time::Instant::now();
-    pool.install(|| {
-        for _ in 0..reps {
-            s.kernel_pass(dt);
-        }
-    });
-    let per = t.elapsed().as_secs_f64() / reps as f64;
+    let per = common_dem::run_in(&pool, reps, || {
+        s.kernel_pass(dt);
+    })
+    .as_secs_f64()
+        / reps as f64;
     let cpu = (common_dem::cpu_time() - c0) / reps as f64;
     eprintln!(
         "bond_kernel: wall {:.2} ns/bond, CPU {:.2} ns/bond",
@@ -42,11 +40,7 @@ fn bench(c: &mut Criterion) {
     );
     // The whole force stage (kernel + per-particle gather), its stages timed.
     let mut bnd = saxum_core::Boundary::default();
-    pool.install(|| {
-        for _ in 0..reps {
-            s.compute_forces(dt, &mut bnd);
-        }
-    });
+    common_dem::run_in(&pool, reps, || s.compute_forces(dt, &mut bnd));
     eprintln!("force stage, {reps} passes:\n{}", s.timers().report());
     let mut g = c.benchmark_group("bond_kernel");
     g.throughput(Throughput::Elements(nb as u64));
@@ -55,12 +49,8 @@ fn bench(c: &mut Criterion) {
     g.sample_size(20);
     g.bench_function("10k", |b| {
         b.iter_custom(|iters| {
-            pool.install(|| {
-                let t = std::time::Instant::now();
-                for _ in 0..iters {
-                    s.kernel_pass(dt);
-                }
-                t.elapsed()
+            common_dem::run_in(&pool, iters, || {
+                s.kernel_pass(dt);
             })
         })
     });

@@ -15,6 +15,22 @@ pub fn pool() -> rayon::ThreadPool {
         .expect("bench thread pool")
 }
 
+/// Runs `f` `iters` times on a worker of `pool` and returns the elapsed wall time (the steps
+/// run inside the pool, as in `saxum run`; the caller may stay on the main thread).
+pub fn run_in(
+    pool: &rayon::ThreadPool,
+    iters: u64,
+    mut f: impl FnMut() + Send,
+) -> std::time::Duration {
+    pool.install(|| {
+        let t = std::time::Instant::now();
+        for _ in 0..iters {
+            f();
+        }
+        t.elapsed()
+    })
+}
+
 pub fn solver(n_target: usize, effects: &[EffectConfig]) -> DemSolver {
     let nx = ((n_target as f64 / 2.0).cbrt()).round() as usize;
     let (ny, nz) = (2 * nx, nx);

@@ -7,14 +7,12 @@
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use saxum_core::scene::EffectConfig;
 use saxum_core::{Boundary, Solver};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 #[path = "common_dem.rs"]
 mod common_dem;
 
 fn bench(c: &mut Criterion) {
-    // The whole bench runs on a worker of the pool, as `saxum run` does (no hand-off from
-    // the main thread per parallel loop).
     // Steps run on a worker of the pool, as in `saxum run` (no hand-off from the main thread
     // per parallel loop); criterion itself stays on the main thread.
     let pool = common_dem::pool();
@@ -41,13 +39,8 @@ fn bench(c: &mut Criterion) {
         // sized to a few seconds at the optimised speed): on a loaded machine the CPU time is the steadier figure.
         let reps = (10_000_000 / np).max(20);
         let c0 = common_dem::cpu_time();
-        let t = Instant::now();
-        pool.install(|| {
-            for _ in 0..reps {
-                s.step(dt, &mut b);
-            }
-        });
-        let per = t.elapsed().as_secs_f64() / reps as f64;
+        let per = common_dem::run_in(&pool, reps as u64, || s.step(dt, &mut b)).as_secs_f64()
+            / reps as f64;
         let cpu = (common_dem::cpu_time() - c0) / reps as f64;
         eprintln!(
             "dem_step {n}: {np} spheres, {nb} interactions, {} threads: wall {:.3} ms/step, {:.2} ns/bond/step, {:.3e} particle-steps/s; CPU {:.2} ns/bond/step ({:.3e} particle-steps per CPU-s)",
@@ -61,15 +54,7 @@ fn bench(c: &mut Criterion) {
         eprintln!("{}", s.timers().report());
         g.throughput(Throughput::Elements(np as u64));
         g.bench_function(format!("{}k", n / 1000), |bch| {
-            bch.iter_custom(|iters| {
-                pool.install(|| {
-                    let t = Instant::now();
-                    for _ in 0..iters {
-                        s.step(dt, &mut b);
-                    }
-                    t.elapsed()
-                })
-            })
+            bch.iter_custom(|iters| common_dem::run_in(&pool, iters, || s.step(dt, &mut b)))
         });
     }
     g.finish();

@@ -133,25 +133,17 @@ impl Effect<DemState> for LocalDamping {
     fn apply(&mut self, _stage: Stage, s: &mut DemState, dt: f64) {
         let lambda = self.lambda;
         let p = &mut s.particles;
-        let vel: &[f64] = bytemuck::cast_slice(&p.vel);
+        let vel = crate::flat(&p.vel);
         let e = chunked(&mut self.partial, &mut p.force, |base, fc| {
             let n = 3 * fc.len();
-            cundall(
-                bytemuck::cast_slice_mut(fc),
-                &vel[3 * base..3 * base + n],
-                lambda,
-            )
+            cundall(crate::flat_mut(fc), &vel[3 * base..3 * base + n], lambda)
         });
         let mut er = 0.0;
         if p.has_rotation() {
-            let w: &[f64] = bytemuck::cast_slice(&p.angvel);
+            let w = crate::flat(&p.angvel);
             er = chunked(&mut self.partial, &mut p.torque, |base, tc| {
                 let n = 3 * tc.len();
-                cundall(
-                    bytemuck::cast_slice_mut(tc),
-                    &w[3 * base..3 * base + n],
-                    lambda,
-                )
+                cundall(crate::flat_mut(tc), &w[3 * base..3 * base + n], lambda)
             });
         }
         s.damped += (e + er) * dt;

@@ -32,6 +32,16 @@ pub use error::DemError;
 pub use law::{Eval, Inter, Law, Out, Par};
 pub use solver::DemSolver;
 
+/// Vector components as one flat slice (for the per-component vector loops).
+pub(crate) fn flat(v: &[saxum_core::Vec3]) -> &[f64] {
+    bytemuck::cast_slice(v)
+}
+
+/// Vector components as one flat mutable slice.
+pub(crate) fn flat_mut(v: &mut [saxum_core::Vec3]) -> &mut [f64] {
+    bytemuck::cast_slice_mut(v)
+}
+
 #[cfg(test)]
 mod scene_files {
     use std::path::PathBuf;

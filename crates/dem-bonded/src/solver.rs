@@ -66,6 +66,7 @@ use crate::effects::{DemState, Gravity, LocalDamping, Rotation, ViscousDamping};
 use crate::law::{strain_energy, Inter, Kin, Law, Par, CONTACT, INTACT, JUST_TENSILE};
 use crate::setup::detect_bonds;
 use crate::DemError;
+use crate::{flat, flat_mut};
 use rayon::prelude::*;
 use saxum_core::integrate::pwave_dt;
 use saxum_core::neighbor::{Cutoff, VerletList};
@@ -907,16 +908,6 @@ impl DemSolver {
     fn per_particle_volume(&self, r: f64) -> f64 {
         4.0 / 3.0 * std::f64::consts::PI * r * r * r / (1.0 - self.porosity)
     }
-}
-
-/// Vector components as one flat slice.
-fn flat(v: &[Vec3]) -> &[f64] {
-    bytemuck::cast_slice(v)
-}
-
-/// Vector components as one flat mutable slice.
-fn flat_mut(v: &mut [Vec3]) -> &mut [f64] {
-    bytemuck::cast_slice_mut(v)
 }
 
 /// Flat components per rayon task.

@@ -276,23 +276,27 @@ fn plate_period(c: &PlateCase) -> Vec<f64> {
             }
         }
     }
-    // Mean displacement of the particle columns at reference x (nearest lattice column).
-    let column = |s: &GpdSolver, x0: f64| {
+    // The particles of the lattice column nearest to reference x (found once), and their mean
+    // displacement (along x for the axial mode, y otherwise).
+    let column_of = |x0: f64| -> Vec<usize> {
         let p = s.particles();
-        let (mut sum, mut n) = (0.0, 0);
-        for i in 0..p.len() {
-            if (p.pos0[i].x - x0).abs() <= 0.5 * dx + 1e-12 {
-                sum += if axial {
-                    p.pos[i].x - p.pos0[i].x
-                } else {
-                    p.pos[i].y - p.pos0[i].y
-                };
-                n += 1;
-            }
-        }
-        sum / n as f64
+        (0..p.len())
+            .filter(|&i| (p.pos0[i].x - x0).abs() <= 0.5 * dx + 1e-12)
+            .collect()
     };
-    let x_tip = (nx - 1) as f64 * dx;
+    let mean_disp = |s: &GpdSolver, col: &[usize]| {
+        let p = s.particles();
+        let ax = if axial { 0 } else { 1 };
+        col.iter()
+            .map(|&i| p.pos[i][ax] - p.pos0[i][ax])
+            .sum::<f64>()
+            / col.len() as f64
+    };
+    let tip = column_of((nx - 1) as f64 * dx);
+    let root: Vec<(f64, Vec<usize>)> = [0.05, 0.1, 0.2]
+        .iter()
+        .map(|&q| (q, column_of(q * l)))
+        .collect();
     let mut b = Boundary::default();
     let dt = s.stable_dt() * env_or("SAXUM_PLATE_DT", 1.0);
     let ncross: usize = env_or("SAXUM_PLATE_CROSSINGS", 2);
@@ -304,14 +308,14 @@ fn plate_period(c: &PlateCase) -> Vec<f64> {
         s.step(dt, &mut b);
         t += dt;
         k += 1;
-        let d = column(&s, x_tip);
+        let d = mean_disp(&s, &tip);
         if trace && k % every == 0 {
             print!("t {t:.4} tip {d:.4e} E_kin {:.4e}", s.energies().kinetic);
             if c.mode == Plate::Cantilever {
                 // Deflection near the root against the clamped mode shape (a soft or
                 // drifting root shows here first).
-                for q in [0.05, 0.1, 0.2] {
-                    let u = column(&s, q * l) / d;
+                for (q, col) in &root {
+                    let u = mean_disp(&s, col) / d;
                     print!(" u({q}L)/tip {u:.4} ({:.4})", f(q * l) / f(l));
                 }
             }
