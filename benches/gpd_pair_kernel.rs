@@ -1,6 +1,9 @@
 //! GPD pair-interaction cost: one full SPH step on one thread divided by the number of
 //! directed neighbour pairs (each pair is visited by the gradient, material and momentum
-//! passes). Elastic, no optional effects; and with KernelCorrection + ArtificialViscosity.
+//! passes). Elastic, no optional effects; and with KernelCorrection + ArtificialViscosity;
+//! each with the kernel gradients computed every step and with the gradient cache
+//! (`gradient_refresh` = 0.01: the bench's uniform drift never reaches the tolerance, so
+//! these steps reuse the gradients; the number of gradient passes is printed).
 // criterion_group!/criterion_main! generate undocumented items.
 #![allow(missing_docs)]
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -29,7 +32,7 @@ fn lattice(n: usize, dx: f64) -> Specimen {
     }
 }
 
-fn cfg() -> GpdConfig {
+fn cfg(gradient_refresh: f64) -> GpdConfig {
     GpdConfig {
         young: 10e9,
         poisson: 0.25,
@@ -41,6 +44,7 @@ fn cfg() -> GpdConfig {
         heterogeneity: None,
         boundary: Default::default(),
         dimension: 3,
+        gradient_refresh,
     }
 }
 
@@ -49,20 +53,22 @@ fn bench(c: &mut Criterion) {
         .num_threads(1)
         .build()
         .unwrap();
-    for (name, fx) in [
-        ("elastic", vec![]),
-        (
-            "kc+av",
-            vec![
-                EffectConfig::KernelCorrection,
-                EffectConfig::ArtificialViscosity {
-                    alpha: 1.0,
-                    beta: 1.0,
-                },
-            ],
-        ),
+    let kc_av = || {
+        vec![
+            EffectConfig::KernelCorrection,
+            EffectConfig::ArtificialViscosity {
+                alpha: 1.0,
+                beta: 1.0,
+            },
+        ]
+    };
+    for (name, fx, grad) in [
+        ("elastic", vec![], 0.0),
+        ("kc+av", kc_av(), 0.0),
+        ("elastic cached-grad", vec![], 0.01),
+        ("kc+av cached-grad", kc_av(), 0.01),
     ] {
-        let mut s = GpdSolver::new(&lattice(20, 0.01), 2500.0, &cfg(), &fx, 1).unwrap();
+        let mut s = GpdSolver::new(&lattice(20, 0.01), 2500.0, &cfg(grad), &fx, 1).unwrap();
         for v in s.particles_mut().vel.iter_mut() {
             v.x = 1e-4;
         }
@@ -76,7 +82,11 @@ fn bench(c: &mut Criterion) {
             }
         });
         let ns = t.elapsed().as_secs_f64() * 1e9 / (50.0 * pairs as f64);
-        eprintln!("gpd_pair_kernel/{name}: {ns:.1} ns per directed pair per step (1 thread, {pairs} pairs)");
+        eprintln!(
+            "gpd_pair_kernel/{name}: {ns:.1} ns per directed pair per step (1 thread, {pairs} pairs, {} gradient passes in {} steps)",
+            s.gradient_refreshes(),
+            s.steps()
+        );
         eprintln!("stages of the 50 steps:\n{}", s.timers().report());
         c.bench_function(
             &format!("gpd_pair_kernel/{name} (step of {pairs} pairs, 1 thread)"),

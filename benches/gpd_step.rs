@@ -49,6 +49,7 @@ fn bench(c: &mut Criterion) {
         }),
         boundary: Default::default(),
         dimension: 3,
+        gradient_refresh: 0.0,
     };
     let fx = [
         EffectConfig::KernelCorrection,

@@ -187,6 +187,13 @@ pub struct GpdSolver {
     bmat: Option<Vec<Mat3>>,
     rart: Option<Vec<Mat3>>,
     w_dx: f64,
+    /// Kernel-gradient cache: half the tolerated change of a pair separation, squared
+    /// ((ε·dx/2)², 0 = refresh every step), the positions when the gradients were last
+    /// computed, the list epoch then (None = stale), and the number of refreshes.
+    grad_tol2: f64,
+    grad_ref: Vec<Vec3>,
+    grad_epoch: Option<u64>,
+    grad_refreshes: u64,
     cracks: Vec<CrackEvent>,
     bonds_initial: usize,
     wall_contacts: usize,
@@ -356,6 +363,10 @@ impl GpdSolver {
             bmat: opts.correction.then(|| vec![Mat3::identity(); n]),
             rart: opts.art_stress.map(|_| vec![Mat3::zeros(); n]),
             w_dx: kernel.w(dx),
+            grad_tol2: (0.5 * cfg.gradient_refresh * dx).powi(2),
+            grad_ref: Vec::new(),
+            grad_epoch: None,
+            grad_refreshes: 0,
             cracks: Vec::new(),
             bonds_initial: 0,
             wall_contacts: 0,
@@ -895,9 +906,40 @@ impl GpdSolver {
         });
     }
 
+    /// True when the cached pair gradients must be recomputed: always without a tolerance,
+    /// after a neighbour-list rebuild, or when some particle moved more than ε·dx/2 since
+    /// the last refresh (a max-reduction, independent of the thread count).
+    fn gradients_stale(&self) -> bool {
+        if self.grad_tol2 <= 0.0 || self.grad_epoch != Some(self.list_epoch) {
+            return true;
+        }
+        let pos = &self.st.particles.pos;
+        if self.grad_ref.len() != pos.len() {
+            return true;
+        }
+        let tol2 = self.grad_tol2;
+        pos.par_iter()
+            .zip(self.grad_ref.par_iter())
+            .with_min_len(4096)
+            .any(|(x, x0)| (x - x0).norm_squared() > tol2)
+    }
+
+    /// Number of times the pair gradients were computed (every step without a cache).
+    pub fn gradient_refreshes(&self) -> u64 {
+        self.grad_refreshes
+    }
+
     fn forces(&mut self, dt: f64) {
         let t0 = std::time::Instant::now();
-        self.pair_pass();
+        if self.gradients_stale() {
+            self.pair_pass();
+            self.grad_refreshes += 1;
+            if self.grad_tol2 > 0.0 {
+                self.grad_ref.clear();
+                self.grad_ref.extend_from_slice(&self.st.particles.pos);
+                self.grad_epoch = Some(self.list_epoch);
+            }
+        }
         let t1 = std::time::Instant::now();
         self.timers.add("sph pairs", t1 - t0);
         let dmg_on = self.crit.is_some();

@@ -9,11 +9,13 @@ use saxum_gpd::{GpdError, GpdSolver};
 use std::f64::consts::PI;
 
 /// First longitudinal mode of a free–free thin bar: v_x = V cos(πx/L); period T = 2L/c with
-/// c = sqrt(E/ρ) (thin bar, lateral faces free). Returns (measured, expected).
-fn bar_period(nx: usize, nyz: usize, nu: f64) -> (f64, f64) {
+/// c = sqrt(E/ρ) (thin bar, lateral faces free), with the kernel-gradient cache tolerance
+/// `grad` (0: gradients every step). Returns (measured, expected, gradient refreshes, steps).
+fn bar_period_cached(nx: usize, nyz: usize, nu: f64, grad: f64) -> (f64, f64, u64, u64) {
     let dx = 0.01;
     let spec = box_lattice([nx, nyz, nyz], dx, Vec3::zeros());
-    let cfg = elastic(1e9, nu);
+    let mut cfg = elastic(1e9, nu);
+    cfg.gradient_refresh = grad;
     let mut s = GpdSolver::new(&spec, 2000.0, &cfg, &[EffectConfig::KernelCorrection], 1).unwrap();
     let l = nx as f64 * dx;
     {
@@ -43,7 +45,36 @@ fn bar_period(nx: usize, nyz: usize, nu: f64) -> (f64, f64) {
         }
         prev = e;
     }
-    ((cross[4] - cross[0]) / 2.0, t_exp)
+    (
+        (cross[4] - cross[0]) / 2.0,
+        t_exp,
+        s.gradient_refreshes(),
+        s.steps(),
+    )
+}
+
+/// [`bar_period_cached`] with the gradients computed every step: (measured, expected).
+fn bar_period(nx: usize, nyz: usize, nu: f64) -> (f64, f64) {
+    let (t, te, _, _) = bar_period_cached(nx, nyz, nu, 0.0);
+    (t, te)
+}
+
+/// The kernel-gradient cache (`gradient_refresh` = 0.01): the bar's particles move far less
+/// than 0.005·dx, so the gradients of the initial configuration serve the whole run (one
+/// refresh); the period must agree with the every-step form to 1e-4, and the test fails
+/// if the cache were recomputed every step or never used.
+#[test]
+fn gradient_cache_keeps_the_wave_speed() {
+    let (t0, _, r0, n0) = bar_period_cached(40, 4, 0.25, 0.0);
+    let (t1, te, r1, n1) = bar_period_cached(40, 4, 0.25, 0.01);
+    println!(
+        "bar: every step T = {t0:.6e} s ({r0} gradient passes / {n0} steps); cached T = \
+         {t1:.6e} s ({r1} / {n1}); thin-bar 2L/c = {te:.6e}; difference {:.2e}",
+        t1 / t0 - 1.0
+    );
+    assert_eq!(r0, n0);
+    assert!(r1 <= 2 && n1 > 100, "{r1} refreshes in {n1} steps");
+    assert!((t1 / t0 - 1.0).abs() < 1e-4);
 }
 
 #[test]
@@ -227,6 +258,7 @@ fn plate_period(c: &PlateCase) -> Vec<f64> {
     cfg.dimension = 2;
     cfg.kernel = c.kernel;
     cfg.h_over_dx = c.h;
+    cfg.gradient_refresh = env_or("SAXUM_PLATE_GRAD", 0.0);
     let mut fx = if std::env::var("SAXUM_PLATE_NOKC").is_ok() {
         vec![]
     } else {
@@ -327,6 +359,13 @@ fn plate_period(c: &PlateCase) -> Vec<f64> {
         prev = d;
     }
     assert!(cross.len() == ncross, "plate did not oscillate");
+    if s.gradient_refreshes() < s.steps() {
+        println!(
+            "  kernel gradients computed in {} of {} steps",
+            s.gradient_refreshes(),
+            s.steps()
+        );
+    }
     // Zero crossings at T/2, T, 3T/2, ...
     let mut periods = vec![cross[1]];
     for q in 1..ncross / 2 {

@@ -204,6 +204,15 @@ pub struct GpdConfig {
     /// masses and forces per unit thickness; for the 2D verification cases of REFERENCE §5).
     #[serde(default = "default_dimension")]
     pub dimension: u32,
+    /// Kernel-gradient cache tolerance ε, a fraction of the lattice spacing \[option\]: the
+    /// pair gradients ∇W_ij (and the artificial-stress factors) are recomputed when some
+    /// particle has moved more than ε·dx/2 since they were last computed (so no pair
+    /// separation changed by more than ε·dx), and at every neighbour-list rebuild. 0 (the
+    /// default) recomputes them every step: the exact updated-Lagrangian form. The
+    /// velocity gradient, continuity, viscosity, crack opening and wall images always use
+    /// the current positions and velocities. Range [0, 0.1].
+    #[serde(default)]
+    pub gradient_refresh: f64,
 }
 
 fn default_dimension() -> u32 {
@@ -293,6 +302,12 @@ impl GpdConfig {
         if let Some(w) = &self.heterogeneity {
             v.in_range(&format!("{p}.heterogeneity.m"), w.m, 0.5, 100.0);
         }
+        v.in_range(
+            &format!("{p}.gradient_refresh"),
+            self.gradient_refresh,
+            0.0,
+            0.1,
+        );
         v.check(
             &format!("{p}.dimension"),
             self.dimension == 2 || self.dimension == 3,

@@ -58,5 +58,6 @@ pub fn elastic(young: f64, poisson: f64) -> GpdConfig {
         heterogeneity: None,
         boundary: Default::default(),
         dimension: 3,
+        gradient_refresh: 0.0,
     }
 }
