@@ -6,7 +6,12 @@
 //! 0. (mirror walls) the image pairs of the particles near walls in contact (see Walls);
 //! 1. pair pass: the listed (directed) pairs within the support 2h, compacted to the front of
 //!    each particle's row (the Verlet skin pairs drop out here), with ∇_iW_ij (and the
-//!    W-ratio f_ijⁿ when the artificial stress is on), reused by the following passes;
+//!    W-ratio f_ijⁿ when the artificial stress is on), reused by the following passes. With
+//!    the gradient cache (`gradient_refresh` ε > 0) this pass is skipped until some particle
+//!    has moved more than ε·dx/2 since it last ran or the neighbour list was rebuilt: no pair
+//!    separation has then changed by more than ε·dx, and the gradient error is O(ε·dx/h)
+//!    (measured: bar period identical to 2e-10, plate periods to 4 digits, true-triaxial
+//!    peak −0.04% at ε = 0.01);
 //! 2. (kernel correction) B_i;
 //! 3. particle pass: velocity gradient L_i = Σ_j V_j (v_j − v_i) ⊗ ∇̃_iW_ij, continuity
 //!    dρ_i/dt = Σ_j m_j v_ij·∇̃_iW_ij; strain rate ε̇ = ½(L + Lᵀ), spin Ω = ½(L − Lᵀ);

@@ -75,6 +75,17 @@ fn gradient_cache_keeps_the_wave_speed() {
     assert_eq!(r0, n0);
     assert!(r1 <= 2 && n1 > 100, "{r1} refreshes in {n1} steps");
     assert!((t1 / t0 - 1.0).abs() < 1e-4);
+    // Out of range: the error names the field and the value.
+    let mut cfg = elastic(1e9, 0.25);
+    cfg.gradient_refresh = 0.5;
+    let spec = box_lattice([4, 4, 4], 0.01, Vec3::zeros());
+    match GpdSolver::new(&spec, 2000.0, &cfg, &[], 1) {
+        Err(e) => {
+            let m = e.to_string();
+            assert!(m.contains("gradient_refresh") && m.contains("0.5"), "{m}");
+        }
+        Ok(_) => panic!("gradient_refresh = 0.5 accepted"),
+    }
 }
 
 #[test]
