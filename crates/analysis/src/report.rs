@@ -98,7 +98,9 @@ pub fn report(run_dir: &Path) -> Result<ReportSummary, AnalysisError> {
 }
 
 /// A mid-plane map to draw: figure name, title, positions, radii, values.
-type MapJob = (String, String, Vec<Vec3>, Vec<f64>, Vec<f64>);
+/// A mid-plane map to draw: figure name, title, positions, radii, values, and the axis
+/// normal to the plane (None: σ3's axis).
+type MapJob = (String, String, Vec<Vec3>, Vec<f64>, Vec<f64>, Option<usize>);
 
 struct Frame {
     step: u64,
@@ -228,6 +230,11 @@ pub fn report_with(run_dir: &Path, opts: &ReportOptions) -> Result<ReportSummary
         .or(rows.first())
         .map(|r| r.axes[2])
         .unwrap_or(2);
+    let lateral2 = loading
+        .first()
+        .or(rows.first())
+        .map(|r| r.axes[1])
+        .unwrap_or(0);
 
     // Localization over the snapshots.
     let frames = load_frames(run_dir, &mut warnings);
@@ -313,6 +320,7 @@ pub fn report_with(run_dir: &Path, opts: &ReportOptions) -> Result<ReportSummary
             fr[0].pos.clone(),
             fr[0].radius.clone(),
             cum.deviatoric.clone(),
+            None,
         ));
         let onset_bands = onset.onset.and_then(|o| {
             let k = index_frames.iter().position(|f| f.step == o.step)?;
@@ -322,17 +330,29 @@ pub fn report_with(run_dir: &Path, opts: &ReportOptions) -> Result<ReportSummary
                 fr[k].pos.clone(),
                 fr[k].radius.clone(),
                 fields[k].clone(),
+                None,
             ));
             Some(fit_bands(&fr[k].pos, &fields[k], a, &bopts))
         });
         let (damage_index, damage_bands) = match &last.damage {
             Some(d) if d.iter().any(|x| *x > 0.0) => {
+                // Both mid-planes through σ1's axis: normal to σ3 (the σ1–σ2 plane) and
+                // normal to σ2 (the σ1–σ3 plane, where bands striking along σ2 show).
                 maps.push((
                     "damage_midplane".into(),
                     format!("damage, step {}", last.step),
                     last.pos.clone(),
                     last.radius.clone(),
                     d.clone(),
+                    None,
+                ));
+                maps.push((
+                    "damage_midplane_s1s3".into(),
+                    format!("damage, step {}", last.step),
+                    last.pos.clone(),
+                    last.radius.clone(),
+                    d.clone(),
+                    Some(lateral2),
                 ));
                 (
                     Some(concentration_index(d, bopts.top_fraction)),
@@ -383,9 +403,10 @@ pub fn report_with(run_dir: &Path, opts: &ReportOptions) -> Result<ReportSummary
                 &fig.join("localization_index"),
             ));
         }
-        for (name, title, pos, radius, values) in &maps {
+        for (name, title, pos, radius, values, normal) in &maps {
+            let normal = normal.unwrap_or(lateral3);
             let (lo, hi) = bbox(pos);
-            let mid = 0.5 * (lo[lateral3] + hi[lateral3]);
+            let mid = 0.5 * (lo[normal] + hi[normal]);
             let mean_r = if radius.is_empty() {
                 0.0
             } else {
@@ -394,15 +415,20 @@ pub fn report_with(run_dir: &Path, opts: &ReportOptions) -> Result<ReportSummary
             let half = if mean_r > 0.0 {
                 1.5 * mean_r
             } else {
-                0.05 * (hi[lateral3] - lo[lateral3])
+                0.05 * (hi[normal] - lo[normal])
             };
-            let m = plot::midplane_section(pos, radius, values, lateral3, sigma1_axis, mid, half);
+            let m = plot::midplane_section(pos, radius, values, normal, sigma1_axis, mid, half);
+            const AX: [&str; 3] = ["x", "y", "z"];
+            let title = format!(
+                "{title}; mid-plane {} = {mid:.4} m",
+                AX.get(normal).copied().unwrap_or("?")
+            );
             let label = if name.starts_with("damage") {
                 "damage D"
             } else {
                 "ε_dev"
             };
-            go(plot::midplane_figure(&m, title, label, &fig.join(name)));
+            go(plot::midplane_figure(&m, &title, label, &fig.join(name)));
         }
     }
 
