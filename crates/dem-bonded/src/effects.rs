@@ -14,7 +14,10 @@
 //! * [`Gravity`] — body force `F += m·g`. Its work is not part of the energy account.
 //!
 //! Stages: damping at `PostForce` (after all forces, before the second kick), gravity at
-//! `Force`. Energy sums run over fixed-size particle chunks summed sequentially, so the
+//! `Force`. The solver applies [`LocalDamping`] fused with the second half kick
+//! ([`LocalDamping::damp_kick`]: one pass over force, velocity and 1/m instead of two), after
+//! the other `PostForce` effects; the result is bitwise that of the effect followed by the
+//! kick. Energy sums run over fixed-size particle chunks summed sequentially, so the
 //! account does not depend on the number of threads.
 
 use rayon::prelude::*;
@@ -106,6 +109,44 @@ fn cundall(f: &mut [f64], v: &[f64], lambda: f64) -> f64 {
     e
 }
 
+/// [`cundall`] on `f` (velocity components `v`), then the half kick `v += f·(h·w)` with the
+/// damped force (`w` = 1/m or 1/I per component), component by component in one pass;
+/// returns the dissipated power, summed as in [`cundall`]. Bitwise the same as [`cundall`]
+/// followed by the kick.
+#[inline(always)]
+fn cundall_kick(f: &mut [f64], v: &mut [f64], w: &[f64], lambda: f64, h: f64) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let one = |f: &mut f64, v: &mut f64, w: f64, acc: &mut f64| {
+        let d = lambda * f.abs();
+        let s = if v.abs() > 0.0 { d.copysign(*v) } else { 0.0 };
+        *f -= s;
+        *acc += d * v.abs();
+        *v += *f * (h * w);
+    };
+    let mut fc = f.chunks_exact_mut(8);
+    let mut vc = v.chunks_exact_mut(8);
+    let mut wc = w.chunks_exact(8);
+    for ((f8, v8), w8) in (&mut fc).zip(&mut vc).zip(&mut wc) {
+        for l in 0..8 {
+            one(&mut f8[l], &mut v8[l], w8[l], &mut acc[l]);
+        }
+    }
+    for (l, ((f, v), &w)) in fc
+        .into_remainder()
+        .iter_mut()
+        .zip(vc.into_remainder())
+        .zip(wc.remainder())
+        .enumerate()
+    {
+        one(f, v, w, &mut acc[l]);
+    }
+    let mut e = 0.0;
+    for a in acc {
+        e += a;
+    }
+    e
+}
+
 /// Runs `body` over fixed chunks of `out` in parallel and sums the returned energies in chunk
 /// order.
 fn chunked<F>(partial: &mut Vec<f64>, out: &mut [Vec3], body: F) -> f64
@@ -145,6 +186,48 @@ impl Effect<DemState> for LocalDamping {
                 let n = 3 * tc.len();
                 cundall(crate::flat_mut(tc), &w[3 * base..3 * base + n], lambda)
             });
+        }
+        s.damped += (e + er) * dt;
+    }
+}
+
+impl LocalDamping {
+    /// The damping followed by the second half kick `v += F/m·h`, `ω += T/I·h` in one pass
+    /// per fixed chunk (`inv_m`, `inv_i`: 1/m, 1/I per component, zero for prescribed
+    /// particles; `inv_i` unused without rotation); adds the dissipated energy to
+    /// `s.damped`. Same result, bit for bit, as [`Effect::apply`] then the kick.
+    pub fn damp_kick(&mut self, s: &mut DemState, inv_m: &[f64], inv_i: &[f64], h: f64, dt: f64) {
+        let lambda = self.lambda;
+        let p = &mut s.particles;
+        let n = p.len();
+        let nchunk = n.div_ceil(CHUNK);
+        if self.partial.len() != 2 * nchunk {
+            self.partial.resize(2 * nchunk, 0.0);
+        }
+        let (pf, pt) = self.partial.split_at_mut(nchunk);
+        let flat_run = |f: &mut [f64], v: &mut [f64], w: &[f64], part: &mut [f64]| {
+            f.par_chunks_mut(3 * CHUNK)
+                .zip(v.par_chunks_mut(3 * CHUNK))
+                .zip(w.par_chunks(3 * CHUNK))
+                .zip(part.par_iter_mut())
+                .for_each(|(((f, v), w), e)| *e = cundall_kick(f, v, w, lambda, h));
+        };
+        flat_run(
+            crate::flat_mut(&mut p.force),
+            crate::flat_mut(&mut p.vel),
+            inv_m,
+            pf,
+        );
+        let e: f64 = pf.iter().sum();
+        let mut er = 0.0;
+        if p.has_rotation() {
+            flat_run(
+                crate::flat_mut(&mut p.torque),
+                crate::flat_mut(&mut p.angvel),
+                inv_i,
+                pt,
+            );
+            er = pt.iter().sum();
         }
         s.damped += (e + er) * dt;
     }
@@ -229,5 +312,68 @@ impl Effect<DemState> for Gravity {
             .par_iter_mut()
             .zip(mass.par_iter())
             .for_each(|(f, m)| *f += g * *m);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use saxum_core::rng::unit;
+
+    /// The fused damping + half kick gives, bit for bit, the damping effect followed by the
+    /// kick `v += F·(h/m)`: forces, torques, velocities, spins and the dissipated energy;
+    /// over several chunks (with a partial last one) and with zero velocity components.
+    #[test]
+    fn fused_damping_kick_matches_effect_then_kick() {
+        let n = 2 * CHUNK + 37;
+        let u = |i: usize, k: u64| unit(11, 4, i as u64, k) - 0.5;
+        let centers: Vec<Vec3> = (0..n).map(|i| Vec3::new(u(i, 0), u(i, 1), u(i, 2))).collect();
+        let radii: Vec<f64> = (0..n).map(|i| 1e-3 * (1.5 + u(i, 3))).collect();
+        let mut p = ParticleSet::from_spheres(&centers, &radii, 2500.0);
+        p.enable_rotation();
+        for i in 0..n {
+            p.force[i] = Vec3::new(u(i, 4), u(i, 5), u(i, 6)) * 10.0;
+            p.torque[i] = Vec3::new(u(i, 7), u(i, 8), u(i, 9)) * 1e-3;
+            p.vel[i] = Vec3::new(u(i, 10), u(i, 11), if i % 7 == 0 { 0.0 } else { u(i, 12) });
+            p.angvel[i] = Vec3::new(u(i, 13), u(i, 14), u(i, 15)) * 100.0;
+        }
+        let rep = |x: &[f64]| -> Vec<f64> { (0..3 * n).map(|j| 1.0 / x[j / 3]).collect() };
+        let (inv_m, inv_i) = (rep(&p.mass), rep(&p.inertia));
+        let mut a = DemState {
+            particles: p,
+            damped: 0.0,
+            omega_ref: 1.0,
+        };
+        let mut b = a.clone();
+        let (h, dt) = (0.5e-7, 1e-7);
+        let mut d = LocalDamping::new(0.4);
+        d.apply(Stage::PostForce, &mut a, dt);
+        {
+            let p = &mut a.particles;
+            for (y, (x, w)) in crate::flat_mut(&mut p.vel)
+                .iter_mut()
+                .zip(crate::flat(&p.force).iter().zip(&inv_m))
+            {
+                *y += x * (h * w);
+            }
+            for (y, (x, w)) in crate::flat_mut(&mut p.angvel)
+                .iter_mut()
+                .zip(crate::flat(&p.torque).iter().zip(&inv_i))
+            {
+                *y += x * (h * w);
+            }
+        }
+        LocalDamping::new(0.4).damp_kick(&mut b, &inv_m, &inv_i, h, dt);
+        assert!(a.damped > 0.0);
+        assert_eq!(a.damped.to_bits(), b.damped.to_bits());
+        let (pa, pb) = (&a.particles, &b.particles);
+        for (x, y) in [
+            (&pa.force, &pb.force),
+            (&pa.torque, &pb.torque),
+            (&pa.vel, &pb.vel),
+            (&pa.angvel, &pb.angvel),
+        ] {
+            assert!(x.iter().zip(y).all(|(x, y)| x == y));
+        }
     }
 }

@@ -90,6 +90,10 @@ const PRESCRIBED: u8 = flags::FIXED | flags::GRIP_LOW | flags::GRIP_HIGH;
 pub struct DemSolver {
     state: DemState,
     effects: EffectSet<DemState>,
+    /// Cundall local damping, applied fused with the second half kick (not in `effects`).
+    local_damping: Option<LocalDamping>,
+    /// The effects in scene order.
+    effect_names: Vec<&'static str>,
     law: Law,
     density: f64,
     safety: f64,
@@ -187,7 +191,8 @@ impl DemSolver {
         if let Some((field, message)) = v.errors.into_iter().next() {
             return Err(DemError::Config { field, message });
         }
-        let effect_set = build_effects(effects)?;
+        let (effect_set, local_damping) = build_effects(effects)?;
+        let effect_names: Vec<&'static str> = effects.iter().map(|e| e.name()).collect();
 
         let mut p = ParticleSet::from_spheres(&specimen.centers, &specimen.radii, density);
         if effect_set.needs().contains(Needs::ROTATION) {
@@ -294,6 +299,8 @@ impl DemSolver {
                 omega_ref,
             },
             effects: effect_set,
+            local_damping,
+            effect_names,
             law,
             density,
             safety: cfg.timestep_safety,
@@ -749,6 +756,10 @@ impl DemSolver {
         self.refresh_inverse();
         let h = 0.5 * dt;
         let rot = self.state.particles.has_rotation();
+        if boundary.grips.is_empty() {
+            self.kick_drift_fused(h, dt);
+            return;
+        }
         {
             let p = &mut self.state.particles;
             flat_axpy(flat_mut(&mut p.vel), flat(&p.force), &self.inv_m, h);
@@ -775,6 +786,55 @@ impl DemSolver {
         }
         flat_drift(flat_mut(&mut p.pos), flat(&p.vel), dt);
         fill_records(&p.pos, &p.radius, &p.angvel, &mut self.rec);
+        self.rec_stale = false;
+    }
+
+    /// [`Self::kick_drift`] without grips, in one pass per chunk of [`FUSED_CHUNK`] particles
+    /// (kick, spin kick, drift and kernel records while the chunk is in cache): the same
+    /// operations per component as the separate passes, so the same result bit for bit.
+    fn kick_drift_fused(&mut self, h: f64, dt: f64) {
+        let p = &mut self.state.particles;
+        let c3 = 3 * FUSED_CHUNK;
+        let (force, torque, radius) = (flat(&p.force), flat(&p.torque), &p.radius);
+        let (inv_m, inv_i) = (&self.inv_m, &self.inv_i);
+        let rot = p.has_rotation();
+        let mut empty: [Vec3; 0] = [];
+        let angvel: &mut [Vec3] = if rot { &mut p.angvel } else { &mut empty };
+        let body = |c: usize, v: &mut [f64], x: &mut [f64], w: &mut [f64], rec: &mut [Rec]| {
+            let o = c * c3;
+            for (k, v) in v.iter_mut().enumerate() {
+                *v += force[o + k] * (h * inv_m[o + k]);
+            }
+            for (k, w) in w.iter_mut().enumerate() {
+                *w += torque[o + k] * (h * inv_i[o + k]);
+            }
+            for (x, v) in x.iter_mut().zip(v.iter()) {
+                *x += v * dt;
+            }
+            for (l, r) in rec.iter_mut().enumerate() {
+                let (i, q) = (c * FUSED_CHUNK + l, 3 * l);
+                let s = if rot { [w[q], w[q + 1], w[q + 2]] } else { [0.0; 3] };
+                *r = [x[q], x[q + 1], x[q + 2], radius[i], s[0], s[1], s[2], 0.0];
+            }
+        };
+        let n = p.pos.len();
+        self.rec.resize(n, [0.0; 8]);
+        let vel = flat_mut(&mut p.vel);
+        let pos = flat_mut(&mut p.pos);
+        if rot {
+            vel.par_chunks_mut(c3)
+                .zip(pos.par_chunks_mut(c3))
+                .zip(flat_mut(angvel).par_chunks_mut(c3))
+                .zip(self.rec.par_chunks_mut(FUSED_CHUNK))
+                .enumerate()
+                .for_each(|(c, (((v, x), w), r))| body(c, v, x, w, r));
+        } else {
+            vel.par_chunks_mut(c3)
+                .zip(pos.par_chunks_mut(c3))
+                .zip(self.rec.par_chunks_mut(FUSED_CHUNK))
+                .enumerate()
+                .for_each(|(c, ((v, x), r))| body(c, v, x, &mut [], r));
+        }
         self.rec_stale = false;
     }
 
@@ -913,6 +973,9 @@ impl DemSolver {
 /// Flat components per rayon task.
 const FLAT_LEN: usize = 3 * 2048;
 
+/// Particles per task of the fused kick–drift pass.
+const FUSED_CHUNK: usize = 1024;
+
 /// `y += x·(h·w)` per component (a half kick with `w = 1/m`), in parallel.
 fn flat_axpy(y: &mut [f64], x: &[f64], w: &[f64], h: f64) {
     y.par_chunks_mut(FLAT_LEN)
@@ -1001,8 +1064,13 @@ impl Gather<'_> {
     }
 }
 
-fn build_effects(list: &[EffectConfig]) -> Result<EffectSet<DemState>, DemError> {
+/// The effect set of the scene list, with [`LocalDamping`] held apart (the solver applies it
+/// fused with the second half kick).
+fn build_effects(
+    list: &[EffectConfig],
+) -> Result<(EffectSet<DemState>, Option<LocalDamping>), DemError> {
     let mut v: Vec<Box<dyn Effect<DemState>>> = Vec::new();
+    let mut local = None;
     for (k, e) in list.iter().enumerate() {
         if list[..k].iter().any(|o| o.name() == e.name()) {
             return Err(DemError::DuplicateEffect(e.name()));
@@ -1016,7 +1084,7 @@ fn build_effects(list: &[EffectConfig]) -> Result<EffectSet<DemState>, DemError>
                         message: format!("must be in [0, 1), got {lambda}"),
                     });
                 }
-                v.push(Box::new(LocalDamping::new(*lambda)))
+                local = Some(LocalDamping::new(*lambda))
             }
             EffectConfig::ViscousDamping { ratio } => {
                 if !(ratio.is_finite() && *ratio >= 0.0) {
@@ -1033,7 +1101,7 @@ fn build_effects(list: &[EffectConfig]) -> Result<EffectSet<DemState>, DemError>
             other => return Err(DemError::UnsupportedEffect(other.name())),
         }
     }
-    Ok(EffectSet::new(v))
+    Ok((EffectSet::new(v), local))
 }
 
 impl Solver for DemSolver {
@@ -1092,8 +1160,16 @@ impl Solver for DemSolver {
         self.effects.run(Stage::PostForce, &mut self.state, dt);
         let t3 = Instant::now();
         self.timers.add("effects", t3 - t2);
-        self.kick(0.5 * dt);
-        self.timers.add("integrate", t3.elapsed());
+        if self.local_damping.is_some() {
+            // Damping and second half kick in one pass.
+            self.refresh_inverse();
+            let ld = self.local_damping.as_mut().expect("checked");
+            ld.damp_kick(&mut self.state, &self.inv_m, &self.inv_i, 0.5 * dt, dt);
+            self.timers.add("damping+kick", t3.elapsed());
+        } else {
+            self.kick(0.5 * dt);
+            self.timers.add("integrate", t3.elapsed());
+        }
         self.time += dt;
         self.steps += 1;
         self.effects.run(Stage::PostStep, &mut self.state, dt);
@@ -1230,6 +1306,6 @@ impl Solver for DemSolver {
     }
 
     fn effect_names(&self) -> Vec<&'static str> {
-        self.effects.names()
+        self.effect_names.clone()
     }
 }

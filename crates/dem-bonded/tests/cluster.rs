@@ -105,7 +105,15 @@ fn momentum_conserved_in_free_cluster() {
     assert!(dl < 1e-8, "angular momentum drift {dl}");
 }
 
-fn run_with_threads(threads: usize) -> (Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, usize, f64) {
+type RunResult = (Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, usize, f64);
+
+fn run_with_threads(threads: usize) -> RunResult {
+    run_with(threads, Boundary::default())
+}
+
+/// The breaking, damped, spinning cluster for 300 steps on `threads` threads with boundary
+/// `b`.
+fn run_with(threads: usize, mut b: Boundary) -> RunResult {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -122,7 +130,6 @@ fn run_with_threads(threads: usize) -> (Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, usize, 
             0.5,
         );
         let dt = s.stable_dt();
-        let mut b = Boundary::default();
         for _ in 0..300 {
             s.step(dt, &mut b);
         }
@@ -149,4 +156,29 @@ fn identical_with_one_and_two_threads() {
         "results differ"
     );
     assert_eq!(r1.4.to_bits(), r2.4.to_bits());
+}
+
+/// Without grips the kick, drift and kernel records run as one fused pass; with a grip (here
+/// one whose flag no particle carries, so it changes nothing) as separate passes. Both must
+/// give the same trajectory bit for bit.
+#[test]
+fn fused_and_separate_integration_passes_agree() {
+    let fused = run_with(1, Boundary::default());
+    let b = Boundary {
+        grips: vec![saxum_core::Grip {
+            flag: saxum_core::particles::flags::GRIP_HIGH,
+            vel: Vec3::zeros(),
+            force: Vec3::zeros(),
+            displacement: Vec3::zeros(),
+        }],
+        ..Boundary::default()
+    };
+    let separate = run_with(1, b);
+    assert!(fused.3 > 0, "the test should break some bonds");
+    assert_eq!(fused.3, separate.3);
+    assert!(
+        fused.0 == separate.0 && fused.1 == separate.1 && fused.2 == separate.2,
+        "fused and separate passes differ"
+    );
+    assert_eq!(fused.4.to_bits(), separate.4.to_bits());
 }
