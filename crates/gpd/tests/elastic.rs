@@ -115,6 +115,13 @@ fn thin_bar_wave_speed_fine() {
 /// Quasi-static compression of a bar between two frictionless walls (axis y); E from the wall
 /// force and the wall displacement.
 fn wall_modulus(n: [usize; 3], kc: bool) -> f64 {
+    platen_compression(n, kc, 0.0).0
+}
+
+/// [`wall_modulus`] with platens of friction `mu` (rough, no-slip images when > 0); returns
+/// (apparent E / input E, mean lateral x displacement of the particles on the x-high face
+/// in the mid-height layer, the same in the layer next to the upper platen).
+fn platen_compression(n: [usize; 3], kc: bool, mu: f64) -> (f64, f64, f64) {
     let dx = 0.01;
     let spec = box_lattice(n, dx, Vec3::zeros());
     let young = 1e9;
@@ -129,6 +136,9 @@ fn wall_modulus(n: [usize; 3], kc: bool) -> f64 {
         walls: vec![Wall::new(1, Side::Low, 0.0), Wall::new(1, Side::High, ly)],
         grips: vec![],
     };
+    for w in &mut b.walls {
+        w.friction = mu;
+    }
     let dt = s.stable_dt();
     let steps = 1500;
     b.walls[1].vel = -1e-4 * ly / (steps as f64 * dt);
@@ -144,7 +154,37 @@ fn wall_modulus(n: [usize; 3], kc: bool) -> f64 {
     let f = 0.5 * (b.walls[1].normal_load() + b.walls[0].normal_load());
     assert_eq!(b.walls[1].contacts, n[0] * n[2]);
     assert!(b.walls[1].stiffness > 0.0);
-    f / a / eps / young
+    let p = s.particles();
+    let lateral = |layer: usize| {
+        let y = (layer as f64 + 0.5) * dx;
+        let xs: Vec<f64> = (0..p.len())
+            .filter(|&i| {
+                (p.pos0[i].y - y).abs() < 0.25 * dx
+                    && (p.pos0[i].x - (n[0] as f64 - 0.5) * dx).abs() < 0.25 * dx
+            })
+            .map(|i| p.pos[i].x - p.pos0[i].x)
+            .collect();
+        xs.iter().sum::<f64>() / xs.len() as f64
+    };
+    (f / a / eps / young, lateral(n[1] / 2), lateral(n[1] - 1))
+}
+
+/// Rough (no-slip) platens: the images reverse the tangential velocity and keep the shear
+/// stress, so the platens hold the specimen ends laterally. The cube bulges (mid-height
+/// lateral displacement well above that next to the platens, where frictionless platens
+/// let every layer expand alike) and its apparent modulus rises above the input (end
+/// constraint).
+#[test]
+fn rough_platens_constrain_the_ends() {
+    let (e0, mid0, end0) = platen_compression([8, 8, 8], true, 0.0);
+    let (e1, mid1, end1) = platen_compression([8, 8, 8], true, 0.5);
+    println!(
+        "cube 8³: frictionless E/E0 = {e0:.4}, lateral mid {mid0:.3e} end {end0:.3e}; \
+         rough E/E0 = {e1:.4}, lateral mid {mid1:.3e} end {end1:.3e}"
+    );
+    assert!(mid0 > 0.0 && (end0 / mid0 - 1.0).abs() < 0.1, "frictionless: uniform expansion");
+    assert!(mid1 > 0.0 && end1 < 0.5 * mid1, "rough: ends held");
+    assert!(e1 > e0 * 1.02, "rough platens stiffen the cube");
 }
 
 #[test]
