@@ -20,7 +20,9 @@
 //! that frame (end of its increment) in % of peak.
 //!
 //! ## Bands ([`fit_bands`])
-//! The high-strain particles are the top 10 % of the field. Bands are extracted one by one by
+//! The high-strain particles are the top 10 % of the field; when the field's maximum is held
+//! by more than that (a saturated damage field, D = 1 in more than 10 % of the particles),
+//! all particles at the maximum, rather than a subset chosen by particle order. Bands are extracted one by one by
 //! a deterministic RANSAC on planes (inlier = distance to the plane ≤ half width `w`, default
 //! 4 % of the largest specimen extent; the report uses the strain neighbour radius), each
 //! refined by total least squares (PCA: the normal is the eigenvector of the smallest
@@ -369,7 +371,16 @@ pub fn fit_bands(pos: &[Vec3], values: &[f64], sigma1: Vec3, opts: &BandOptions)
         .filter(|&i| !values[i].is_nan())
         .collect();
     order.sort_by(|&x, &y| values[y].total_cmp(&values[x]));
-    let k = ((order.len() as f64 * opts.top_fraction).ceil() as usize).min(order.len());
+    let mut k = ((order.len() as f64 * opts.top_fraction).ceil() as usize).min(order.len());
+    // A saturated field (the maximum, e.g. damage 1, held by more than the top fraction):
+    // every particle at the maximum joins the set, which would otherwise be chosen by
+    // particle order, i.e. one region of the spatially sorted specimen.
+    if k > 0 && values[order[k - 1]] == values[order[0]] {
+        let last = values[order[k - 1]];
+        while k < order.len() && values[order[k]] == last {
+            k += 1;
+        }
+    }
     let high: Vec<usize> = order[..k]
         .iter()
         .copied()
@@ -469,7 +480,7 @@ pub fn fit_bands(pos: &[Vec3], values: &[f64], sigma1: Vec3, opts: &BandOptions)
         end_share,
         low_end_share,
         mode,
-        rules: "high set = top 10% of the field; bands by sequential RANSAC + total least squares \
+        rules: "high set = top 10% of the field (all particles at the maximum when it holds more); bands by sequential RANSAC + total least squares \
                 (share >= 20%, density contrast >= 2); cone if >= 75% of the high set lies within \
                 25% of the length from the platens (each end >= 30%); axial splitting if the \
                 dominant band is < 15 deg from sigma1; conjugate if two inclined bands of \
@@ -685,6 +696,31 @@ mod tests {
                 band.angle_to_sigma1_deg
             );
         }
+    }
+
+    /// A saturated field: the maximum held by about 12% of the particles, in a slab; the high set
+    /// is the whole slab (not the first 10% of the particles in storage order, which would
+    /// be one end of the specimen here), so the slab is found as one band.
+    #[test]
+    fn saturated_field_uses_every_particle_at_the_maximum() {
+        let (mut pos, _) = cloud(6000, [1.0, 2.0, 1.0], 5);
+        // Storage order along y, as after a spatial sort.
+        pos.sort_by(|a, b| a.y.total_cmp(&b.y));
+        let n = Vec3::new(0.0, 0.5, 0.866);
+        let val: Vec<f64> = pos
+            .iter()
+            .map(|p| {
+                if (p - Vec3::new(0.5, 1.0, 0.5)).dot(&n).abs() < 0.1 {
+                    1.0
+                } else {
+                    0.2
+                }
+            })
+            .collect();
+        let b = fit_bands(&pos, &val, Vec3::y(), &BandOptions::default());
+        assert_eq!(b.high_count, val.iter().filter(|&&v| v == 1.0).count());
+        assert!(!b.bands.is_empty());
+        assert!((b.bands[0].angle_to_sigma1_deg - 30.0).abs() < 5.0, "{:?}", b.bands);
     }
 
     #[test]
