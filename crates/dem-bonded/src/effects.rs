@@ -110,39 +110,13 @@ fn cundall(f: &mut [f64], v: &[f64], lambda: f64) -> f64 {
 }
 
 /// [`cundall`] on `f` (velocity components `v`), then the half kick `v += f·(h·w)` with the
-/// damped force (`w` = 1/m or 1/I per component), component by component in one pass;
-/// returns the dissipated power, summed as in [`cundall`]. Bitwise the same as [`cundall`]
-/// followed by the kick.
+/// damped force (`w` = 1/m or 1/I per component): two vector loops over the same (cache-hot)
+/// chunk; returns the dissipated power. Bitwise the same as [`cundall`] followed by the kick.
 #[inline(always)]
 fn cundall_kick(f: &mut [f64], v: &mut [f64], w: &[f64], lambda: f64, h: f64) -> f64 {
-    let mut acc = [0.0f64; 8];
-    let one = |f: &mut f64, v: &mut f64, w: f64, acc: &mut f64| {
-        let d = lambda * f.abs();
-        let s = if v.abs() > 0.0 { d.copysign(*v) } else { 0.0 };
-        *f -= s;
-        *acc += d * v.abs();
-        *v += *f * (h * w);
-    };
-    let mut fc = f.chunks_exact_mut(8);
-    let mut vc = v.chunks_exact_mut(8);
-    let mut wc = w.chunks_exact(8);
-    for ((f8, v8), w8) in (&mut fc).zip(&mut vc).zip(&mut wc) {
-        for l in 0..8 {
-            one(&mut f8[l], &mut v8[l], w8[l], &mut acc[l]);
-        }
-    }
-    for (l, ((f, v), &w)) in fc
-        .into_remainder()
-        .iter_mut()
-        .zip(vc.into_remainder())
-        .zip(wc.remainder())
-        .enumerate()
-    {
-        one(f, v, w, &mut acc[l]);
-    }
-    let mut e = 0.0;
-    for a in acc {
-        e += a;
+    let e = cundall(f, v, lambda);
+    for ((v, f), w) in v.iter_mut().zip(f.iter()).zip(w) {
+        *v += f * (h * w);
     }
     e
 }

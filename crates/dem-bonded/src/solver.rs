@@ -795,45 +795,53 @@ impl DemSolver {
     fn kick_drift_fused(&mut self, h: f64, dt: f64) {
         let p = &mut self.state.particles;
         let c3 = 3 * FUSED_CHUNK;
-        let (force, torque, radius) = (flat(&p.force), flat(&p.torque), &p.radius);
-        let (inv_m, inv_i) = (&self.inv_m, &self.inv_i);
         let rot = p.has_rotation();
-        let mut empty: [Vec3; 0] = [];
-        let angvel: &mut [Vec3] = if rot { &mut p.angvel } else { &mut empty };
-        let body = |c: usize, v: &mut [f64], x: &mut [f64], w: &mut [f64], rec: &mut [Rec]| {
-            let o = c * c3;
-            for (k, v) in v.iter_mut().enumerate() {
-                *v += force[o + k] * (h * inv_m[o + k]);
-            }
-            for (k, w) in w.iter_mut().enumerate() {
-                *w += torque[o + k] * (h * inv_i[o + k]);
-            }
-            for (x, v) in x.iter_mut().zip(v.iter()) {
-                *x += v * dt;
-            }
-            for (l, r) in rec.iter_mut().enumerate() {
-                let (i, q) = (c * FUSED_CHUNK + l, 3 * l);
-                let s = if rot { [w[q], w[q + 1], w[q + 2]] } else { [0.0; 3] };
-                *r = [x[q], x[q + 1], x[q + 2], radius[i], s[0], s[1], s[2], 0.0];
-            }
-        };
         let n = p.pos.len();
         self.rec.resize(n, [0.0; 8]);
-        let vel = flat_mut(&mut p.vel);
-        let pos = flat_mut(&mut p.pos);
+        let radius = &p.radius;
+        // Kick y += x·(h·w) and drift x += v·dt on one chunk: vector loops.
+        let axpy = |y: &mut [f64], x: &[f64], w: &[f64]| {
+            for ((y, x), w) in y.iter_mut().zip(x).zip(w) {
+                *y += x * (h * w);
+            }
+        };
+        let fill = |c: usize, x: &[f64], w: Option<&[f64]>, rec: &mut [Rec]| {
+            for (l, r) in rec.iter_mut().enumerate() {
+                let q = 3 * l;
+                let s = w.map_or([0.0; 3], |w| [w[q], w[q + 1], w[q + 2]]);
+                *r = [x[q], x[q + 1], x[q + 2], radius[c * FUSED_CHUNK + l], s[0], s[1], s[2], 0.0];
+            }
+        };
+        let tasks = flat_mut(&mut p.vel)
+            .par_chunks_mut(c3)
+            .zip(flat(&p.force).par_chunks(c3))
+            .zip(self.inv_m.par_chunks(c3))
+            .zip(flat_mut(&mut p.pos).par_chunks_mut(c3))
+            .zip(self.rec.par_chunks_mut(FUSED_CHUNK));
         if rot {
-            vel.par_chunks_mut(c3)
-                .zip(pos.par_chunks_mut(c3))
-                .zip(flat_mut(angvel).par_chunks_mut(c3))
-                .zip(self.rec.par_chunks_mut(FUSED_CHUNK))
+            tasks
+                .zip(flat_mut(&mut p.angvel).par_chunks_mut(c3))
+                .zip(flat(&p.torque).par_chunks(c3))
+                .zip(self.inv_i.par_chunks(c3))
                 .enumerate()
-                .for_each(|(c, (((v, x), w), r))| body(c, v, x, w, r));
+                .for_each(|(c, (((((((v, f), im), x), r), w), t), ii))| {
+                    axpy(v, f, im);
+                    axpy(w, t, ii);
+                    for (x, v) in x.iter_mut().zip(v.iter()) {
+                        *x += v * dt;
+                    }
+                    fill(c, x, Some(w), r);
+                });
         } else {
-            vel.par_chunks_mut(c3)
-                .zip(pos.par_chunks_mut(c3))
-                .zip(self.rec.par_chunks_mut(FUSED_CHUNK))
+            tasks
                 .enumerate()
-                .for_each(|(c, ((v, x), r))| body(c, v, x, &mut [], r));
+                .for_each(|(c, ((((v, f), im), x), r))| {
+                    axpy(v, f, im);
+                    for (x, v) in x.iter_mut().zip(v.iter()) {
+                        *x += v * dt;
+                    }
+                    fill(c, x, None, r);
+                });
         }
         self.rec_stale = false;
     }
