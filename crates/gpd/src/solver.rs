@@ -921,8 +921,8 @@ impl GpdSolver {
     /// the particles of its first layer (cell face within dx/2 of the wall, as for the
     /// contact test) without tangential velocity, like the end nodes of a finite-element
     /// model with rough platens; the normal direction stays with the mirror images. The
-    /// Coulomb limit μσ_n is not enforced (full stick). Frictionless walls (μ = 0) are
-    /// untouched.
+    /// Coulomb limit μσ_n is not enforced (full stick), and the work of the holding forces
+    /// is not in the energy account. Frictionless walls (μ = 0) are untouched.
     fn hold_rough_ends(&mut self, b: &Boundary) {
         if !b.walls.iter().any(|w| w.friction > 0.0 && w.active) {
             return;
