@@ -720,7 +720,11 @@ mod tests {
         let b = fit_bands(&pos, &val, Vec3::y(), &BandOptions::default());
         assert_eq!(b.high_count, val.iter().filter(|&&v| v == 1.0).count());
         assert!(!b.bands.is_empty());
-        assert!((b.bands[0].angle_to_sigma1_deg - 30.0).abs() < 5.0, "{:?}", b.bands);
+        assert!(
+            (b.bands[0].angle_to_sigma1_deg - 30.0).abs() < 5.0,
+            "{:?}",
+            b.bands
+        );
     }
 
     #[test]

@@ -301,7 +301,9 @@ mod tests {
     fn fused_damping_kick_matches_effect_then_kick() {
         let n = 2 * CHUNK + 37;
         let u = |i: usize, k: u64| unit(11, 4, i as u64, k) - 0.5;
-        let centers: Vec<Vec3> = (0..n).map(|i| Vec3::new(u(i, 0), u(i, 1), u(i, 2))).collect();
+        let centers: Vec<Vec3> = (0..n)
+            .map(|i| Vec3::new(u(i, 0), u(i, 1), u(i, 2)))
+            .collect();
         let radii: Vec<f64> = (0..n).map(|i| 1e-3 * (1.5 + u(i, 3))).collect();
         let mut p = ParticleSet::from_spheres(&centers, &radii, 2500.0);
         p.enable_rotation();

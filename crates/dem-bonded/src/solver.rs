@@ -809,7 +809,16 @@ impl DemSolver {
             for (l, r) in rec.iter_mut().enumerate() {
                 let q = 3 * l;
                 let s = w.map_or([0.0; 3], |w| [w[q], w[q + 1], w[q + 2]]);
-                *r = [x[q], x[q + 1], x[q + 2], radius[c * FUSED_CHUNK + l], s[0], s[1], s[2], 0.0];
+                *r = [
+                    x[q],
+                    x[q + 1],
+                    x[q + 2],
+                    radius[c * FUSED_CHUNK + l],
+                    s[0],
+                    s[1],
+                    s[2],
+                    0.0,
+                ];
             }
         };
         let tasks = flat_mut(&mut p.vel)
@@ -833,15 +842,13 @@ impl DemSolver {
                     fill(c, x, Some(w), r);
                 });
         } else {
-            tasks
-                .enumerate()
-                .for_each(|(c, ((((v, f), im), x), r))| {
-                    axpy(v, f, im);
-                    for (x, v) in x.iter_mut().zip(v.iter()) {
-                        *x += v * dt;
-                    }
-                    fill(c, x, None, r);
-                });
+            tasks.enumerate().for_each(|(c, ((((v, f), im), x), r))| {
+                axpy(v, f, im);
+                for (x, v) in x.iter_mut().zip(v.iter()) {
+                    *x += v * dt;
+                }
+                fill(c, x, None, r);
+            });
         }
         self.rec_stale = false;
     }

@@ -182,7 +182,10 @@ fn rough_platens_constrain_the_ends() {
         "cube 8³: frictionless E/E0 = {e0:.4}, lateral mid {mid0:.3e} end {end0:.3e}; \
          rough E/E0 = {e1:.4}, lateral mid {mid1:.3e} end {end1:.3e}"
     );
-    assert!(mid0 > 0.0 && (end0 / mid0 - 1.0).abs() < 0.1, "frictionless: uniform expansion");
+    assert!(
+        mid0 > 0.0 && (end0 / mid0 - 1.0).abs() < 0.1,
+        "frictionless: uniform expansion"
+    );
     assert!(mid1 > 0.0 && end1 < 0.5 * mid1, "rough: ends held");
     assert!(e1 > e0 * 1.02, "rough platens stiffen the cube");
 }
