@@ -338,22 +338,19 @@ pub fn report_with(run_dir: &Path, opts: &ReportOptions) -> Result<ReportSummary
             Some(d) if d.iter().any(|x| *x > 0.0) => {
                 // Both mid-planes through σ1's axis: normal to σ3 (the σ1–σ2 plane) and
                 // normal to σ2 (the σ1–σ3 plane, where bands striking along σ2 show).
-                maps.push((
-                    "damage_midplane".into(),
-                    format!("damage, step {}", last.step),
-                    last.pos.clone(),
-                    last.radius.clone(),
-                    d.clone(),
-                    None,
-                ));
-                maps.push((
-                    "damage_midplane_s1s3".into(),
-                    format!("damage, step {}", last.step),
-                    last.pos.clone(),
-                    last.radius.clone(),
-                    d.clone(),
-                    Some(lateral2),
-                ));
+                for (name, normal) in [
+                    ("damage_midplane", None),
+                    ("damage_midplane_s1s3", Some(lateral2)),
+                ] {
+                    maps.push((
+                        name.into(),
+                        format!("damage, step {}", last.step),
+                        last.pos.clone(),
+                        last.radius.clone(),
+                        d.clone(),
+                        normal,
+                    ));
+                }
                 (
                     Some(concentration_index(d, bopts.top_fraction)),
                     Some(fit_bands(&last.pos, d, a, &bopts)),

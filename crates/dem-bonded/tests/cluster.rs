@@ -144,18 +144,28 @@ fn run_with(threads: usize, mut b: Boundary) -> RunResult {
     })
 }
 
+/// Both runs broke bonds and agree bit for bit (positions, velocities, spins, crack count,
+/// damped energy).
+fn assert_identical(r1: &RunResult, r2: &RunResult, what: &str) {
+    assert!(r1.3 > 0, "the test should break some bonds");
+    assert_eq!(r1.3, r2.3, "{what}: crack counts differ");
+    assert!(
+        r1.0 == r2.0 && r1.1 == r2.1 && r1.2 == r2.2,
+        "{what}: results differ"
+    );
+    assert_eq!(
+        r1.4.to_bits(),
+        r2.4.to_bits(),
+        "{what}: damped energy differs"
+    );
+}
+
 #[test]
 fn identical_with_one_and_two_threads() {
     let r1 = run_with_threads(1);
     let r2 = run_with_threads(2);
     println!("cracks in the thread test: {}", r1.3);
-    assert!(r1.3 > 0, "the test should break some bonds");
-    assert_eq!(r1.3, r2.3);
-    assert!(
-        r1.0 == r2.0 && r1.1 == r2.1 && r1.2 == r2.2,
-        "results differ"
-    );
-    assert_eq!(r1.4.to_bits(), r2.4.to_bits());
+    assert_identical(&r1, &r2, "1 vs 2 threads");
 }
 
 /// Without grips the kick, drift and kernel records run as one fused pass; with a grip (here
@@ -174,11 +184,5 @@ fn fused_and_separate_integration_passes_agree() {
         ..Boundary::default()
     };
     let separate = run_with(1, b);
-    assert!(fused.3 > 0, "the test should break some bonds");
-    assert_eq!(fused.3, separate.3);
-    assert!(
-        fused.0 == separate.0 && fused.1 == separate.1 && fused.2 == separate.2,
-        "fused and separate passes differ"
-    );
-    assert_eq!(fused.4.to_bits(), separate.4.to_bits());
+    assert_identical(&fused, &separate, "fused vs separate passes");
 }
