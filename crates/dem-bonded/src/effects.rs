@@ -15,7 +15,8 @@
 //!
 //! Stages: damping at `PostForce` (after all forces, before the second kick), gravity at
 //! `Force`. The solver applies [`LocalDamping`] fused with the second half kick
-//! ([`LocalDamping::damp_kick`]: one pass over force, velocity and 1/m instead of two), after
+//! ([`LocalDamping::damp_kick`]: damping and kick chunk by chunk while the chunk is in cache,
+//! instead of two sweeps over the arrays), after
 //! the other `PostForce` effects; the result is bitwise that of the effect followed by the
 //! kick. Energy sums run over fixed-size particle chunks summed sequentially, so the
 //! account does not depend on the number of threads.
@@ -166,8 +167,8 @@ impl Effect<DemState> for LocalDamping {
 }
 
 impl LocalDamping {
-    /// The damping followed by the second half kick `v += F/m·h`, `ω += T/I·h` in one pass
-    /// per fixed chunk (`inv_m`, `inv_i`: 1/m, 1/I per component, zero for prescribed
+    /// The damping followed by the second half kick `v += F/m·h`, `ω += T/I·h`, both on one
+    /// fixed chunk before the next (`inv_m`, `inv_i`: 1/m, 1/I per component, zero for prescribed
     /// particles; `inv_i` unused without rotation); adds the dissipated energy to
     /// `s.damped`. Same result, bit for bit, as [`Effect::apply`] then the kick.
     pub fn damp_kick(&mut self, s: &mut DemState, inv_m: &[f64], inv_i: &[f64], h: f64, dt: f64) {
