@@ -116,9 +116,7 @@ fn cundall(f: &mut [f64], v: &[f64], lambda: f64) -> f64 {
 #[inline(always)]
 fn cundall_kick(f: &mut [f64], v: &mut [f64], w: &[f64], lambda: f64, h: f64) -> f64 {
     let e = cundall(f, v, lambda);
-    for ((v, f), w) in v.iter_mut().zip(f.iter()).zip(w) {
-        *v += f * (h * w);
-    }
+    crate::kick_seq(v, f, w, h);
     e
 }
 

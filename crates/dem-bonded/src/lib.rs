@@ -42,6 +42,23 @@ pub(crate) fn flat_mut(v: &mut [saxum_core::Vec3]) -> &mut [f64] {
     bytemuck::cast_slice_mut(v)
 }
 
+/// Half kick on flat components, `y += x·(h·w)` (`w` = 1/m or 1/I per component); one
+/// sequential vector loop, the body of every kick pass.
+#[inline(always)]
+pub(crate) fn kick_seq(y: &mut [f64], x: &[f64], w: &[f64], h: f64) {
+    for ((y, x), w) in y.iter_mut().zip(x).zip(w) {
+        *y += x * (h * w);
+    }
+}
+
+/// Drift on flat components, `x += v·dt`; the body of every drift pass.
+#[inline(always)]
+pub(crate) fn drift_seq(x: &mut [f64], v: &[f64], dt: f64) {
+    for (x, v) in x.iter_mut().zip(v) {
+        *x += v * dt;
+    }
+}
+
 #[cfg(test)]
 mod scene_files {
     use std::path::PathBuf;

@@ -61,12 +61,12 @@
 //! the rigid walls of the last step are included (branch −n_w·(R − δ/2), the wall force on
 //! the particle), so the volume average of the particle stresses balances the platen loads.
 
-use crate::bonds::{fill_records, BlockOut, Bonds, Rec, W};
+use crate::bonds::{fill_records, record, BlockOut, Bonds, Rec, W};
 use crate::effects::{DemState, Gravity, LocalDamping, Rotation, ViscousDamping};
 use crate::law::{strain_energy, Inter, Kin, Law, Par, CONTACT, INTACT, JUST_TENSILE};
 use crate::setup::detect_bonds;
 use crate::DemError;
-use crate::{flat, flat_mut};
+use crate::{drift_seq, flat, flat_mut, kick_seq};
 use rayon::prelude::*;
 use saxum_core::integrate::pwave_dt;
 use saxum_core::neighbor::{Cutoff, VerletList};
@@ -799,26 +799,13 @@ impl DemSolver {
         let n = p.pos.len();
         self.rec.resize(n, [0.0; 8]);
         let radius = &p.radius;
-        // Kick y += x·(h·w) and drift x += v·dt on one chunk: vector loops.
-        let axpy = |y: &mut [f64], x: &[f64], w: &[f64]| {
-            for ((y, x), w) in y.iter_mut().zip(x).zip(w) {
-                *y += x * (h * w);
-            }
-        };
+        // The kernel records of one chunk (positions and spins as flat components).
         let fill = |c: usize, x: &[f64], w: Option<&[f64]>, rec: &mut [Rec]| {
             for (l, r) in rec.iter_mut().enumerate() {
                 let q = 3 * l;
-                let s = w.map_or([0.0; 3], |w| [w[q], w[q + 1], w[q + 2]]);
-                *r = [
-                    x[q],
-                    x[q + 1],
-                    x[q + 2],
-                    radius[c * FUSED_CHUNK + l],
-                    s[0],
-                    s[1],
-                    s[2],
-                    0.0,
-                ];
+                let s = w.map(|w| Vec3::new(w[q], w[q + 1], w[q + 2]));
+                let pos = Vec3::new(x[q], x[q + 1], x[q + 2]);
+                *r = record(&pos, radius[c * FUSED_CHUNK + l], s.as_ref());
             }
         };
         let tasks = flat_mut(&mut p.vel)
@@ -834,19 +821,15 @@ impl DemSolver {
                 .zip(self.inv_i.par_chunks(c3))
                 .enumerate()
                 .for_each(|(c, (((((((v, f), im), x), r), w), t), ii))| {
-                    axpy(v, f, im);
-                    axpy(w, t, ii);
-                    for (x, v) in x.iter_mut().zip(v.iter()) {
-                        *x += v * dt;
-                    }
+                    kick_seq(v, f, im, h);
+                    kick_seq(w, t, ii, h);
+                    drift_seq(x, v, dt);
                     fill(c, x, Some(w), r);
                 });
         } else {
             tasks.enumerate().for_each(|(c, ((((v, f), im), x), r))| {
-                axpy(v, f, im);
-                for (x, v) in x.iter_mut().zip(v.iter()) {
-                    *x += v * dt;
-                }
+                kick_seq(v, f, im, h);
+                drift_seq(x, v, dt);
                 fill(c, x, None, r);
             });
         }
@@ -996,22 +979,14 @@ fn flat_axpy(y: &mut [f64], x: &[f64], w: &[f64], h: f64) {
     y.par_chunks_mut(FLAT_LEN)
         .zip(x.par_chunks(FLAT_LEN))
         .zip(w.par_chunks(FLAT_LEN))
-        .for_each(|((y, x), w)| {
-            for ((y, x), w) in y.iter_mut().zip(x).zip(w) {
-                *y += x * (h * w);
-            }
-        });
+        .for_each(|((y, x), w)| kick_seq(y, x, w, h));
 }
 
 /// `x += v·dt` per component, in parallel.
 fn flat_drift(x: &mut [f64], v: &[f64], dt: f64) {
     x.par_chunks_mut(FLAT_LEN)
         .zip(v.par_chunks(FLAT_LEN))
-        .for_each(|(x, v)| {
-            for (x, v) in x.iter_mut().zip(v) {
-                *x += v * dt;
-            }
-        });
+        .for_each(|(x, v)| drift_seq(x, v, dt));
 }
 
 /// Read-only inputs of the gather pass.
