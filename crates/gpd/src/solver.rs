@@ -556,11 +556,9 @@ impl GpdSolver {
             if !w.active {
                 self.gon[k] = false;
             } else if !self.gon[k] {
-                let (ax, sg) = (w.axis, w.sign());
                 let tol = 1e-9 * self.st.dx;
-                self.gon[k] = (0..n).any(|i| {
-                    sg * (p.pos[i][ax] - w.pos) - half * self.st.mat[i].stretch[ax] <= tol
-                });
+                self.gon[k] =
+                    (0..n).any(|i| face_gap(&p.pos[i], &self.st.mat[i].stretch, w, half) <= tol);
             }
         }
         let sup = self.kernel.support();
@@ -933,9 +931,9 @@ impl GpdSolver {
             if !(w.active && w.friction > 0.0 && self.gon.get(k).copied().unwrap_or(false)) {
                 continue;
             }
-            let (ax, sg) = (w.axis, w.sign());
+            let ax = w.axis;
             for i in 0..p.len() {
-                if sg * (p.pos[i][ax] - w.pos) - half * mat[i].stretch[ax] <= half {
+                if face_gap(&p.pos[i], &mat[i].stretch, w, half) <= half {
                     for c in 0..3 {
                         if c != ax {
                             p.vel[i][c] = 0.0;
@@ -1187,6 +1185,14 @@ struct Slot {
     g: Vec3,
     /// Neighbour (the active count in the row's last slot).
     j: u32,
+}
+
+/// Gap between wall `w` and the near face of a particle's deformed cell (centre `x`,
+/// stretches `stretch`, undeformed half cell `half`); ≤ 0 in contact.
+#[inline]
+fn face_gap(x: &Vec3, stretch: &Vec3, w: &saxum_core::Wall, half: f64) -> f64 {
+    let ax = w.axis;
+    w.sign() * (x[ax] - w.pos) - half * stretch[ax]
 }
 
 /// True when the pair (i, j) is broken and opening.
