@@ -17,6 +17,16 @@
 //!   D = 1 − λ εc0/ε1.
 //!
 //! A particle counts as *cracked* once D ≥ `crack_damage` (default 0.95).
+//!
+//! **Softening** (`DamageConfig::softening`, \[reconstructed\]). Both branches above are the
+//! RFPA elastic-brittle law (`Softening::Drop`, default): at the threshold the particle's
+//! stress drops to λ times its peak at once. With `Softening::Linear { strain_ratio: κ }` the
+//! particle's uniaxial response (r = ε/ε0 on either branch) follows
+//! σ/σ_peak = g(r) = max(λ, 1 − (1 − λ)(r − 1)/(κ − 1)), so D = 1 − g(r)/r rises from 0 at
+//! r = 1 (no jump) and joins the drop law's 1 − λ/r at r = κ. This is the linear
+//! strain-softening branch of continuum damage models (e.g. the bilinear law of Hillerborg-type
+//! cohesive cracks, here per particle and not regularised by a fracture energy: the softening
+//! strain is a material constant, so the dissipated energy scales with the particle size).
 
 use crate::criterion::StrengthCriterion;
 use saxum_core::CrackMode;
@@ -43,6 +53,18 @@ pub fn shear_damage(eps_c0: f64, eps1: f64, residual: f64) -> f64 {
     (1.0 - residual * eps_c0 / eps1).clamp(0.0, 1.0)
 }
 
+/// Damage of the linear-softening law at strain ratio r = ε/ε0 ≥ 1 with residual λ and
+/// softening ratio κ > 1: D = 1 − g(r)/r, g(r) = max(λ, 1 − (1 − λ)(r − 1)/(κ − 1)).
+/// 0 below r = 1.
+#[inline]
+pub fn linear_softening_damage(ratio: f64, residual: f64, kappa: f64) -> f64 {
+    if ratio.is_nan() || ratio <= 1.0 {
+        return 0.0;
+    }
+    let g = (1.0 - (1.0 - residual) * (ratio - 1.0) / (kappa - 1.0)).max(residual);
+    (1.0 - g / ratio).clamp(0.0, 1.0)
+}
+
 /// The damage law of one simulation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DamageLaw {
@@ -54,6 +76,9 @@ pub struct DamageLaw {
     pub crack_damage: f64,
     /// Closed cracks carry pressure at the undamaged bulk modulus.
     pub unilateral: bool,
+    /// Softening ratio κ = ε_r/ε0 of the linear-softening branch; 1 (or less) is the RFPA
+    /// drop.
+    pub softening: f64,
 }
 
 impl DamageLaw {
@@ -76,7 +101,13 @@ impl DamageLaw {
         let st = -s[2];
         if st > 0.0 && st >= ft {
             let ratio = if ft > 0.0 { st / ft } else { f64::INFINITY };
-            let dn = tensile_damage(ratio, self.residual, self.ultimate);
+            let dn = if ratio >= self.ultimate {
+                1.0
+            } else if self.softening > 1.0 {
+                linear_softening_damage(ratio, self.residual, self.softening)
+            } else {
+                tensile_damage(ratio, self.residual, self.ultimate)
+            };
             if dn > d {
                 return (dn, Some(CrackMode::Tensile));
             }
@@ -90,7 +121,11 @@ impl DamageLaw {
             if *eps_c0 <= 0.0 {
                 *eps_c0 = eps1;
             }
-            let dn = shear_damage(*eps_c0, eps1, self.residual);
+            let dn = if self.softening > 1.0 {
+                linear_softening_damage(eps1 / *eps_c0, self.residual, self.softening)
+            } else {
+                shear_damage(*eps_c0, eps1, self.residual)
+            };
             if dn > d {
                 return (dn, Some(CrackMode::Shear));
             }

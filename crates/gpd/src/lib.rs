@@ -22,6 +22,7 @@
 //! | RFPA damage: residual λ, η = εtu/εt0 | `DamageConfig::{residual, ultimate_tensile_ratio}` | 0.1, 5 |
 //! | crack rule: both particles D ≥ crack_damage, opening pairs drop out | `DamageConfig::crack_damage` | 0.95 |
 //! | closed cracks carry pressure (unilateral) | `DamageConfig::unilateral` | true |
+//! | post-peak branch: RFPA drop or linear softening over κ = ε_r/ε0 | `DamageConfig::softening` | `Drop` |
 //! | Weibull scale = input value (RFPA) vs. mean = input | `WeibullConfig::normalize_mean` | false |
 //! | kernel-gradient correction | effect `KernelCorrection` | off unless listed |
 //! | walls: mirror images (frictionless symmetry planes); or the half-cell penalty | `GpdBoundaryConfig::{Mirror, Penalty}` | `Mirror { factor: 1.0 }` |

@@ -355,6 +355,7 @@ impl GpdSolver {
                 ultimate: d.ultimate_tensile_ratio,
                 crack_damage: d.crack_damage,
                 unilateral: d.unilateral,
+                softening: d.softening.strain_ratio(),
             },
             poisson: nu,
             courant: cfg.courant,

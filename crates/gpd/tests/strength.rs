@@ -102,6 +102,86 @@ fn sigma2_dependence_rises_then_falls_for_b_positive() {
     }
 }
 
+/// One particle pulled in uniaxial tension through the damage law: its nominal stress
+/// (1 − D)·E·ε follows the prescribed softening curve, with no jump at the threshold for the
+/// linear law and the RFPA drop to λ·σt for the default.
+#[test]
+fn linear_softening_sheds_the_load_over_the_softening_strain() {
+    let (young, nu, ft, lam, kappa) = (10e9, 0.25, 2e6, 0.3, 3.0);
+    let crit = MohrCoulomb::new(20e6, 30.0, ft);
+    let law = |softening: f64| DamageLaw {
+        residual: lam,
+        ultimate: 5.0,
+        crack_damage: 0.95,
+        unilateral: true,
+        softening,
+    };
+    let eps_t0 = ft / young;
+    // Nominal stress over σt at strain ratio r, driving the law along the path 0 → r.
+    let response = |soft: f64, r_end: f64| -> f64 {
+        let l = law(soft);
+        let (mut d, mut e0) = (0.0, 0.0);
+        let n = 2000;
+        for k in 1..=n {
+            let eps = eps_t0 * r_end * k as f64 / n as f64;
+            // Effective (undamaged-configuration) principal stresses, compression positive.
+            let s = [0.0, 0.0, -young * eps];
+            d = l.update(d, s, young, nu, &crit, 1.0, &mut e0).0;
+        }
+        (1.0 - d) * young * eps_t0 * r_end / ft
+    };
+    // Linear: peak at r = 1, linear fall to λ at r = κ, λ beyond (until η).
+    for &(r, want) in &[
+        (0.5, 0.5),
+        (1.0, 1.0),
+        (1.001, 1.0 - (1.0 - lam) * 0.001 / (kappa - 1.0)),
+        (2.0, 1.0 - (1.0 - lam) * 0.5),
+        (3.0, lam),
+        (4.0, lam),
+    ] {
+        let got = response(kappa, r);
+        assert!(
+            (got - want).abs() < 1e-9,
+            "linear, r = {r}: {got} vs {want}"
+        );
+    }
+    // Drop (default): λ right after the threshold.
+    assert!((response(1.0, 1.001) - lam).abs() < 1e-9);
+    assert!((response(1.0, 2.0) - lam).abs() < 1e-9);
+    // Beyond η both laws are fully damaged.
+    assert_eq!(response(kappa, 5.5), 0.0);
+    assert_eq!(response(1.0, 5.5), 0.0);
+    // The function itself: continuous at r = 1 and equal to the drop law from r = κ on.
+    assert_eq!(linear_softening_damage(1.0, lam, kappa), 0.0);
+    assert!(
+        linear_softening_damage(1.0 + 1e-9, lam, kappa) < 2e-9,
+        "D = 1 − g/r ≈ (1 + (1 − λ)/(κ − 1))·δ"
+    );
+    for &r in &[3.0, 3.5, 4.9] {
+        let drop = tensile_damage(r, lam, 5.0);
+        assert!((linear_softening_damage(r, lam, kappa) - drop).abs() < 1e-15);
+    }
+    // The shear branch softens the same way in its strain ratio ε1/εc0.
+    let ms = MohrCoulomb::new(5e6, 30.0, 1e9); // UCS = 2c·cos φ/(1 − sin φ) ≈ 17.3 MPa
+    let l = law(kappa);
+    let (mut d, mut e0) = (0.0, 0.0);
+    let mut first = None;
+    for k in 0..400 {
+        let s1 = 15e6 + k as f64 * 0.1e6;
+        let (dn, _) = l.update(d, [s1, 0.0, 0.0], young, nu, &ms, 1.0, &mut e0);
+        if e0 > 0.0 && first.is_none() {
+            // The threshold step: εc0 recorded, no damage yet (the drop law gives 1 − λ).
+            first = Some(s1);
+            assert_eq!(dn, 0.0, "shear damage jumps to {dn} at the threshold");
+        }
+        d = dn;
+    }
+    let s0 = first.expect("shear branch reached");
+    let r = (15e6 + 399.0 * 0.1e6) / s0;
+    let want = 1.0 - (1.0 - (1.0 - lam) * (r - 1.0) / (kappa - 1.0)).max(lam) / r;
+    assert!((d - want).abs() < 1e-12, "shear: {d} vs {want}");
+}
+
 #[test]
 fn damage_law_branches_and_monotone() {
     assert_eq!(tensile_damage(0.9, 0.1, 5.0), 0.0);
@@ -113,6 +193,7 @@ fn damage_law_branches_and_monotone() {
         ultimate: 5.0,
         crack_damage: 0.95,
         unilateral: true,
+        softening: 1.0,
     };
     let crit = MohrCoulomb::new(10e6, 30.0, 2e6);
     let (mut d, mut e0) = (0.0, 0.0);

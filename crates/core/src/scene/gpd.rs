@@ -69,6 +69,37 @@ pub struct DamageConfig {
     /// the undamaged bulk modulus (true, default) instead of (1 − D)K \[reconstructed\].
     #[serde(default = "yes")]
     pub unilateral: bool,
+    /// How a failed particle's strength falls to the residual (`Drop`, default: at once, the
+    /// RFPA elastic-brittle law) \[reconstructed\].
+    #[serde(default)]
+    pub softening: Softening,
+}
+
+/// Post-peak branch of the damage law, as the stress–strain response of one particle under
+/// monotonic loading (r = ε/ε0, the strain over the threshold strain of its branch; λ the
+/// residual): σ/σ_peak = g(r), with D = 1 − g(r)/r.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub enum Softening {
+    /// g = λ: the stress drops to the residual at the threshold (RFPA, Zhu & Tang 2004).
+    #[default]
+    Drop,
+    /// g = max(λ, 1 − (1 − λ)(r − 1)/(κ − 1)): the stress falls linearly from the peak to the
+    /// residual, reached at `strain_ratio` κ = ε_r/ε0 (> 1); no jump, so a failing particle
+    /// sheds its load over a strain interval instead of in one step \[reconstructed\].
+    Linear {
+        /// κ = ε_r/ε0, the strain at which the residual is reached over the threshold strain.
+        strain_ratio: f64,
+    },
+}
+
+impl Softening {
+    /// κ, 1 for `Drop`.
+    pub fn strain_ratio(&self) -> f64 {
+        match self {
+            Softening::Drop => 1.0,
+            Softening::Linear { strain_ratio } => *strain_ratio,
+        }
+    }
 }
 
 fn default_residual() -> f64 {
@@ -88,6 +119,7 @@ impl Default for DamageConfig {
             ultimate_tensile_ratio: default_ultimate(),
             crack_damage: default_crack_damage(),
             unilateral: true,
+            softening: Softening::Drop,
         }
     }
 }
@@ -293,6 +325,13 @@ impl GpdConfig {
             self.damage.ultimate_tensile_ratio > 1.0,
             || format!("must be > 1, got {}", self.damage.ultimate_tensile_ratio),
         );
+        if let Softening::Linear { strain_ratio } = self.damage.softening {
+            v.check(
+                &format!("{p}.damage.softening.Linear.strain_ratio"),
+                strain_ratio.is_finite() && strain_ratio > 1.0,
+                || format!("must be finite and > 1, got {strain_ratio}"),
+            );
+        }
         v.in_range(
             &format!("{p}.damage.crack_damage"),
             self.damage.crack_damage,

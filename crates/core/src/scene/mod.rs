@@ -17,7 +17,8 @@ mod validate;
 
 pub use dem::{DemConfig, Interaction};
 pub use gpd::{
-    CriterionConfig, DamageConfig, GpdBoundaryConfig, GpdConfig, KernelKind, WeibullConfig,
+    CriterionConfig, DamageConfig, GpdBoundaryConfig, GpdConfig, KernelKind, Softening,
+    WeibullConfig,
 };
 pub use loading::{Axis, LoadingConfig, Rate, ServoConfig};
 pub use validate::Validator;
