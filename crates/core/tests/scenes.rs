@@ -82,7 +82,15 @@ fn set_overrides_reach_through_enum_variants() {
     ));
     let e = scene::load_with(&f, &["method.young=-1".into()]).unwrap_err();
     assert!(e.to_string().contains("method.Dem.young"), "{e}");
+    // An unknown field is inserted into the written struct and rejected there, with the
+    // expected names listed.
     let e = scene::load_with(&f, &["method.nosuch=1".into()]).unwrap_err();
+    assert!(
+        e.to_string().contains("`nosuch`") && e.to_string().contains("young"),
+        "{e}"
+    );
+    // One under a value that is not a struct goes through the resolved scene.
+    let e = scene::load_with(&f, &["seed.nosuch=1".into()]).unwrap_err();
     assert!(e.to_string().contains("no such field"), "{e}");
 }
 
@@ -126,4 +134,75 @@ fn set_overrides_accept_enum_values_and_report_bad_ones() {
     // A bad enum value is a located error naming the variant.
     let e = scene::load_with(&f, &["loading.rate=Speed(3.0)".into()]).unwrap_err();
     assert!(e.to_string().contains("Speed") && e.line > 0, "{e}");
+}
+
+/// Overrides whose value spans comments (the true-triaxial scene's loading has comment lines
+/// with brackets), and overrides of fields the file leaves at their defaults with enum values
+/// (inserted into the written parent struct, with missing intermediate structs).
+#[test]
+fn set_overrides_replace_commented_values_and_insert_defaulted_fields() {
+    let f = root().join("configs/cube-true-triaxial-gpd.ron");
+    let l = scene::load_with(
+        &f,
+        &["loading=Uniaxial(axis: Y, rate: StrainRate(2.0), platen_friction: 0.5)".into()],
+    )
+    .unwrap();
+    assert!(matches!(
+        l.scene.loading,
+        scene::LoadingConfig::Uniaxial { platen_friction, rate: scene::Rate::StrainRate(r), .. }
+            if platen_friction == 0.5 && r == 2.0
+    ));
+    let l = scene::load_with(
+        &f,
+        &[
+            "method.damage.softening=Linear(strain_ratio: 3.0)".into(),
+            "method.damage.crack_damage=0.9".into(),
+            "loading.servo.max_stage_steps=9000".into(),
+            "loading.platen_friction=0.25".into(),
+            "output.cracks=false".into(),
+        ],
+    )
+    .unwrap();
+    let scene::MethodConfig::Gpd(g) = &l.scene.method else {
+        panic!()
+    };
+    assert_eq!(
+        g.damage.softening,
+        scene::Softening::Linear { strain_ratio: 3.0 }
+    );
+    assert_eq!(g.damage.crack_damage, 0.9);
+    // The written residual is kept.
+    assert_eq!(g.damage.residual, 0.1);
+    let scene::LoadingConfig::TrueTriaxial {
+        servo,
+        platen_friction,
+        sigma2,
+        ..
+    } = &l.scene.loading
+    else {
+        panic!()
+    };
+    assert_eq!(servo.max_stage_steps, 9000);
+    assert_eq!(servo.ramp_time, 0.0005);
+    assert_eq!(*platen_friction, 0.25);
+    assert_eq!(*sigma2, 20e6);
+    assert!(!l.scene.output.cracks);
+    // A missing intermediate struct is written too (the small DEM scene has no `servo`).
+    let d = root().join("tests/scenes/good/small-dem.ron");
+    let e = scene::load_with(
+        &d,
+        &["method.damage.softening=Linear(strain_ratio: 3.0)".into()],
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("damage"), "{e}");
+    // An inserted bad value is still a located error.
+    let e = scene::load_with(
+        &f,
+        &["method.damage.softening=Linear(strain_ratio: 0.5)".into()],
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("softening.Linear.strain_ratio") && e.line > 0,
+        "{e}"
+    );
 }

@@ -132,79 +132,208 @@ fn find_field(text: &str, from: usize, name: &str) -> Option<usize> {
     None
 }
 
-/// Byte offset of the last component of a dotted path when every named component is found in
-/// order (`name:`); None when one is missing or the path indexes a list.
-fn find_path(text: &str, field: &str) -> Option<usize> {
-    let mut at = 0usize;
-    let mut found = None;
-    for comp in field.split('.') {
+/// Skips a comment or string starting at `i` (`//` to the end of the line, `/* */`, `"..."`);
+/// returns the index after it, or `i` when none starts there.
+fn skip_trivia(b: &[u8], i: usize) -> usize {
+    match (b[i], b.get(i + 1)) {
+        (b'/', Some(b'/')) => b[i..]
+            .iter()
+            .position(|&c| c == b'\n')
+            .map_or(b.len(), |k| i + k),
+        (b'/', Some(b'*')) => b[i + 2..]
+            .windows(2)
+            .position(|w| w == b"*/")
+            .map_or(b.len(), |k| i + 2 + k + 2),
+        (b'"', _) => {
+            let mut k = i + 1;
+            while k < b.len() && b[k] != b'"' {
+                k += if b[k] == b'\\' { 2 } else { 1 };
+            }
+            (k + 1).min(b.len())
+        }
+        _ => i,
+    }
+}
+
+/// End of the RON value that starts at `start`: the `,` or closing bracket at nesting depth 0
+/// (comments and strings skipped), trailing whitespace and comments excluded.
+fn value_end(text: &str, start: usize) -> usize {
+    let b = text.as_bytes();
+    let (mut i, mut depth, mut last) = (start, 0i32, start);
+    while i < b.len() {
+        let k = skip_trivia(b, i);
+        if k != i {
+            if b[i] == b'"' {
+                last = k;
+            }
+            i = k;
+            continue;
+        }
+        match b[i] {
+            b'(' | b'[' | b'{' => depth += 1,
+            b')' | b']' | b'}' if depth == 0 => break,
+            b')' | b']' | b'}' => depth -= 1,
+            b',' if depth == 0 => break,
+            _ => {}
+        }
+        if !b[i].is_ascii_whitespace() {
+            last = i + 1;
+        }
+        i += 1;
+    }
+    last
+}
+
+/// The fields written directly in the struct value `text[a..b]` (`Name((x: 1, y: 2))`,
+/// `(x: 1)`, `Variant(x: 1)`): each name with the byte range of its value. The field level is
+/// the nesting depth of the first `name:`; names in comments, strings and nested values are
+/// not fields.
+fn struct_fields(text: &str, a: usize, b: usize) -> Vec<(&str, (usize, usize))> {
+    let bytes = text.as_bytes();
+    let (mut i, mut depth, mut level) = (a, 0i32, None);
+    let mut out = Vec::new();
+    while i < b {
+        let k = skip_trivia(bytes, i);
+        if k != i {
+            i = k;
+            continue;
+        }
+        let c = bytes[i];
+        match c {
+            b'(' | b'[' | b'{' => depth += 1,
+            b')' | b']' | b'}' => depth -= 1,
+            _ => {}
+        }
+        if c.is_ascii_alphabetic() || c == b'_' {
+            let s = i;
+            while i < b && (bytes[i].is_ascii_alphanumeric() || bytes[i] == b'_') {
+                i += 1;
+            }
+            let mut j = i;
+            while j < b && bytes[j].is_ascii_whitespace() {
+                j += 1;
+            }
+            let is_field = j < b && bytes[j] == b':' && bytes.get(j + 1) != Some(&b':');
+            if is_field && level.is_none_or(|l| l == depth) {
+                level = Some(depth);
+                let mut v = j + 1;
+                while v < b && bytes[v].is_ascii_whitespace() {
+                    v += 1;
+                }
+                out.push((&text[s..i], (v, value_end(text, v).min(b))));
+            }
+            continue;
+        }
+        i += 1;
+    }
+    out
+}
+
+/// Where a dotted path lands in RON text.
+enum Spot<'p> {
+    /// Its value is written at this byte range.
+    Written(usize, usize),
+    /// The value at this byte range (a struct) lacks the remaining components.
+    Missing(usize, usize, Vec<&'p str>),
+}
+
+/// Resolves `path` field by field inside the values written in `text` (enum variant levels,
+/// written with a capital, are checked against the written variant and skipped). None when
+/// the path indexes a list or names a variant the text does not have.
+fn resolve<'p>(text: &str, path: &'p str) -> Option<Spot<'p>> {
+    let comps: Vec<&str> = path.split('.').collect();
+    let (mut a, mut b) = (0, text.len());
+    for (k, comp) in comps.iter().enumerate() {
         if comp.is_empty() || comp.chars().all(|c| c.is_ascii_digit()) || comp.contains('[') {
             return None;
         }
         if comp.starts_with(|c: char| c.is_ascii_uppercase()) {
+            if !text[a..b].trim_start().starts_with(comp) {
+                return None;
+            }
             continue;
         }
-        let s = find_field(text, at, comp)?;
-        at = s + comp.len();
-        found = Some(s);
+        match struct_fields(text, a, b)
+            .into_iter()
+            .find(|(n, _)| n == comp)
+        {
+            Some((_, (s, e))) => (a, b) = (s, e),
+            None => return Some(Spot::Missing(a, b, comps[k..].to_vec())),
+        }
     }
-    found
+    Some(Spot::Written(a, b))
 }
 
-/// The byte range of the value of `field` in RON text: from after `name:` to the `,` or closing
-/// bracket that ends it at nesting depth 0 (strings and comments respected).
-fn value_span(text: &str, field: &str) -> Option<(usize, usize)> {
-    let name_at = find_path(text, field)?;
-    let colon = name_at + text[name_at..].find(':')? + 1;
+/// Byte offset just inside the opening parenthesis of the struct value `text[a..b]` (after an
+/// optional variant or `Some` name and every directly nested `(`), where a field can be
+/// inserted; None when the value is not a struct (`None`, a number, ...).
+fn struct_insert_point(text: &str, a: usize, b: usize) -> Option<usize> {
     let bytes = text.as_bytes();
-    let mut i = colon;
-    while i < bytes.len() && bytes[i].is_ascii_whitespace() {
+    let mut i = a;
+    while i < b && bytes[i].is_ascii_whitespace() {
         i += 1;
     }
-    let start = i;
-    let mut depth = 0i32;
-    let mut in_str = false;
-    while i < bytes.len() {
-        let c = bytes[i];
-        if in_str {
-            if c == b'\\' {
-                i += 1;
-            } else if c == b'"' {
-                in_str = false;
-            }
-        } else if c == b'"' {
-            in_str = true;
-        } else if c == b'/' && bytes.get(i + 1) == Some(&b'/') {
-            break;
-        } else if matches!(c, b'(' | b'[' | b'{') {
-            depth += 1;
-        } else if matches!(c, b')' | b']' | b'}') {
-            if depth == 0 {
-                break;
-            }
-            depth -= 1;
-        } else if c == b',' && depth == 0 {
+    while i < b && (bytes[i].is_ascii_alphanumeric() || bytes[i] == b'_') {
+        i += 1;
+    }
+    let mut opened = false;
+    loop {
+        while i < b && bytes[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if i < b && bytes[i] == b'(' {
+            opened = true;
+            i += 1;
+        } else {
             break;
         }
-        i += 1;
     }
-    let end = start + text[start..i].trim_end().len();
-    (end > start).then_some((start, end))
+    // A tuple `(1, 2)` is not a struct: the first token must be a field or the closing paren.
+    let rest = text[i..b].trim_start();
+    let first_is_field = rest.starts_with(')')
+        || struct_fields(text, i, b)
+            .first()
+            .is_some_and(|(n, _)| rest.starts_with(n));
+    (opened && first_is_field).then_some(i)
 }
 
-/// Rewrites the scene text for every `path=value` whose field is written in the file (the value
-/// replaces the written one, so enum values like `Velocity(0.05)` work); returns the new text
-/// and the overrides that could not be placed (defaulted fields, list indices).
+/// Rewrites the scene text for every `path=value` override that can be placed in it: a value
+/// written in the file is replaced (so enum values like `Velocity(0.05)` work), a field the
+/// file leaves at its default is inserted into its written parent struct (with any missing
+/// intermediate structs, `damage: (softening: Linear(strain_ratio: 3.0))`). Returns the new
+/// text and the overrides that could not be placed (list indices, variants the file lacks),
+/// which go through the serialised scene.
 pub(super) fn apply_sets_text(text: &str, sets: &[String]) -> (String, Vec<String>) {
     let mut out = text.to_string();
     let mut rest = Vec::new();
     for s in sets {
-        match s.split_once('=') {
-            Some((path, value)) => match value_span(&out, path.trim()) {
-                Some((a, b)) => out.replace_range(a..b, value.trim()),
-                None => rest.push(s.clone()),
-            },
-            None => rest.push(s.clone()),
+        let Some((path, value)) = s.split_once('=') else {
+            rest.push(s.clone());
+            continue;
+        };
+        let value = value.trim();
+        match resolve(&out, path.trim()) {
+            Some(Spot::Written(a, b)) if b > a => out.replace_range(a..b, value),
+            Some(Spot::Missing(a, b, missing))
+                if !missing
+                    .iter()
+                    .any(|c| c.starts_with(|c: char| c.is_ascii_uppercase())) =>
+            {
+                match struct_insert_point(&out, a, b) {
+                    Some(at) => {
+                        let mut ins = value.to_string();
+                        for c in missing.iter().rev() {
+                            ins = format!("{c}: {ins}");
+                            if c != &missing[0] {
+                                ins = format!("({ins})");
+                            }
+                        }
+                        out.insert_str(at, &format!("{ins}, "));
+                    }
+                    None => rest.push(s.clone()),
+                }
+            }
+            _ => rest.push(s.clone()),
         }
     }
     (out, rest)
