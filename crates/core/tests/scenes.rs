@@ -205,4 +205,19 @@ fn set_overrides_replace_commented_values_and_insert_defaulted_fields() {
         e.to_string().contains("softening.Linear.strain_ratio") && e.line > 0,
         "{e}"
     );
+    // The residual must be reached before the tensile branch is fully damaged (η = 5).
+    let e = scene::load_with(
+        &f,
+        &["method.damage.softening=Linear(strain_ratio: 10.0)".into()],
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("ultimate_tensile_ratio (5)"), "{e}");
+    scene::load_with(
+        &f,
+        &[
+            "method.damage.softening=Linear(strain_ratio: 10.0)".into(),
+            "method.damage.ultimate_tensile_ratio=20".into(),
+        ],
+    )
+    .unwrap();
 }

@@ -331,6 +331,17 @@ impl GpdConfig {
                 strain_ratio.is_finite() && strain_ratio > 1.0,
                 || format!("must be finite and > 1, got {strain_ratio}"),
             );
+            let eta = self.damage.ultimate_tensile_ratio;
+            v.check(
+                &format!("{p}.damage.softening.Linear.strain_ratio"),
+                strain_ratio < eta,
+                || {
+                    format!(
+                        "must be below damage.ultimate_tensile_ratio ({eta}): the tensile \
+                         branch is fully damaged at that ratio, got {strain_ratio}"
+                    )
+                },
+            );
         }
         v.in_range(
             &format!("{p}.damage.crack_damage"),
