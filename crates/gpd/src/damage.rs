@@ -23,10 +23,10 @@
 //! stress drops to λ times its peak at once. With `Softening::Linear { strain_ratio: κ }` the
 //! particle's uniaxial response (r = ε/ε0 on either branch) follows
 //! σ/σ_peak = g(r) = max(λ, 1 − (1 − λ)(r − 1)/(κ − 1)), so D = 1 − g(r)/r rises from 0 at
-//! r = 1 (no jump) and joins the drop law's 1 − λ/r at r = κ. This is the linear
-//! strain-softening branch of continuum damage models (e.g. the bilinear law of Hillerborg-type
-//! cohesive cracks, here per particle and not regularised by a fracture energy: the softening
-//! strain is a material constant, so the dissipated energy scales with the particle size).
+//! r = 1 (no jump) and joins the drop law's 1 − λ/r at r = κ. This is the bilinear
+//! (linear strain-softening) stress–strain curve common in continuum damage models, applied
+//! per particle and not regularised by a fracture energy: the softening strain is a material
+//! constant, so the energy dissipated in a damage zone scales with the particle size.
 
 use crate::criterion::StrengthCriterion;
 use saxum_core::CrackMode;
