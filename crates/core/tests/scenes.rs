@@ -205,6 +205,12 @@ fn set_overrides_replace_commented_values_and_insert_defaulted_fields() {
         e.to_string().contains("softening.Linear.strain_ratio") && e.line > 0,
         "{e}"
     );
+    // An unknown field inside an enum variant is rejected, not silently dropped.
+    let e = scene::load_with(&d, &["loading.bogus=1".into()]).unwrap_err();
+    assert!(
+        e.to_string().contains("`bogus`") && e.to_string().contains("platen_friction"),
+        "{e}"
+    );
     // The residual must be reached before the tensile branch is fully damaged (η = 5).
     let e = scene::load_with(
         &f,

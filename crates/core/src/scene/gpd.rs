@@ -15,6 +15,7 @@ pub enum KernelKind {
 
 /// Strength criterion (compression positive, σ1 ≥ σ2 ≥ σ3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum CriterionConfig {
     /// Mohr–Coulomb with a tension cut-off.
     MohrCoulomb {
@@ -79,6 +80,7 @@ pub struct DamageConfig {
 /// monotonic loading (r = ε/ε0, the strain over the threshold strain of its branch; λ the
 /// residual): σ/σ_peak = g(r), with D = 1 − g(r)/r.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum Softening {
     /// g = λ: the stress drops to the residual at the threshold (RFPA, Zhu & Tang 2004).
     #[default]
@@ -149,6 +151,7 @@ fn yes() -> bool {
 
 /// How GPD particles meet the rigid (frictionless) walls.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum GpdBoundaryConfig {
     /// **Mirror (ghost) particles** (default) \[reconstructed\]: a frictionless wall is a plane
     /// of symmetry. Every particle j within the kernel support 2h of a wall in contact has

@@ -101,6 +101,7 @@ fn default_axis() -> Axis {
 
 /// The test type.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum LoadingConfig {
     /// Uniaxial compression between two rigid platens normal to `axis`.
     Uniaxial {

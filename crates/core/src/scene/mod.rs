@@ -86,6 +86,7 @@ impl MethodConfig {
 /// Optional effects. Each solver accepts the ones that apply to its method and rejects the
 /// others with an error naming the effect.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum EffectConfig {
     /// Rotational degrees of freedom of DEM spheres (allocates ω, torque, inertia).
     Rotation,

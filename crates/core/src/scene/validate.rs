@@ -321,10 +321,11 @@ pub(super) fn apply_sets_text(text: &str, sets: &[String]) -> (String, Vec<Strin
             {
                 match struct_insert_point(&out, a, b) {
                     Some(at) => {
+                        // `a: (b: (c: value))` for the missing components a, b, c.
                         let mut ins = value.to_string();
-                        for c in missing.iter().rev() {
+                        for (k, c) in missing.iter().enumerate().rev() {
                             ins = format!("{c}: {ins}");
-                            if c != &missing[0] {
+                            if k > 0 {
                                 ins = format!("({ins})");
                             }
                         }
