@@ -17,12 +17,13 @@
 //! * kick–drift–kick integration ([`saxum_core::integrate`]), Yade's P-wave time step.
 //!
 //! Forces are computed per interaction in parallel and gathered per particle through an
-//! incidence list, so results are bit-for-bit independent of the rayon thread count
-//! ([`solver`]).
+//! incidence table ([`incidence`]), each particle's sum in a fixed order, so results are
+//! bit-for-bit independent of the rayon thread count ([`solver`]).
 
 pub mod bonds;
 pub mod effects;
 pub mod error;
+pub mod incidence;
 pub mod law;
 pub mod setup;
 pub mod solver;

@@ -61,8 +61,9 @@
 //! the rigid walls of the last step are included (branch −n_w·(R − δ/2), the wall force on
 //! the particle), so the volume average of the particle stresses balances the platen loads.
 
-use crate::bonds::{fill_records, record, BlockOut, Bonds, Rec, W};
+use crate::bonds::{fill_records, record, Bonds, Rec, W};
 use crate::effects::{DemState, Gravity, LocalDamping, Rotation, ViscousDamping};
+use crate::incidence::{window_order, Incidence, WINDOW};
 use crate::law::{strain_energy, Inter, Kin, Law, Par, CONTACT, INTACT, JUST_TENSILE};
 use crate::setup::detect_bonds;
 use crate::DemError;
@@ -104,16 +105,10 @@ pub struct DemSolver {
     /// with the Verlet list).
     conts: Bonds,
     intact: usize,
-    /// Bonds with `a = i`: `a_bond[i]..a_bond[i + 1]` (fixed at setup).
-    a_bond: Vec<u32>,
-    /// Contacts with `a = i`: `a_cont[i]..a_cont[i + 1]` (indices into `conts`).
-    a_cont: Vec<u32>,
-    /// Bonds with `b = i`, ascending: `bb_inc[bb_start[i]..bb_start[i + 1]]` (fixed).
-    bb_start: Vec<u32>,
-    bb_inc: Vec<u32>,
-    /// Contacts with `b = i`, ascending: `cb_inc[cb_start[i]..cb_start[i + 1]]`.
-    cb_start: Vec<u32>,
-    cb_inc: Vec<u32>,
+    /// The bonds of each particle (as `a`, then as `b`) for the gather (fixed at setup).
+    bond_inc: Incidence,
+    /// The contacts of each particle, likewise (rebuilt with the contact list).
+    cont_inc: Incidence,
     bond_start: Vec<u32>,
     bond_nbr: Vec<u32>,
     verlet: VerletList,
@@ -240,6 +235,14 @@ impl DemSolver {
             bb_inc[fill[b as usize] as usize] = k as u32;
             fill[b as usize] += 1;
         }
+        // Chunk order of the gather: by bond count within each window (fixed at setup; the
+        // contacts use the same order so each particle's sum keeps bonds, then contacts).
+        let count: Vec<usize> = (0..n)
+            .map(|i| (a_bond[i + 1] - a_bond[i] + bb_start[i + 1] - bb_start[i]) as usize)
+            .collect();
+        let order = window_order(&count);
+        let mut bond_inc = Incidence::default();
+        bond_inc.rebuild(n, &a_bond, &bb_start, &bb_inc, &order);
         // Sorted bonded partners of each particle (both directions).
         let mut cnt = vec![0u32; n + 1];
         for &(a, b) in &bonds.pairs {
@@ -308,12 +311,8 @@ impl DemSolver {
             bonds: Bonds::new(&inters, &par, &law, n),
             conts: Bonds::empty(n),
             intact: nbonds,
-            a_bond,
-            a_cont: Vec::new(),
-            bb_start,
-            bb_inc,
-            cb_start: Vec::new(),
-            cb_inc: Vec::new(),
+            bond_inc,
+            cont_inc: Incidence::default(),
             bond_start: cnt,
             bond_nbr,
             verlet: VerletList::new(Cutoff::RadiusSum(1.0), cfg.skin * rmin, true),
@@ -556,29 +555,42 @@ impl DemSolver {
     /// fixed order per particle.
     fn gather<const ROT: bool>(&mut self) {
         let p = &mut self.state.particles;
-        let g = Gather {
-            outs: &self.bonds.outs,
-            a_bond: &self.a_bond,
-            bb_start: &self.bb_start,
-            bb_inc: &self.bb_inc,
-            couts: &self.conts.outs,
-            a_cont: &self.a_cont,
-            cb_start: &self.cb_start,
-            cb_inc: &self.cb_inc,
+        let (bi, ci) = (&self.bond_inc, &self.cont_inc);
+        let (bo, co) = (&self.bonds.outs[..], &self.conts.outs[..]);
+        let order = bi.order();
+        // One window of particles: the sums of its chunks (bonds, then contacts, each particle
+        // in its fixed order), then the results in particle order.
+        let window = |w: usize, f: &mut [Vec3], mut t: Option<&mut [Vec3]>| {
+            let mut s = [[[0.0; W]; 6]; WINDOW / W];
+            let c0 = w * WINDOW / W;
+            let chunks = f.len().div_ceil(W);
+            for (q, sq) in s.iter_mut().enumerate().take(chunks) {
+                bi.add::<ROT>(c0 + q, bo, sq);
+                if ci.particles() > 0 {
+                    ci.add::<ROT>(c0 + q, co, sq);
+                }
+            }
+            for (slot, &loc) in order[w * WINDOW..w * WINDOW + f.len()].iter().enumerate() {
+                let (sq, l, i) = (&s[slot / W], slot % W, loc as usize);
+                f[i] = Vec3::new(sq[0][l], sq[1][l], sq[2][l]);
+                if let Some(t) = t.as_deref_mut() {
+                    t[i] = Vec3::new(sq[3][l], sq[4][l], sq[5][l]);
+                }
+            }
         };
         if ROT {
             p.force
-                .par_iter_mut()
-                .zip(p.torque.par_iter_mut())
+                .par_chunks_mut(WINDOW)
+                .zip(p.torque.par_chunks_mut(WINDOW))
                 .enumerate()
-                .with_min_len(MIN_LEN)
-                .for_each(|(i, (f, t))| g.one::<true>(i, f, t));
+                .with_min_len(MIN_LEN / WINDOW)
+                .for_each(|(w, (f, t))| window(w, f, Some(t)));
         } else {
             p.force
-                .par_iter_mut()
+                .par_chunks_mut(WINDOW)
                 .enumerate()
-                .with_min_len(MIN_LEN)
-                .for_each(|(i, f)| g.one::<false>(i, f, &mut Vec3::zeros()));
+                .with_min_len(MIN_LEN / WINDOW)
+                .for_each(|(w, f)| window(w, f, None));
         }
     }
 
@@ -892,26 +904,26 @@ impl DemSolver {
         // CSR offsets of the contacts by `a` (they were pushed in ascending `a`), and the
         // `b`-side incidence list, ascending contact index per particle.
         let n = p.len();
-        self.a_cont.clear();
-        self.a_cont.resize(n + 1, 0);
-        self.cb_start.clear();
-        self.cb_start.resize(n + 1, 0);
+        let mut a_cont = vec![0u32; n + 1];
+        let mut cb_start = vec![0u32; n + 1];
         for it in &list {
-            self.a_cont[it.a as usize + 1] += 1;
-            self.cb_start[it.b as usize + 1] += 1;
+            a_cont[it.a as usize + 1] += 1;
+            cb_start[it.b as usize + 1] += 1;
         }
         for i in 0..n {
-            self.a_cont[i + 1] += self.a_cont[i];
-            self.cb_start[i + 1] += self.cb_start[i];
+            a_cont[i + 1] += a_cont[i];
+            cb_start[i + 1] += cb_start[i];
         }
-        let mut fill = self.cb_start.clone();
-        self.cb_inc.clear();
-        self.cb_inc.resize(list.len(), 0);
+        let mut fill = cb_start.clone();
+        let mut cb_inc = vec![0u32; list.len()];
         for (k, it) in list.iter().enumerate() {
             let b = it.b as usize;
-            self.cb_inc[fill[b] as usize] = k as u32;
+            cb_inc[fill[b] as usize] = k as u32;
             fill[b] += 1;
         }
+        let order = self.bond_inc.order().to_vec();
+        self.cont_inc
+            .rebuild(n, &a_cont, &cb_start, &cb_inc, &order);
         self.conts = Bonds::contacts(&list, &cpar, &law, n);
         self.wall_stale = true;
     }
@@ -987,71 +999,6 @@ fn flat_drift(x: &mut [f64], v: &[f64], dt: f64) {
     x.par_chunks_mut(FLAT_LEN)
         .zip(v.par_chunks(FLAT_LEN))
         .for_each(|(x, v)| drift_seq(x, v, dt));
-}
-
-/// Read-only inputs of the gather pass.
-struct Gather<'a> {
-    outs: &'a [BlockOut],
-    a_bond: &'a [u32],
-    bb_start: &'a [u32],
-    bb_inc: &'a [u32],
-    couts: &'a [BlockOut],
-    a_cont: &'a [u32],
-    cb_start: &'a [u32],
-    cb_inc: &'a [u32],
-}
-
-impl Gather<'_> {
-    /// Particle `i`'s force `f` and torque `t`: its bonds as `a`, then as `b`, then its
-    /// contacts as `a`, then as `b`.
-    #[inline(always)]
-    fn one<const ROT: bool>(&self, i: usize, f: &mut Vec3, t: &mut Vec3) {
-        let mut s = [0.0f64; 6];
-        Self::side::<ROT>(&mut s, self.outs, self.a_bond[i]..self.a_bond[i + 1]);
-        let bb = &self.bb_inc[self.bb_start[i] as usize..self.bb_start[i + 1] as usize];
-        Self::incident::<ROT>(&mut s, self.outs, bb);
-        Self::side::<ROT>(&mut s, self.couts, self.a_cont[i]..self.a_cont[i + 1]);
-        let cb = &self.cb_inc[self.cb_start[i] as usize..self.cb_start[i + 1] as usize];
-        Self::incident::<ROT>(&mut s, self.couts, cb);
-        let [f0, f1, f2, t0, t1, t2] = s;
-        *f = Vec3::new(f0, f1, f2);
-        if ROT {
-            *t = Vec3::new(t0, t1, t2);
-        }
-    }
-
-    /// Adds the `a`-side results of the interactions `ks` (contiguous).
-    #[inline(always)]
-    fn side<const ROT: bool>(s: &mut [f64; 6], outs: &[BlockOut], ks: std::ops::Range<u32>) {
-        for k in ks.start as usize..ks.end as usize {
-            let (o, l) = (&outs[k / W], k % W);
-            s[0] += o.f[0][l];
-            s[1] += o.f[1][l];
-            s[2] += o.f[2][l];
-            if ROT {
-                s[3] += o.ta[0][l];
-                s[4] += o.ta[1][l];
-                s[5] += o.ta[2][l];
-            }
-        }
-    }
-
-    /// Adds the `b`-side results of the interactions listed in `ks`.
-    #[inline(always)]
-    fn incident<const ROT: bool>(s: &mut [f64; 6], outs: &[BlockOut], ks: &[u32]) {
-        for &k in ks {
-            let k = k as usize;
-            let (o, l) = (&outs[k / W], k % W);
-            s[0] -= o.f[0][l];
-            s[1] -= o.f[1][l];
-            s[2] -= o.f[2][l];
-            if ROT {
-                s[3] += o.tb[0][l];
-                s[4] += o.tb[1][l];
-                s[5] += o.tb[2][l];
-            }
-        }
-    }
 }
 
 /// The effect set of the scene list, with [`LocalDamping`] held apart (the solver applies it
