@@ -315,8 +315,8 @@ fn eval_block<const ROT: bool>(
     }
     let rec = &k.rec[..n];
     let vel: &[[f64; 3]] = &bytemuck::cast_slice(k.vel)[..n];
-    let ga: [[f64; W]; 8] = lanes::gather(rec, &blk.a);
-    let gb: [[f64; W]; 8] = lanes::gather(rec, &blk.b);
+    let ga = lanes::records(rec, &blk.a);
+    let gb = lanes::records(rec, &blk.b);
     let va: [[f64; W]; 3] = lanes::gather(vel, &blk.a);
     let vb: [[f64; W]; 3] = lanes::gather(vel, &blk.b);
     let pa = [ga[0], ga[1], ga[2]];
@@ -557,12 +557,14 @@ fn fix_break<const ROT: bool>(
     finish::<ROT>(blk, out, l, fs, n, fnrm, la, dist - la);
 }
 
-/// Lane gathers: field `c` of record `idx[l]` of a table into lane `l`, one AVX-512 gather
-/// instruction per field (LLVM assembles the same loads from scalar loads and inserts, about
-/// 10 instructions per field and block; the hardware gather cut the kernel by 11–20% at 10k
-/// spheres). The only `unsafe` of the bonded kernel: the indices are clamped into the table
-/// inside, so the function is safe for any input, and its result equals [`lanes::portable`],
-/// the plain-code path used without AVX-512 (unit test).
+/// Lane gathers: field `c` of record `idx[l]` of a table into lane `l`. With AVX-512, the
+/// particle records are loaded whole (one 512-bit load per lane, then an 8×8 transpose) and
+/// the velocities with one hardware gather per component; LLVM assembles the same values
+/// from scalar loads and inserts, about 10 instructions per field and block (the gathers cut
+/// the kernel by 11–20% at 10k spheres, the record transposes another 3–4%). The `unsafe`
+/// of the bonded kernel is here: the indices are clamped into the table inside, so the
+/// functions are safe for any input, and their results equal [`lanes::portable`], the
+/// plain-code path used without AVX-512 (unit test).
 #[allow(unsafe_code)]
 mod lanes {
     use super::W;
@@ -602,6 +604,68 @@ mod lanes {
             }
         }
         out
+    }
+
+    /// The whole records `rec[min(idx[l], len − 1)]`, field-major: one 512-bit load per lane
+    /// and an 8×8 transpose (23 shuffles) instead of a gather per field.
+    #[cfg(all(
+        target_arch = "x86_64",
+        target_feature = "avx512f",
+        target_feature = "avx2"
+    ))]
+    #[inline(always)]
+    pub fn records(rec: &[[f64; 8]], idx: &[u32; W]) -> [[f64; W]; 8] {
+        use std::arch::x86_64::*;
+        assert!(!rec.is_empty());
+        let n1 = rec.len() - 1;
+        let r: [&[f64; 8]; W] = std::array::from_fn(|l| &rec[(idx[l] as usize).min(n1)]);
+        let mut out = [[0.0; W]; 8];
+        // SAFETY: each pointer comes from a reference to 8 contiguous f64 (a record, or an
+        // output row); unaligned loads and stores.
+        unsafe {
+            let v: [__m512d; W] = std::array::from_fn(|l| _mm512_loadu_pd(r[l].as_ptr()));
+            let t0 = _mm512_unpacklo_pd(v[0], v[1]);
+            let t1 = _mm512_unpackhi_pd(v[0], v[1]);
+            let t2 = _mm512_unpacklo_pd(v[2], v[3]);
+            let t3 = _mm512_unpackhi_pd(v[2], v[3]);
+            let t4 = _mm512_unpacklo_pd(v[4], v[5]);
+            let t5 = _mm512_unpackhi_pd(v[4], v[5]);
+            let t6 = _mm512_unpacklo_pd(v[6], v[7]);
+            let t7 = _mm512_unpackhi_pd(v[6], v[7]);
+            let u0 = _mm512_shuffle_f64x2::<0x88>(t0, t2);
+            let u1 = _mm512_shuffle_f64x2::<0xDD>(t0, t2);
+            let u2 = _mm512_shuffle_f64x2::<0x88>(t1, t3);
+            let u3 = _mm512_shuffle_f64x2::<0xDD>(t1, t3);
+            let u4 = _mm512_shuffle_f64x2::<0x88>(t4, t6);
+            let u5 = _mm512_shuffle_f64x2::<0xDD>(t4, t6);
+            let u6 = _mm512_shuffle_f64x2::<0x88>(t5, t7);
+            let u7 = _mm512_shuffle_f64x2::<0xDD>(t5, t7);
+            let cols = [
+                _mm512_shuffle_f64x2::<0x88>(u0, u4),
+                _mm512_shuffle_f64x2::<0x88>(u2, u6),
+                _mm512_shuffle_f64x2::<0x88>(u1, u5),
+                _mm512_shuffle_f64x2::<0x88>(u3, u7),
+                _mm512_shuffle_f64x2::<0xDD>(u0, u4),
+                _mm512_shuffle_f64x2::<0xDD>(u2, u6),
+                _mm512_shuffle_f64x2::<0xDD>(u1, u5),
+                _mm512_shuffle_f64x2::<0xDD>(u3, u7),
+            ];
+            for c in 0..8 {
+                _mm512_storeu_pd(out[c].as_mut_ptr(), cols[c]);
+            }
+        }
+        out
+    }
+
+    /// The whole records `rec[min(idx[l], len − 1)]`, field-major (plain code).
+    #[cfg(not(all(
+        target_arch = "x86_64",
+        target_feature = "avx512f",
+        target_feature = "avx2"
+    )))]
+    #[inline(always)]
+    pub fn records(rec: &[[f64; 8]], idx: &[u32; W]) -> [[f64; W]; 8] {
+        gather(rec, idx)
     }
 
     #[cfg(not(all(
@@ -795,6 +859,9 @@ mod tests {
             let pv: [[f64; W]; 3] = lanes::portable(&vel, &idx);
             assert_eq!(g, p);
             assert_eq!(gv, pv);
+            let r: [[f64; W]; 8] = lanes::records(&table, &idx);
+            let pr: [[f64; W]; 8] = lanes::portable(&table, &idx);
+            assert_eq!(r, pr);
             for l in 0..W {
                 let i = (idx[l] as usize).min(36);
                 assert_eq!(g[3][l], table[i][3]);
