@@ -306,9 +306,9 @@ fn eval_block<const ROT: bool>(
     law: &Law,
     dt: f64,
 ) -> u32 {
-    // Gather the particle data of the lanes. Every index is clamped to `n − 1` (a no-op:
-    // [`Bonds::new`] checked the indices, [`Bonds::eval`] the lengths), which proves the
-    // loads in bounds to the compiler so they become vector gathers without branches.
+    // Gather the particle data of the lanes ([`lanes`]). Every index is clamped to `n − 1`
+    // there (a no-op: [`Bonds::new`] checked the indices, [`Bonds::eval`] the lengths), which
+    // keeps the loads in bounds for any input without branches.
     let n = k.radius.len();
     if n == 0 {
         return 0;
@@ -673,10 +673,7 @@ mod lanes {
         target_feature = "avx512f",
         target_feature = "avx2"
     )))]
-    #[inline(always)]
-    fn imp<const F: usize, const K: usize>(table: &[[f64; F]], idx: &[u32; W]) -> [[f64; W]; K] {
-        portable(table, idx)
-    }
+    use portable as imp;
 
     /// The same gather in plain code: the path without AVX-512, and the reference of the
     /// vector path in the tests.

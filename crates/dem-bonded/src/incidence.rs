@@ -11,8 +11,8 @@
 //!
 //! Within windows of [`WINDOW`] consecutive particles, the particles are ordered by their
 //! number of entries before they are cut into chunks (the σ of SELL-C-σ), so that a chunk's
-//! lists have similar lengths and little padding (64% of the slots were entries with
-//! chunks of consecutive particles, 10k-sphere specimen).
+//! lists have similar lengths and little padding (in the 10k-sphere bench specimen 92% of the
+//! slots are entries, against 64% with chunks of consecutive particles).
 //!
 //! Each particle's entries keep a fixed order (its interactions as `a`, ascending, then as
 //! `b`, ascending), so the sum, and therefore the run, does not depend on the thread count;
@@ -239,16 +239,7 @@ fn imp<const ROT: bool>(
     target_feature = "avx512f",
     target_feature = "avx512vl"
 )))]
-#[inline(always)]
-fn imp<const ROT: bool>(
-    outs: &[BlockOut],
-    off: &[[u32; W]],
-    side_b: &[u8],
-    valid: &[u8],
-    s: &mut [[f64; W]; 6],
-) {
-    portable::<ROT>(outs, off, side_b, valid, s)
-}
+use portable as imp;
 
 /// The same sums in plain code: the path without AVX-512, and the reference of the vector
 /// path in the tests.
