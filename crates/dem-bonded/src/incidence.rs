@@ -99,8 +99,9 @@ impl Incidence {
         let count = a_start[n] as usize;
         assert!(b_inc.len() == count && b_inc.iter().all(|&k| (k as usize) < count));
         let need = count.div_ceil(W) * OUT_LEN;
+        // The gathers take signed 32-bit element offsets.
         assert!(
-            need <= u32::MAX as usize,
+            need <= i32::MAX as usize,
             "too many interactions for 32-bit offsets"
         );
         let chunks = n.div_ceil(W);
