@@ -921,9 +921,8 @@ impl DemSolver {
             cb_inc[fill[b] as usize] = k as u32;
             fill[b] += 1;
         }
-        let order = self.bond_inc.order().to_vec();
         self.cont_inc
-            .rebuild(n, &a_cont, &cb_start, &cb_inc, &order);
+            .rebuild(n, &a_cont, &cb_start, &cb_inc, self.bond_inc.order());
         self.conts = Bonds::contacts(&list, &cpar, &law, n);
         self.wall_stale = true;
     }
