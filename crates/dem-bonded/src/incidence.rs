@@ -45,11 +45,65 @@ pub fn window_order(count: &[usize]) -> Vec<u8> {
     order
 }
 
+/// The per-particle lists of an interaction set in CSR form: particle `i` is `a` of the
+/// interactions `a_start[i]..a_start[i + 1]` and `b` of `b_inc[b_start[i]..b_start[i + 1]]`
+/// (ascending interaction index).
+#[derive(Debug, Clone, Default)]
+pub struct Csr {
+    /// Offsets of the `a` ranges (`n + 1`).
+    pub a_start: Vec<u32>,
+    /// Offsets of the `b` lists in `b_inc` (`n + 1`).
+    pub b_start: Vec<u32>,
+    /// Interactions by their `b` sphere.
+    pub b_inc: Vec<u32>,
+}
+
+impl Csr {
+    /// The lists of the interactions `pairs` (`(a, b)`, sorted by `a`) between `n` particles.
+    ///
+    /// # Panics
+    /// When a sphere index is not below `n` or the pairs are not sorted by `a`.
+    pub fn of(n: usize, pairs: impl Iterator<Item = (u32, u32)> + Clone) -> Csr {
+        let mut a_start = vec![0u32; n + 1];
+        let mut b_start = vec![0u32; n + 1];
+        let mut last = 0;
+        for (a, b) in pairs.clone() {
+            assert!(a >= last, "interactions not sorted by a");
+            last = a;
+            a_start[a as usize + 1] += 1;
+            b_start[b as usize + 1] += 1;
+        }
+        for i in 0..n {
+            a_start[i + 1] += a_start[i];
+            b_start[i + 1] += b_start[i];
+        }
+        let mut fill = b_start.clone();
+        let mut b_inc = vec![0u32; a_start[n] as usize];
+        for (k, (_, b)) in pairs.enumerate() {
+            b_inc[fill[b as usize] as usize] = k as u32;
+            fill[b as usize] += 1;
+        }
+        Csr {
+            a_start,
+            b_start,
+            b_inc,
+        }
+    }
+
+    /// Particles.
+    pub fn particles(&self) -> usize {
+        self.a_start.len().saturating_sub(1)
+    }
+
+    /// Entries of particle `i` (as `a` and as `b`).
+    pub fn count(&self, i: usize) -> usize {
+        (self.a_start[i + 1] - self.a_start[i] + self.b_start[i + 1] - self.b_start[i]) as usize
+    }
+}
+
 /// The incidence of one interaction set (bonds or contacts) in SELL-[`W`]-[`WINDOW`] form.
 #[derive(Debug, Clone, Default)]
 pub struct Incidence {
-    /// Particles.
-    n: usize,
     /// Per slot: the particle's index within its window ([`window_order`]).
     order: Vec<u8>,
     /// Columns of chunk `c`: `start[c]..start[c + 1]`.
@@ -66,23 +120,17 @@ pub struct Incidence {
 }
 
 impl Incidence {
-    /// Rebuilds the table for `n` particles from the CSR lists of the interactions: particle
-    /// `i` is `a` of interactions `a_start[i]..a_start[i + 1]` and `b` of
-    /// `b_inc[b_start[i]..b_start[i + 1]]`; the particles fill the chunks in the window order
-    /// `order` (from [`window_order`]). Reuses the buffers (allocates only when they grow).
+    /// Rebuilds the table from the lists `csr` of the interactions; the particles fill the
+    /// chunks in the window order `order` (from [`window_order`]). Reuses the buffers
+    /// (allocates only when they grow).
     ///
     /// # Panics
-    /// When the lists or the order do not describe `n` particles, or an interaction index is
-    /// too large for 32-bit offsets.
-    pub fn rebuild(
-        &mut self,
-        n: usize,
-        a_start: &[u32],
-        b_start: &[u32],
-        b_inc: &[u32],
-        order: &[u8],
-    ) {
-        assert!(a_start.len() == n + 1 && b_start.len() == n + 1 && order.len() == n);
+    /// When the lists or the order do not describe the same particles, an interaction index is
+    /// out of range, or the table is too large for 32-bit offsets.
+    pub fn rebuild(&mut self, csr: &Csr, order: &[u8]) {
+        let n = csr.particles();
+        let (a_start, b_start, b_inc) = (&csr.a_start, &csr.b_start, &csr.b_inc);
+        assert!(b_start.len() == n + 1 && order.len() == n);
         for (w, o) in order.chunks(WINDOW).enumerate() {
             let mut seen = [false; WINDOW];
             for &l in o {
@@ -105,7 +153,6 @@ impl Incidence {
             "too many interactions for 32-bit offsets"
         );
         let chunks = n.div_ceil(W);
-        self.n = n;
         self.need = need;
         self.start.clear();
         self.off.clear();
@@ -115,9 +162,7 @@ impl Incidence {
         let offset = |k: u32| (k / W as u32) * OUT_LEN as u32 + k % W as u32;
         for c in 0..chunks {
             let lanes = (n - c * W).min(W);
-            let len = |i: usize| {
-                (a_start[i + 1] - a_start[i]) as usize + (b_start[i + 1] - b_start[i]) as usize
-            };
+            let len = |i: usize| csr.count(i);
             let part = |l: usize| (c * W / WINDOW) * WINDOW + order[c * W + l] as usize;
             let cols = (0..lanes).map(|l| len(part(l))).max().unwrap_or(0);
             for j in 0..cols {
@@ -140,11 +185,6 @@ impl Incidence {
             }
             self.start.push(self.off.len() as u32);
         }
-    }
-
-    /// Particles of the table.
-    pub fn particles(&self) -> usize {
-        self.n
     }
 
     /// Per slot, the particle's index within its window (slot `c·W + l` is lane `l` of chunk
@@ -300,7 +340,7 @@ mod tests {
     /// Random interactions between `n` particles (sorted by `a`, as the solver stores them),
     /// their CSR lists and random results.
     #[allow(clippy::type_complexity)]
-    fn case(n: usize, m: usize) -> (Vec<(u32, u32)>, Vec<u32>, Vec<u32>, Vec<u32>, Vec<BlockOut>) {
+    fn case(n: usize, m: usize) -> (Csr, Vec<BlockOut>) {
         let mut pairs: Vec<(u32, u32)> = (0..m as u64)
             .map(|k| {
                 let a = (unit(3, 1, k, 0) * n as f64) as u32;
@@ -310,22 +350,7 @@ mod tests {
             .filter(|&(a, b)| a < b)
             .collect();
         pairs.sort();
-        let mut a_start = vec![0u32; n + 1];
-        let mut b_start = vec![0u32; n + 1];
-        for &(a, b) in &pairs {
-            a_start[a as usize + 1] += 1;
-            b_start[b as usize + 1] += 1;
-        }
-        for i in 0..n {
-            a_start[i + 1] += a_start[i];
-            b_start[i + 1] += b_start[i];
-        }
-        let mut fill = b_start.clone();
-        let mut b_inc = vec![0u32; pairs.len()];
-        for (k, &(_, b)) in pairs.iter().enumerate() {
-            b_inc[fill[b as usize] as usize] = k as u32;
-            fill[b as usize] += 1;
-        }
+        let csr = Csr::of(n, pairs.iter().copied());
         let mut outs = vec![
             BlockOut {
                 f: [[0.0; W]; 3],
@@ -343,17 +368,12 @@ mod tests {
                 o.tb[c][l] = r(6 + c as u64);
             }
         }
-        (pairs, a_start, b_start, b_inc, outs)
+        (csr, outs)
     }
 
     /// The gather it replaces: per particle, its interactions as `a`, then as `b`.
-    fn reference(
-        i: usize,
-        a_start: &[u32],
-        b_start: &[u32],
-        b_inc: &[u32],
-        o: &[BlockOut],
-    ) -> [f64; 6] {
+    fn reference(i: usize, csr: &Csr, o: &[BlockOut]) -> [f64; 6] {
+        let (a_start, b_start, b_inc) = (&csr.a_start, &csr.b_start, &csr.b_inc);
         let mut s = [0.0; 6];
         for k in a_start[i] as usize..a_start[i + 1] as usize {
             let (b, l) = (&o[k / W], k % W);
@@ -378,15 +398,13 @@ mod tests {
     #[test]
     fn sums_match_the_sequential_gather_bit_for_bit() {
         for &(n, m) in &[(150usize, 700usize), (9, 20), (64, 0), (200, 2000)] {
-            let (_, a_start, b_start, b_inc, outs) = case(n, m);
-            let count: Vec<usize> = (0..n)
-                .map(|i| (a_start[i + 1] - a_start[i] + b_start[i + 1] - b_start[i]) as usize)
-                .collect();
+            let (csr, outs) = case(n, m);
+            let count: Vec<usize> = (0..n).map(|i| csr.count(i)).collect();
             let order = window_order(&count);
             let mut inc = Incidence::default();
-            inc.rebuild(n, &a_start, &b_start, &b_inc, &order);
+            inc.rebuild(&csr, &order);
             let e: u32 = inc.valid.iter().map(|v| v.count_ones()).sum();
-            assert_eq!(e as usize, 2 * a_start[n] as usize, "every entry once");
+            assert_eq!(e as usize, 2 * csr.a_start[n] as usize, "every entry once");
             for c in 0..n.div_ceil(W) {
                 let cols = inc.start[c] as usize..inc.start[c + 1] as usize;
                 let mut s = [[0.0; W]; 6];
@@ -403,7 +421,7 @@ mod tests {
                 inc.add::<false>(c, &outs, &mut f);
                 for l in 0..W.min(n - c * W) {
                     let i = (c * W / WINDOW) * WINDOW + order[c * W + l] as usize;
-                    let r = reference(i, &a_start, &b_start, &b_inc, &outs);
+                    let r = reference(i, &csr, &outs);
                     for q in 0..6 {
                         assert_eq!(s[q][l].to_bits(), r[q].to_bits(), "particle {i} row {q}");
                         assert_eq!(p[q][l].to_bits(), r[q].to_bits());

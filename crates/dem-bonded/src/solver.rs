@@ -63,7 +63,7 @@
 
 use crate::bonds::{fill_records, record, Bonds, Rec, W};
 use crate::effects::{DemState, Gravity, LocalDamping, Rotation, ViscousDamping};
-use crate::incidence::{window_order, Incidence, WINDOW};
+use crate::incidence::{window_order, Csr, Incidence, WINDOW};
 use crate::law::{strain_energy, Inter, Kin, Law, Par, CONTACT, INTACT, JUST_TENSILE};
 use crate::setup::detect_bonds;
 use crate::DemError;
@@ -214,35 +214,13 @@ impl DemSolver {
             })
             .collect();
         let nbonds = inters.len();
-        let mut a_bond = vec![0u32; n + 1];
-        for &(a, _) in &bonds.pairs {
-            a_bond[a as usize + 1] += 1;
-        }
-        for i in 0..n {
-            a_bond[i + 1] += a_bond[i];
-        }
-        // The `b`-side incidence of the bonds, ascending bond index per particle.
-        let mut bb_start = vec![0u32; n + 1];
-        for &(_, b) in &bonds.pairs {
-            bb_start[b as usize + 1] += 1;
-        }
-        for i in 0..n {
-            bb_start[i + 1] += bb_start[i];
-        }
-        let mut fill = bb_start.clone();
-        let mut bb_inc = vec![0u32; nbonds];
-        for (k, &(_, b)) in bonds.pairs.iter().enumerate() {
-            bb_inc[fill[b as usize] as usize] = k as u32;
-            fill[b as usize] += 1;
-        }
         // Chunk order of the gather: by bond count within each window (fixed at setup; the
         // contacts use the same order so each particle's sum keeps bonds, then contacts).
-        let count: Vec<usize> = (0..n)
-            .map(|i| (a_bond[i + 1] - a_bond[i] + bb_start[i + 1] - bb_start[i]) as usize)
-            .collect();
+        let bond_csr = Csr::of(n, bonds.pairs.iter().copied());
+        let count: Vec<usize> = (0..n).map(|i| bond_csr.count(i)).collect();
         let order = window_order(&count);
         let mut bond_inc = Incidence::default();
-        bond_inc.rebuild(n, &a_bond, &bb_start, &bb_inc, &order);
+        bond_inc.rebuild(&bond_csr, &order);
         // Sorted bonded partners of each particle (both directions).
         let mut cnt = vec![0u32; n + 1];
         for &(a, b) in &bonds.pairs {
@@ -566,9 +544,7 @@ impl DemSolver {
             let chunks = f.len().div_ceil(W);
             for (q, sq) in s.iter_mut().enumerate().take(chunks) {
                 bi.add::<ROT>(c0 + q, bo, sq);
-                if ci.particles() > 0 {
-                    ci.add::<ROT>(c0 + q, co, sq);
-                }
+                ci.add::<ROT>(c0 + q, co, sq);
             }
             for (slot, &loc) in order[w * WINDOW..w * WINDOW + f.len()].iter().enumerate() {
                 let (sq, l, i) = (&s[slot / W], slot % W, loc as usize);
@@ -901,28 +877,11 @@ impl DemSolver {
             .iter()
             .map(|it| law.par(p.radius[it.a as usize], p.radius[it.b as usize]))
             .collect();
-        // CSR offsets of the contacts by `a` (they were pushed in ascending `a`), and the
-        // `b`-side incidence list, ascending contact index per particle.
+        // The per-particle lists of the contacts (pushed in ascending `a`), in the bonds'
+        // chunk order.
         let n = p.len();
-        let mut a_cont = vec![0u32; n + 1];
-        let mut cb_start = vec![0u32; n + 1];
-        for it in &list {
-            a_cont[it.a as usize + 1] += 1;
-            cb_start[it.b as usize + 1] += 1;
-        }
-        for i in 0..n {
-            a_cont[i + 1] += a_cont[i];
-            cb_start[i + 1] += cb_start[i];
-        }
-        let mut fill = cb_start.clone();
-        let mut cb_inc = vec![0u32; list.len()];
-        for (k, it) in list.iter().enumerate() {
-            let b = it.b as usize;
-            cb_inc[fill[b] as usize] = k as u32;
-            fill[b] += 1;
-        }
-        self.cont_inc
-            .rebuild(n, &a_cont, &cb_start, &cb_inc, self.bond_inc.order());
+        let csr = Csr::of(n, list.iter().map(|it| (it.a, it.b)));
+        self.cont_inc.rebuild(&csr, self.bond_inc.order());
         self.conts = Bonds::contacts(&list, &cpar, &law, n);
         self.wall_stale = true;
     }
