@@ -91,9 +91,19 @@ fn cundall(f: &mut [f64], v: &[f64], lambda: f64) -> f64 {
     let mut fc = f.chunks_exact_mut(8);
     let mut vc = v.chunks_exact(8);
     for (f8, v8) in (&mut fc).zip(&mut vc) {
+        // The same operations on whole 8-value arrays (loads, selects, one store), which
+        // LLVM turns into vector code; per element they are those of `one`.
+        let f8: &mut [f64; 8] = f8.try_into().expect("chunk of 8");
+        let v8: &[f64; 8] = v8.try_into().expect("chunk of 8");
+        let mut out = [0.0f64; 8];
         for l in 0..8 {
-            one(&mut f8[l], v8[l], &mut acc[l]);
+            let d = lambda * f8[l].abs();
+            let va = v8[l].abs();
+            let s = if va > 0.0 { d.copysign(v8[l]) } else { 0.0 };
+            out[l] = f8[l] - s;
+            acc[l] += d * va;
         }
+        *f8 = out;
     }
     for (l, (f, &v)) in fc
         .into_remainder()
