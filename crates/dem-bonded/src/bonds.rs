@@ -26,7 +26,10 @@
 //! bitwise identical to the reference scalar law of [`crate::law::interact`] up to the sign
 //! of zero forces (checked by a unit test).
 
-use crate::law::{Inter, Kin, Law, Par, BROKEN_SHEAR, BROKEN_TENSILE, JUST_SHEAR, JUST_TENSILE};
+use crate::law::{
+    add_scaled, cross, dot, lever_sum, norm2, sub_cross, sub_scaled, Inter, Kin, Law, Par,
+    BROKEN_SHEAR, BROKEN_TENSILE, JUST_SHEAR, JUST_TENSILE,
+};
 use rayon::prelude::*;
 use saxum_core::Vec3;
 
@@ -339,13 +342,16 @@ fn eval_block<const ROT: bool>(
     let mut lim_l = [0.0; W];
     let mut s2_l = [0.0; W];
     let mut fn_l = [0.0; W];
-    // Lane-parallel arithmetic: no indexing but by `l`, no branches but selects.
+    // Lane-parallel arithmetic: no indexing but by `l`, no branches but selects; the vector
+    // helpers of [`crate::law`] round exactly as the scalar law does.
     for l in 0..W {
         let (ra, rb) = (ra_l[l], rb_l[l]);
-        let dx = pb[0][l] - pa[0][l];
-        let dy = pb[1][l] - pa[1][l];
-        let dz = pb[2][l] - pa[2][l];
-        let d2 = dx * dx + dy * dy + dz * dz;
+        let d = [
+            pb[0][l] - pa[0][l],
+            pb[1][l] - pa[1][l],
+            pb[2][l] - pa[2][l],
+        ];
+        let d2 = dot(d, d);
         // The floor only matters for padding lanes (a = b), where it makes n = 0.
         let dist = if d2 > f64::MIN_POSITIVE {
             d2
@@ -354,61 +360,46 @@ fn eval_block<const ROT: bool>(
         }
         .sqrt();
         let inv = dist.recip();
-        let (nx, ny, nz) = (dx * inv, dy * inv, dz * inv);
+        let n = [d[0] * inv, d[1] * inv, d[2] * inv];
         let la = 0.5 * (dist + ra - rb);
         let lb = dist - la;
         // Rotate the stored shear force with the normal: fs −= fs × (n_old × n).
-        let (ox, oy, oz) = (blk.nrm[0][l], blk.nrm[1][l], blk.nrm[2][l]);
-        let (ax, ay, az) = (oy * nz - oz * ny, oz * nx - ox * nz, ox * ny - oy * nx);
-        let (mut fx, mut fy, mut fz) = (blk.fs[0][l], blk.fs[1][l], blk.fs[2][l]);
-        let (cx, cy, cz) = (fy * az - fz * ay, fz * ax - fx * az, fx * ay - fy * ax);
-        fx -= cx;
-        fy -= cy;
-        fz -= cz;
+        let old = [blk.nrm[0][l], blk.nrm[1][l], blk.nrm[2][l]];
+        let mut f = [blk.fs[0][l], blk.fs[1][l], blk.fs[2][l]];
+        f = sub_cross(f, f, cross(old, n));
         if ROT {
             // Then by the mean spin about the normal.
-            let sx = wa[0][l] + wb[0][l];
-            let sy = wa[1][l] + wb[1][l];
-            let sz = wa[2][l] + wb[2][l];
-            let s = half_dt * (nx * sx + ny * sy + nz * sz);
-            let (tx, ty, tz) = (nx * s, ny * s, nz * s);
-            let (cx, cy, cz) = (fy * tz - fz * ty, fz * tx - fx * tz, fx * ty - fy * tx);
-            fx -= cx;
-            fy -= cy;
-            fz -= cz;
+            let sp = [
+                wa[0][l] + wb[0][l],
+                wa[1][l] + wb[1][l],
+                wa[2][l] + wb[2][l],
+            ];
+            let s = half_dt * dot(n, sp);
+            f = sub_cross(f, f, [n[0] * s, n[1] * s, n[2] * s]);
         }
         // Remove the normal component.
-        let fdn = fx * nx + fy * ny + fz * nz;
-        fx -= nx * fdn;
-        fy -= ny * fdn;
-        fz -= nz * fdn;
-        // Tangential relative velocity of the contact point.
-        let mut ux = vb[0][l] - va[0][l];
-        let mut uy = vb[1][l] - va[1][l];
-        let mut uz = vb[2][l] - va[2][l];
+        f = sub_scaled(f, n, dot(f, n));
+        // Tangential relative velocity of the contact point:
+        // ω_b × (−l_b n) − ω_a × (l_a n) = −(l_a ω_a + l_b ω_b) × n.
+        let mut u = [
+            vb[0][l] - va[0][l],
+            vb[1][l] - va[1][l],
+            vb[2][l] - va[2][l],
+        ];
         if ROT {
-            let (bx, by, bz) = (nx * lb, ny * lb, nz * lb);
-            let (qx, qy, qz) = (nx * la, ny * la, nz * la);
-            let (w0, w1, w2) = (wb[0][l], wb[1][l], wb[2][l]);
-            let (e0, e1, e2) = (wa[0][l], wa[1][l], wa[2][l]);
-            let (gx, gy, gz) = (w1 * bz - w2 * by, w2 * bx - w0 * bz, w0 * by - w1 * bx);
-            let (hx, hy, hz) = (e1 * qz - e2 * qy, e2 * qx - e0 * qz, e0 * qy - e1 * qx);
-            ux -= gx + hx;
-            uy -= gy + hy;
-            uz -= gz + hz;
+            let e = [wa[0][l], wa[1][l], wa[2][l]];
+            let w = [wb[0][l], wb[1][l], wb[2][l]];
+            u = sub_cross(u, lever_sum(la, e, lb, w), n);
         }
-        let udn = ux * nx + uy * ny + uz * nz;
         let kn = blk.kn[l];
         let g = (ratio * kn) * dt;
-        fx += (ux - nx * udn) * g;
-        fy += (uy - ny * udn) * g;
-        fz += (uz - nz * udn) * g;
+        f = add_scaled(f, sub_scaled(u, n, dot(u, n)), g);
         // Normal force, strength limits.
         let fe = kn * (blk.d_eq[l] - dist);
         let fmin = blk.fmin[l];
         let fnrm = if fe > fmin { fe } else { fmin };
         let lim = blk.fc[l] + fnrm * blk.tanp[l];
-        let s2 = fx * fx + fy * fy + fz * fz;
+        let s2 = dot(f, f);
         let intact = fmin < 0.0;
         let t = -fnrm >= blk.ft[l];
         let sh = s2 >= lim * lim || lim <= 0.0;
@@ -420,28 +411,21 @@ fn eval_block<const ROT: bool>(
         lim_l[l] = lim;
         s2_l[l] = s2;
         fn_l[l] = fnrm;
-        blk.fs[0][l] = fx;
-        blk.fs[1][l] = fy;
-        blk.fs[2][l] = fz;
-        blk.nrm[0][l] = nx;
-        blk.nrm[1][l] = ny;
-        blk.nrm[2][l] = nz;
-        out.f[0][l] = fx - nx * fnrm;
-        out.f[1][l] = fy - ny * fnrm;
-        out.f[2][l] = fz - nz * fnrm;
+        let fo = sub_scaled(f, n, fnrm);
+        for c in 0..3 {
+            blk.fs[c][l] = f[c];
+            blk.nrm[c][l] = n[c];
+            out.f[c][l] = fo[c];
+            n_l[c][l] = n[c];
+        }
         if ROT {
-            let (tx, ty, tz) = (ny * fz - nz * fy, nz * fx - nx * fz, nx * fy - ny * fx);
-            out.ta[0][l] = tx * la;
-            out.ta[1][l] = ty * la;
-            out.ta[2][l] = tz * la;
-            out.tb[0][l] = tx * lb;
-            out.tb[1][l] = ty * lb;
-            out.tb[2][l] = tz * lb;
+            let t = cross(n, f);
+            for c in 0..3 {
+                out.ta[c][l] = t[c] * la;
+                out.tb[c][l] = t[c] * lb;
+            }
         }
         dist_l[l] = dist;
-        n_l[0][l] = nx;
-        n_l[1][l] = ny;
-        n_l[2][l] = nz;
         la_l[l] = la;
     }
     let mut any_over = false;
@@ -501,13 +485,14 @@ fn finish<const ROT: bool>(
     la: f64,
     lb: f64,
 ) {
-    let f = fs - n * fnrm;
+    let (fa, na) = ([fs.x, fs.y, fs.z], [n.x, n.y, n.z]);
+    let f = sub_scaled(fa, na, fnrm);
     for c in 0..3 {
         blk.fs[c][l] = fs[c];
         out.f[c][l] = f[c];
     }
     if ROT {
-        let t = n.cross(&fs);
+        let t = cross(na, fa);
         for c in 0..3 {
             out.ta[c][l] = t[c] * la;
             out.tb[c][l] = t[c] * lb;
@@ -543,7 +528,7 @@ fn fix_break<const ROT: bool>(
     let fnrm = if un > 0.0 { kn * un } else { 0.0 };
     let mut fs = Vec3::new(blk.fs[0][l], blk.fs[1][l], blk.fs[2][l]);
     let lim = fnrm * tan_res;
-    let s2 = fs.norm_squared();
+    let s2 = norm2(&fs);
     if s2 > lim * lim {
         if lim > 0.0 {
             fs *= lim / s2.sqrt();

@@ -170,6 +170,64 @@ pub struct Kin<'a> {
     pub rec: &'a [crate::bonds::Rec],
 }
 
+/// The vector arithmetic of the law, shared by [`interact`] and the blocked kernel so that
+/// both round alike: each product that feeds a sum is fused into it (`f64::mul_add`, one
+/// rounding; a hardware FMA with `target-cpu=native`). Dot product `a·b`.
+#[inline(always)]
+pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[2].mul_add(b[2], a[1].mul_add(b[1], a[0] * b[0]))
+}
+
+/// Cross product `a × b` (see [`dot`]).
+#[inline(always)]
+pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1].mul_add(b[2], -(a[2] * b[1])),
+        a[2].mul_add(b[0], -(a[0] * b[2])),
+        a[0].mul_add(b[1], -(a[1] * b[0])),
+    ]
+}
+
+/// `f − a × b`, two fused multiply–adds per component (see [`dot`]).
+#[inline(always)]
+pub(crate) fn sub_cross(f: [f64; 3], a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[2].mul_add(b[1], (-a[1]).mul_add(b[2], f[0])),
+        a[0].mul_add(b[2], (-a[2]).mul_add(b[0], f[1])),
+        a[1].mul_add(b[0], (-a[0]).mul_add(b[1], f[2])),
+    ]
+}
+
+/// `f + s·v` (see [`dot`]).
+#[inline(always)]
+pub(crate) fn add_scaled(f: [f64; 3], v: [f64; 3], s: f64) -> [f64; 3] {
+    [
+        v[0].mul_add(s, f[0]),
+        v[1].mul_add(s, f[1]),
+        v[2].mul_add(s, f[2]),
+    ]
+}
+
+/// `f − s·v` (see [`dot`]).
+#[inline(always)]
+pub(crate) fn sub_scaled(f: [f64; 3], v: [f64; 3], s: f64) -> [f64; 3] {
+    [
+        (-v[0]).mul_add(s, f[0]),
+        (-v[1]).mul_add(s, f[1]),
+        (-v[2]).mul_add(s, f[2]),
+    ]
+}
+
+/// `la·a + lb·b` (see [`dot`]).
+#[inline(always)]
+pub(crate) fn lever_sum(la: f64, a: [f64; 3], lb: f64, b: [f64; 3]) -> [f64; 3] {
+    [
+        la.mul_add(a[0], lb * b[0]),
+        la.mul_add(a[1], lb * b[1]),
+        la.mul_add(a[2], lb * b[2]),
+    ]
+}
+
 /// Plain three-component vector for the kernel: scalar code kept in registers (the
 /// nalgebra temporaries of the shear update went through the stack with mismatched load and
 /// store widths, stalling store forwarding, as measured with `perf annotate`).
@@ -218,17 +276,54 @@ impl V3 {
         }
     }
     #[inline(always)]
+    fn a(self) -> [f64; 3] {
+        [self.x, self.y, self.z]
+    }
+    #[inline(always)]
+    fn from(a: [f64; 3]) -> V3 {
+        V3 {
+            x: a[0],
+            y: a[1],
+            z: a[2],
+        }
+    }
+    #[inline(always)]
     fn dot(self, o: V3) -> f64 {
-        self.x * o.x + self.y * o.y + self.z * o.z
+        dot(self.a(), o.a())
     }
     #[inline(always)]
     fn cross(self, o: V3) -> V3 {
-        V3 {
-            x: self.y * o.z - self.z * o.y,
-            y: self.z * o.x - self.x * o.z,
-            z: self.x * o.y - self.y * o.x,
-        }
+        V3::from(cross(self.a(), o.a()))
     }
+    /// `self − a × b`.
+    #[inline(always)]
+    fn sub_cross(self, a: V3, b: V3) -> V3 {
+        V3::from(sub_cross(self.a(), a.a(), b.a()))
+    }
+    /// `self − s·v`.
+    #[inline(always)]
+    fn sub_scaled(self, v: V3, s: f64) -> V3 {
+        V3::from(sub_scaled(self.a(), v.a(), s))
+    }
+    /// `self + s·v`.
+    #[inline(always)]
+    fn add_scaled(self, v: V3, s: f64) -> V3 {
+        V3::from(add_scaled(self.a(), v.a(), s))
+    }
+}
+
+/// `|v|²` as [`dot`] computes it.
+#[inline(always)]
+pub(crate) fn norm2(v: &Vec3) -> f64 {
+    let a = [v.x, v.y, v.z];
+    dot(a, a)
+}
+
+/// The centre distance of a pair `d` apart as the law computes it (so that a bond created at
+/// this distance starts stress-free, bit for bit).
+#[inline(always)]
+pub fn distance(d: [f64; 3]) -> f64 {
+    dot(d, d).sqrt()
 }
 
 /// Evaluates one interaction with constants `par` (= [`Law::par`] of its radii); `fa` is the
@@ -247,7 +342,7 @@ pub fn interact<const ROT: bool>(
     let b = it.b as usize;
     let (ra, rb) = (fa.radius, k.radius[b]);
     let dvec = V3::of(&k.pos[b]).sub(V3::of(&fa.pos));
-    let dist = dvec.dot(dvec).sqrt();
+    let dist = distance(dvec.a());
     let n = dvec.scale(dist.recip());
     let la = 0.5 * (dist + ra - rb);
     let lb = dist - la;
@@ -266,7 +361,7 @@ pub fn interact<const ROT: bool>(
     // Rotate the stored shear force into the current tangent plane (Yade ScGeom::rotate).
     let mut fs = V3::of(&it.fs);
     let axis = V3::of(&it.nrm).cross(n);
-    fs = fs.sub(fs.cross(axis));
+    fs = fs.sub_cross(fs, axis);
     let zero = V3 {
         x: 0.0,
         y: 0.0,
@@ -279,18 +374,19 @@ pub fn interact<const ROT: bool>(
     };
     if ROT {
         let twist = n.scale(0.5 * dt * n.dot(wa.add(wb)));
-        fs = fs.sub(fs.cross(twist));
+        fs = fs.sub_cross(fs, twist);
     }
-    fs = fs.sub(n.scale(fs.dot(n)));
+    fs = fs.sub_scaled(n, fs.dot(n));
     it.nrm = n.vec();
     // Relative velocity of y's contact point with respect to x's, tangential part.
     let mut vrel = V3::of(&k.vel[b]).sub(V3::of(&fa.vel));
     if ROT {
-        vrel = vrel.sub(wb.cross(n.scale(lb)).add(wa.cross(n.scale(la))));
+        // ω_y × (−l_y n) − ω_x × (l_x n) = −(l_x ω_x + l_y ω_y) × n.
+        vrel = vrel.sub_cross(V3::from(lever_sum(la, wa.a(), lb, wb.a())), n);
     }
-    let vt = vrel.sub(n.scale(vrel.dot(n)));
+    let vt = vrel.sub_scaled(n, vrel.dot(n));
     let ks = law.ratio * kn;
-    let mut fs = fs.add(vt.scale(ks * dt)).vec();
+    let mut fs = fs.add_scaled(vt, ks * dt).vec();
     let mut broke = 0;
     let fnrm = if it.state == INTACT {
         let f_n = kn * (it.d_eq - dist);
@@ -299,7 +395,7 @@ pub fn interact<const ROT: bool>(
             break_bond(it, JUST_TENSILE, &mut fs, kn, ra + rb - dist, law)
         } else {
             let lim = par.fc + f_n * law.tan_phi;
-            if fs.norm_squared() >= lim * lim || lim <= 0.0 {
+            if norm2(&fs) >= lim * lim || lim <= 0.0 {
                 broke = 1;
                 break_bond(it, JUST_SHEAR, &mut fs, kn, ra + rb - dist, law)
             } else {
@@ -314,7 +410,7 @@ pub fn interact<const ROT: bool>(
     it.fs = fs;
     let fsv = V3::of(&fs);
     Eval {
-        f: fsv.sub(n.scale(fnrm)).vec(),
+        f: fsv.sub_scaled(n, fnrm).vec(),
         t: n.cross(fsv).vec(),
         la,
         lb,
@@ -348,7 +444,7 @@ fn frictional_normal(kn: f64, un: f64) -> f64 {
 /// Coulomb slip: scales `fs` down to `|fs| ≤ lim` (lim ≥ 0).
 #[inline(always)]
 fn clip(fs: &mut Vec3, lim: f64) {
-    let s2 = fs.norm_squared();
+    let s2 = norm2(fs);
     if s2 > lim * lim {
         if lim > 0.0 {
             *fs *= lim / s2.sqrt();
@@ -363,7 +459,8 @@ fn clip(fs: &mut Vec3, lim: f64) {
 pub fn strain_energy(it: &Inter, pos: &[Vec3], radius: &[f64], law: &Law) -> f64 {
     let (a, b) = (it.a as usize, it.b as usize);
     let (ra, rb) = (radius[a], radius[b]);
-    let dist = (pos[b] - pos[a]).norm();
+    let d = pos[b] - pos[a];
+    let dist = distance([d.x, d.y, d.z]);
     let kn = law.kn(ra, rb);
     let ks = law.ratio * kn;
     let un = if it.state == INTACT {

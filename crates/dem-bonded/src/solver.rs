@@ -202,7 +202,8 @@ impl DemSolver {
             .iter()
             .map(|&(a, b)| {
                 let d = p.pos[b as usize] - p.pos[a as usize];
-                let dist = d.norm();
+                // As the kernel computes it, so that the initial state is stress-free exactly.
+                let dist = crate::law::distance([d.x, d.y, d.z]);
                 Inter {
                     a,
                     b,

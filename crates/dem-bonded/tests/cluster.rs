@@ -38,6 +38,27 @@ fn cluster(n: usize, strong: bool, effects: &[EffectConfig], vmax: f64, safety: 
     s
 }
 
+/// The bonds are created at their current length as the kernel measures it, so a specimen at
+/// rest carries no force at all, exactly (seed 001: stress-free initial state, D_eq = D).
+#[test]
+fn initial_state_is_stress_free_exactly() {
+    for effects in [vec![], vec![EffectConfig::Rotation]] {
+        let mut s = cluster(6, false, &effects, 0.0, 0.5);
+        let mut b = Boundary::default();
+        let dt = s.stable_dt();
+        s.compute_forces(dt, &mut b);
+        let p = s.particles();
+        assert!(s.bonds_initial() > 500);
+        for i in 0..p.len() {
+            assert_eq!(p.force[i], Vec3::zeros(), "particle {i}");
+            if p.has_rotation() {
+                assert_eq!(p.torque[i], Vec3::zeros(), "particle {i}");
+            }
+        }
+        assert_eq!(s.energies().strain, 0.0);
+    }
+}
+
 /// Undamped, unbreakable cluster with random velocities. Kick–drift–kick conserves a shadow
 /// energy: the sampled energy oscillates by O((ω·dt)²) (≈ 3% at the production step s = 0.5,
 /// where the stiffest particle has ω·dt ≈ 0.5) but does not drift. Two checks: at s = 0.5 the
