@@ -37,11 +37,21 @@ fn bench(c: &mut Criterion) {
         // Direct estimate, printed for the report.
         // Wall time and process CPU time (all threads; clock-tick resolution, so the run is
         // sized to a few seconds at the optimised speed): on a loaded machine the CPU time is the steadier figure.
+        // The steps run in 20 batches: the mean is the figure; the fastest batch shows how
+        // fast the code runs when the VM is not slowed by its host (its speed changes by up to
+        // 1.3x between phases, in-cache runs as much).
         let reps = (10_000_000 / np).max(20);
+        let batch = (reps / 20).max(1);
         let c0 = common_dem::cpu_time();
-        let per = common_dem::run_in(&pool, reps as u64, || s.step(dt, &mut b)).as_secs_f64()
-            / reps as f64;
-        let cpu = (common_dem::cpu_time() - c0) / reps as f64;
+        let mut total = 0.0;
+        let mut best = f64::INFINITY;
+        for _ in 0..20 {
+            let t = common_dem::run_in(&pool, batch as u64, || s.step(dt, &mut b)).as_secs_f64();
+            total += t;
+            best = best.min(t / batch as f64);
+        }
+        let per = total / (20 * batch) as f64;
+        let cpu = (common_dem::cpu_time() - c0) / (20 * batch) as f64;
         eprintln!(
             "dem_step {n}: {np} spheres, {nb} interactions, {} threads: wall {:.3} ms/step, {:.2} ns/bond/step, {:.3e} particle-steps/s; CPU {:.2} ns/bond/step ({:.3e} particle-steps per CPU-s)",
             rayon::current_num_threads(),
@@ -50,6 +60,10 @@ fn bench(c: &mut Criterion) {
             np as f64 / per,
             cpu * 1e9 / nb as f64,
             np as f64 / cpu
+        );
+        eprintln!(
+            "dem_step {n}: fastest of 20 batches of {batch} steps: {:.2} ns/bond/step",
+            best * 1e9 / nb as f64
         );
         eprintln!("{}", s.timers().report());
         g.throughput(Throughput::Elements(np as u64));
