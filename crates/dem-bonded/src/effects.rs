@@ -82,26 +82,24 @@ impl LocalDamping {
 #[inline(always)]
 fn cundall(f: &mut [f64], v: &[f64], lambda: f64) -> f64 {
     let mut acc = [0.0f64; 8];
-    let one = |f: &mut f64, v: f64, acc: &mut f64| {
+    // One component: the damped force and the dissipated power.
+    let one = |f: f64, v: f64| -> (f64, f64) {
         let d = lambda * f.abs();
         let s = if v.abs() > 0.0 { d.copysign(v) } else { 0.0 };
-        *f -= s;
-        *acc += d * v.abs();
+        (f - s, d * v.abs())
     };
     let mut fc = f.chunks_exact_mut(8);
     let mut vc = v.chunks_exact(8);
     for (f8, v8) in (&mut fc).zip(&mut vc) {
-        // The same operations on whole 8-value arrays (loads, selects, one store), which
-        // LLVM turns into vector code; per element they are those of `one`.
+        // Whole 8-value arrays (loads, selects, one store), which LLVM turns into vector
+        // code; through `&mut` per element it stayed scalar.
         let f8: &mut [f64; 8] = f8.try_into().expect("chunk of 8");
         let v8: &[f64; 8] = v8.try_into().expect("chunk of 8");
         let mut out = [0.0f64; 8];
         for l in 0..8 {
-            let d = lambda * f8[l].abs();
-            let va = v8[l].abs();
-            let s = if va > 0.0 { d.copysign(v8[l]) } else { 0.0 };
-            out[l] = f8[l] - s;
-            acc[l] += d * va;
+            let (o, e) = one(f8[l], v8[l]);
+            out[l] = o;
+            acc[l] += e;
         }
         *f8 = out;
     }
@@ -111,7 +109,9 @@ fn cundall(f: &mut [f64], v: &[f64], lambda: f64) -> f64 {
         .zip(vc.remainder())
         .enumerate()
     {
-        one(f, v, &mut acc[l]);
+        let (o, e) = one(*f, v);
+        *f = o;
+        acc[l] += e;
     }
     let mut e = 0.0;
     for a in acc {
