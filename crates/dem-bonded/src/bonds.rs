@@ -566,11 +566,7 @@ mod lanes {
         imp::<F, K>(table, idx)
     }
 
-    #[cfg(all(
-        target_arch = "x86_64",
-        target_feature = "avx512f",
-        target_feature = "avx2"
-    ))]
+    #[cfg(saxum_avx512)]
     #[inline(always)]
     fn imp<const F: usize, const K: usize>(table: &[[f64; F]], idx: &[u32; W]) -> [[f64; W]; K] {
         use std::arch::x86_64::*;
@@ -593,11 +589,7 @@ mod lanes {
 
     /// The whole records `rec[min(idx[l], len − 1)]`, field-major: one 512-bit load per lane
     /// and an 8×8 transpose (23 shuffles) instead of a gather per field.
-    #[cfg(all(
-        target_arch = "x86_64",
-        target_feature = "avx512f",
-        target_feature = "avx2"
-    ))]
+    #[cfg(saxum_avx512)]
     #[inline(always)]
     pub fn records(rec: &[[f64; 8]], idx: &[u32; W]) -> [[f64; W]; 8] {
         use std::arch::x86_64::*;
@@ -643,33 +635,18 @@ mod lanes {
     }
 
     /// The whole records `rec[min(idx[l], len − 1)]`, field-major (plain code).
-    #[cfg(not(all(
-        target_arch = "x86_64",
-        target_feature = "avx512f",
-        target_feature = "avx2"
-    )))]
+    #[cfg(not(saxum_avx512))]
     #[inline(always)]
     pub fn records(rec: &[[f64; 8]], idx: &[u32; W]) -> [[f64; W]; 8] {
         gather(rec, idx)
     }
 
-    #[cfg(not(all(
-        target_arch = "x86_64",
-        target_feature = "avx512f",
-        target_feature = "avx2"
-    )))]
+    #[cfg(not(saxum_avx512))]
     use portable as imp;
 
     /// The same gather in plain code: the path without AVX-512, and the reference of the
     /// vector path in the tests.
-    #[cfg_attr(
-        all(
-            target_arch = "x86_64",
-            target_feature = "avx512f",
-            target_feature = "avx2"
-        ),
-        allow(dead_code)
-    )]
+    #[cfg_attr(saxum_avx512, allow(dead_code))]
     #[inline(always)]
     pub(super) fn portable<const F: usize, const K: usize>(
         table: &[[f64; F]],

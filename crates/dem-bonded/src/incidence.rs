@@ -213,11 +213,7 @@ impl Incidence {
     }
 }
 
-#[cfg(all(
-    target_arch = "x86_64",
-    target_feature = "avx512f",
-    target_feature = "avx512vl"
-))]
+#[cfg(saxum_avx512)]
 #[allow(unsafe_code)]
 #[inline(always)]
 fn imp<const ROT: bool>(
@@ -275,23 +271,12 @@ fn imp<const ROT: bool>(
     }
 }
 
-#[cfg(not(all(
-    target_arch = "x86_64",
-    target_feature = "avx512f",
-    target_feature = "avx512vl"
-)))]
+#[cfg(not(saxum_avx512))]
 use portable as imp;
 
 /// The same sums in plain code: the path without AVX-512, and the reference of the vector
 /// path in the tests.
-#[cfg_attr(
-    all(
-        target_arch = "x86_64",
-        target_feature = "avx512f",
-        target_feature = "avx512vl"
-    ),
-    allow(dead_code)
-)]
+#[cfg_attr(saxum_avx512, allow(dead_code))]
 #[inline(always)]
 fn portable<const ROT: bool>(
     outs: &[BlockOut],
