@@ -634,26 +634,97 @@ mod lanes {
         out
     }
 
+    /// The same gather with AVX2: two 4-lane hardware gathers per field.
+    #[cfg(saxum_avx2)]
+    #[inline(always)]
+    fn imp<const F: usize, const K: usize>(table: &[[f64; F]], idx: &[u32; W]) -> [[f64; W]; K] {
+        use std::arch::x86_64::*;
+        let mut out = [[0.0; W]; K];
+        // SAFETY: as in the AVX-512 version: every index is clamped to `len − 1`, the offsets
+        // fit in i32 (checked by the caller); `idx` and each half of `out[c]` are contiguous
+        // (unaligned load and stores).
+        unsafe {
+            let v = _mm256_loadu_si256(idx.as_ptr() as *const __m256i);
+            let v = _mm256_min_epu32(v, _mm256_set1_epi32((table.len() - 1) as i32));
+            let off = _mm256_mullo_epi32(v, _mm256_set1_epi32(F as i32));
+            let (lo, hi) = (
+                _mm256_castsi256_si128(off),
+                _mm256_extracti128_si256::<1>(off),
+            );
+            let base = table.as_ptr() as *const f64;
+            for c in 0..K {
+                let g0 = _mm256_i32gather_pd::<8>(base.add(c), lo);
+                let g1 = _mm256_i32gather_pd::<8>(base.add(c), hi);
+                _mm256_storeu_pd(out[c].as_mut_ptr(), g0);
+                _mm256_storeu_pd(out[c].as_mut_ptr().add(4), g1);
+            }
+        }
+        out
+    }
+
+    /// The whole records with AVX2: two 256-bit loads per lane and four 4×4 transposes
+    /// (8 shuffles each).
+    #[cfg(saxum_avx2)]
+    #[inline(always)]
+    pub fn records(rec: &[[f64; 8]], idx: &[u32; W]) -> [[f64; W]; 8] {
+        use std::arch::x86_64::*;
+        assert!(!rec.is_empty());
+        let n1 = rec.len() - 1;
+        let r: [&[f64; 8]; W] = std::array::from_fn(|l| &rec[(idx[l] as usize).min(n1)]);
+        let mut out = [[0.0; W]; 8];
+        // SAFETY: each pointer comes from a reference to 8 contiguous f64 (a record, or an
+        // output row); the offsets 0 and 4 leave 4 values each; unaligned loads and stores.
+        unsafe {
+            for q in 0..2 {
+                for h in 0..2 {
+                    let v: [__m256d; 4] =
+                        std::array::from_fn(|j| _mm256_loadu_pd(r[4 * q + j].as_ptr().add(4 * h)));
+                    let t0 = _mm256_unpacklo_pd(v[0], v[1]);
+                    let t1 = _mm256_unpackhi_pd(v[0], v[1]);
+                    let t2 = _mm256_unpacklo_pd(v[2], v[3]);
+                    let t3 = _mm256_unpackhi_pd(v[2], v[3]);
+                    let cols = [
+                        _mm256_permute2f128_pd::<0x20>(t0, t2),
+                        _mm256_permute2f128_pd::<0x20>(t1, t3),
+                        _mm256_permute2f128_pd::<0x31>(t0, t2),
+                        _mm256_permute2f128_pd::<0x31>(t1, t3),
+                    ];
+                    for (c, col) in cols.iter().enumerate() {
+                        _mm256_storeu_pd(out[4 * h + c].as_mut_ptr().add(4 * q), *col);
+                    }
+                }
+            }
+        }
+        out
+    }
+
     /// The whole records `rec[min(idx[l], len − 1)]`, field-major (plain code).
-    #[cfg(not(saxum_avx512))]
+    #[cfg(not(any(saxum_avx512, saxum_avx2)))]
     #[inline(always)]
     pub fn records(rec: &[[f64; 8]], idx: &[u32; W]) -> [[f64; W]; 8] {
         gather(rec, idx)
     }
 
-    #[cfg(not(saxum_avx512))]
+    #[cfg(not(any(saxum_avx512, saxum_avx2)))]
     use portable as imp;
 
     /// The same gather in plain code: the path without AVX-512, and the reference of the
     /// vector path in the tests.
-    #[cfg_attr(saxum_avx512, allow(dead_code))]
+    #[cfg_attr(any(saxum_avx512, saxum_avx2), allow(dead_code))]
     #[inline(always)]
     pub(super) fn portable<const F: usize, const K: usize>(
         table: &[[f64; F]],
         idx: &[u32; W],
     ) -> [[f64; W]; K] {
-        let n = table.len();
-        std::array::from_fn(|c| std::array::from_fn(|l| table[(idx[l] as usize).min(n - 1)][c]))
+        let n1 = table.len() - 1;
+        let mut out = [[0.0; W]; K];
+        for l in 0..W {
+            let row = &table[(idx[l] as usize).min(n1)];
+            for c in 0..K {
+                out[c][l] = row[c];
+            }
+        }
+        out
     }
 }
 

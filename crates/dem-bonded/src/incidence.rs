@@ -271,12 +271,99 @@ fn imp<const ROT: bool>(
     }
 }
 
-#[cfg(not(saxum_avx512))]
+/// The same sums with AVX2: per column, two 4-lane masked hardware gathers per row; the
+/// masks are expanded from the column's bit sets, padding lanes keep their sum (blend).
+#[cfg(saxum_avx2)]
+#[allow(unsafe_code)]
+#[inline(always)]
+fn imp<const ROT: bool>(
+    outs: &[BlockOut],
+    off: &[[u32; W]],
+    side_b: &[u8],
+    valid: &[u8],
+    s: &mut [[f64; W]; 6],
+) {
+    use std::arch::x86_64::*;
+    // SAFETY: as in the AVX-512 version (same offsets, same bound `need`); padding lanes are
+    // masked out of the gathers; `off[j]` and each half of `s[c]` are contiguous values
+    // (unaligned accesses).
+    unsafe {
+        let base = outs.as_ptr() as *const f64;
+        let sign = _mm256_set1_pd(-0.0);
+        let mut acc = [[_mm256_setzero_pd(); 2]; 6];
+        for (c, a) in acc.iter_mut().enumerate() {
+            a[0] = _mm256_loadu_pd(s[c].as_ptr());
+            a[1] = _mm256_loadu_pd(s[c].as_ptr().add(4));
+        }
+        let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+        // Lane mask (all ones per 32-bit lane) of a bit set.
+        let expand = |m: u8| {
+            let b = _mm256_and_si256(_mm256_set1_epi32(m as i32), bits);
+            _mm256_cmpeq_epi32(b, bits)
+        };
+        // The 64-bit lane masks of halves 0 and 1 of a 32-bit lane mask.
+        let wide = |m: __m256i| {
+            [
+                _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm256_castsi256_si128(m))),
+                _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm256_extracti128_si256::<1>(m))),
+            ]
+        };
+        let ta = _mm256_set1_epi32(TA as i32);
+        for j in 0..off.len() {
+            let kv32 = expand(valid[j]);
+            let kb32 = expand(side_b[j]);
+            let kv = wide(kv32);
+            let kb = wide(kb32);
+            let o = _mm256_loadu_si256(off[j].as_ptr() as *const __m256i);
+            let oh = [_mm256_castsi256_si128(o), _mm256_extracti128_si256::<1>(o)];
+            for c in 0..3 {
+                for h in 0..2 {
+                    let g = _mm256_mask_i32gather_pd::<8>(
+                        _mm256_setzero_pd(),
+                        base.add(c * W),
+                        oh[h],
+                        kv[h],
+                    );
+                    // Exact negation of the `b` lanes (sign flip); padding lanes keep their sum.
+                    let g = _mm256_xor_pd(g, _mm256_and_pd(kb[h], sign));
+                    let a = acc[c][h];
+                    acc[c][h] = _mm256_blendv_pd(a, _mm256_add_pd(a, g), kv[h]);
+                }
+            }
+            if ROT {
+                // Torque rows: `TA` ahead for `a` lanes, `2·TA` for `b` lanes.
+                let ot = _mm256_add_epi32(_mm256_add_epi32(o, ta), _mm256_and_si256(kb32, ta));
+                let oth = [
+                    _mm256_castsi256_si128(ot),
+                    _mm256_extracti128_si256::<1>(ot),
+                ];
+                for c in 0..3 {
+                    for h in 0..2 {
+                        let g = _mm256_mask_i32gather_pd::<8>(
+                            _mm256_setzero_pd(),
+                            base.add(c * W),
+                            oth[h],
+                            kv[h],
+                        );
+                        let a = acc[3 + c][h];
+                        acc[3 + c][h] = _mm256_blendv_pd(a, _mm256_add_pd(a, g), kv[h]);
+                    }
+                }
+            }
+        }
+        for (c, a) in acc.iter().enumerate() {
+            _mm256_storeu_pd(s[c].as_mut_ptr(), a[0]);
+            _mm256_storeu_pd(s[c].as_mut_ptr().add(4), a[1]);
+        }
+    }
+}
+
+#[cfg(not(any(saxum_avx512, saxum_avx2)))]
 use portable as imp;
 
 /// The same sums in plain code: the path without AVX-512, and the reference of the vector
 /// path in the tests.
-#[cfg_attr(saxum_avx512, allow(dead_code))]
+#[cfg_attr(any(saxum_avx512, saxum_avx2), allow(dead_code))]
 #[inline(always)]
 fn portable<const ROT: bool>(
     outs: &[BlockOut],
