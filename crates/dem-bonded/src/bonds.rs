@@ -634,33 +634,10 @@ mod lanes {
         out
     }
 
-    /// The same gather with AVX2: two 4-lane hardware gathers per field.
+    /// With AVX2 the plain code: Zen 3's hardware gathers are slower than the scalar loads
+    /// LLVM emits for it.
     #[cfg(saxum_avx2)]
-    #[inline(always)]
-    fn imp<const F: usize, const K: usize>(table: &[[f64; F]], idx: &[u32; W]) -> [[f64; W]; K] {
-        use std::arch::x86_64::*;
-        let mut out = [[0.0; W]; K];
-        // SAFETY: as in the AVX-512 version: every index is clamped to `len − 1`, the offsets
-        // fit in i32 (checked by the caller); `idx` and each half of `out[c]` are contiguous
-        // (unaligned load and stores).
-        unsafe {
-            let v = _mm256_loadu_si256(idx.as_ptr() as *const __m256i);
-            let v = _mm256_min_epu32(v, _mm256_set1_epi32((table.len() - 1) as i32));
-            let off = _mm256_mullo_epi32(v, _mm256_set1_epi32(F as i32));
-            let (lo, hi) = (
-                _mm256_castsi256_si128(off),
-                _mm256_extracti128_si256::<1>(off),
-            );
-            let base = table.as_ptr() as *const f64;
-            for c in 0..K {
-                let g0 = _mm256_i32gather_pd::<8>(base.add(c), lo);
-                let g1 = _mm256_i32gather_pd::<8>(base.add(c), hi);
-                _mm256_storeu_pd(out[c].as_mut_ptr(), g0);
-                _mm256_storeu_pd(out[c].as_mut_ptr().add(4), g1);
-            }
-        }
-        out
-    }
+    use portable as imp;
 
     /// The whole records with AVX2: two 256-bit loads per lane and four 4×4 transposes
     /// (8 shuffles each).

@@ -271,8 +271,10 @@ fn imp<const ROT: bool>(
     }
 }
 
-/// The same sums with AVX2: per column, two 4-lane masked hardware gathers per row; the
-/// masks are expanded from the column's bit sets, padding lanes keep their sum (blend).
+/// The same sums with AVX2. Zen 3's hardware gathers are slower than scalar loads here
+/// (gather stage 0.55 against 0.36 ms per step at 10k spheres), so each row of a column is
+/// assembled from four scalar loads per half; padding lanes read the table's first value
+/// (offset 0) and keep their sum (blend).
 #[cfg(saxum_avx2)]
 #[allow(unsafe_code)]
 #[inline(always)]
@@ -284,9 +286,10 @@ fn imp<const ROT: bool>(
     s: &mut [[f64; W]; 6],
 ) {
     use std::arch::x86_64::*;
-    // SAFETY: as in the AVX-512 version (same offsets, same bound `need`); padding lanes are
-    // masked out of the gathers; `off[j]` and each half of `s[c]` are contiguous values
-    // (unaligned accesses).
+    // SAFETY: as in the AVX-512 version (same offsets, same bound `need`). A column exists
+    // only for a chunk with at least one entry, so the table is not empty and the padding
+    // lanes' offset 0 (plus a row offset below `OUT_LEN`) is inside it. `off[j]` and each
+    // half of `s[c]` are contiguous values (unaligned accesses).
     unsafe {
         let base = outs.as_ptr() as *const f64;
         let sign = _mm256_set1_pd(-0.0);
@@ -308,44 +311,35 @@ fn imp<const ROT: bool>(
                 _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm256_extracti128_si256::<1>(m))),
             ]
         };
+        // Row `row` of the entries `o` of half `h`.
+        let load = |o: &[u32; W], h: usize, row: usize| {
+            let p = |l: usize| *base.add(o[4 * h + l] as usize + row);
+            _mm256_setr_pd(p(0), p(1), p(2), p(3))
+        };
         let ta = _mm256_set1_epi32(TA as i32);
         for j in 0..off.len() {
             let kv32 = expand(valid[j]);
             let kb32 = expand(side_b[j]);
             let kv = wide(kv32);
             let kb = wide(kb32);
-            let o = _mm256_loadu_si256(off[j].as_ptr() as *const __m256i);
-            let oh = [_mm256_castsi256_si128(o), _mm256_extracti128_si256::<1>(o)];
             for c in 0..3 {
                 for h in 0..2 {
-                    let g = _mm256_mask_i32gather_pd::<8>(
-                        _mm256_setzero_pd(),
-                        base.add(c * W),
-                        oh[h],
-                        kv[h],
-                    );
-                    // Exact negation of the `b` lanes (sign flip); padding lanes keep their sum.
-                    let g = _mm256_xor_pd(g, _mm256_and_pd(kb[h], sign));
+                    // Exact negation of the `b` lanes (sign flip).
+                    let g = _mm256_xor_pd(load(&off[j], h, c * W), _mm256_and_pd(kb[h], sign));
                     let a = acc[c][h];
                     acc[c][h] = _mm256_blendv_pd(a, _mm256_add_pd(a, g), kv[h]);
                 }
             }
             if ROT {
                 // Torque rows: `TA` ahead for `a` lanes, `2·TA` for `b` lanes.
+                let o = _mm256_loadu_si256(off[j].as_ptr() as *const __m256i);
                 let ot = _mm256_add_epi32(_mm256_add_epi32(o, ta), _mm256_and_si256(kb32, ta));
-                let oth = [
-                    _mm256_castsi256_si128(ot),
-                    _mm256_extracti128_si256::<1>(ot),
-                ];
+                let mut ot_u = [0u32; W];
+                _mm256_storeu_si256(ot_u.as_mut_ptr() as *mut __m256i, ot);
                 for c in 0..3 {
                     for h in 0..2 {
-                        let g = _mm256_mask_i32gather_pd::<8>(
-                            _mm256_setzero_pd(),
-                            base.add(c * W),
-                            oth[h],
-                            kv[h],
-                        );
                         let a = acc[3 + c][h];
+                        let g = load(&ot_u, h, c * W);
                         acc[3 + c][h] = _mm256_blendv_pd(a, _mm256_add_pd(a, g), kv[h]);
                     }
                 }
