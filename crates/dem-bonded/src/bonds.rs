@@ -320,8 +320,8 @@ fn eval_block<const ROT: bool>(
     let vel: &[[f64; 3]] = &bytemuck::cast_slice(k.vel)[..n];
     let ga = lanes::records(rec, &blk.a);
     let gb = lanes::records(rec, &blk.b);
-    let va: [[f64; W]; 3] = lanes::gather(vel, &blk.a);
-    let vb: [[f64; W]; 3] = lanes::gather(vel, &blk.b);
+    let va: [[f64; W]; 3] = lanes::portable(vel, &blk.a);
+    let vb: [[f64; W]; 3] = lanes::portable(vel, &blk.b);
     let pa = [ga[0], ga[1], ga[2]];
     let pb = [gb[0], gb[1], gb[2]];
     let (wa, wb) = if ROT {
@@ -332,36 +332,18 @@ fn eval_block<const ROT: bool>(
     let ra_l = ga[3];
     let rb_l = gb[3];
     let half_dt = 0.5 * dt;
-    let (ratio, tan_res) = (law.ratio, law.tan_res);
-    let mut dist_l = [0.0; W];
-    let mut n_l = [[0.0; W]; 3];
-    let mut la_l = [0.0; W];
-    let mut brk = [false; W];
-    let mut tens = [false; W];
-    let mut over = [false; W];
-    let mut lim_l = [0.0; W];
-    let mut s2_l = [0.0; W];
-    let mut fn_l = [0.0; W];
+    let ratio = law.ratio;
+    // Lanes that need the scalar finish: an intact bond that breaks, or a broken one that
+    // slides (Coulomb clip). Their other intermediate values are recomputed there, with the
+    // same helpers, instead of being stored for every lane.
+    let mut rare = [false; W];
     // Lane-parallel arithmetic: no indexing but by `l`, no branches but selects; the vector
     // helpers of [`crate::law`] round exactly as the scalar law does.
     for l in 0..W {
         let (ra, rb) = (ra_l[l], rb_l[l]);
-        let d = [
-            pb[0][l] - pa[0][l],
-            pb[1][l] - pa[1][l],
-            pb[2][l] - pa[2][l],
-        ];
-        let d2 = dot(d, d);
-        // The floor only matters for padding lanes (a = b), where it makes n = 0.
-        let dist = if d2 > f64::MIN_POSITIVE {
-            d2
-        } else {
-            f64::MIN_POSITIVE
-        }
-        .sqrt();
-        let inv = dist.recip();
-        let n = [d[0] * inv, d[1] * inv, d[2] * inv];
-        let la = 0.5 * (dist + ra - rb);
+        let pa_l = [pa[0][l], pa[1][l], pa[2][l]];
+        let pb_l = [pb[0][l], pb[1][l], pb[2][l]];
+        let (dist, n, la) = geometry(pa_l, pb_l, ra, rb);
         let lb = dist - la;
         // Rotate the stored shear force with the normal: fs −= fs × (n_old × n).
         let old = [blk.nrm[0][l], blk.nrm[1][l], blk.nrm[2][l]];
@@ -395,28 +377,19 @@ fn eval_block<const ROT: bool>(
         let g = (ratio * kn) * dt;
         f = add_scaled(f, sub_scaled(u, n, dot(u, n)), g);
         // Normal force, strength limits.
-        let fe = kn * (blk.d_eq[l] - dist);
-        let fmin = blk.fmin[l];
-        let fnrm = if fe > fmin { fe } else { fmin };
-        let lim = blk.fc[l] + fnrm * blk.tanp[l];
+        let (fnrm, lim) = normal_and_limit(blk, l, dist);
         let s2 = dot(f, f);
-        let intact = fmin < 0.0;
-        let t = -fnrm >= blk.ft[l];
-        let sh = s2 >= lim * lim || lim <= 0.0;
-        brk[l] = intact & (t | sh);
-        tens[l] = t;
+        let intact = blk.fmin[l] < 0.0;
+        let brk = intact & ((-fnrm >= blk.ft[l]) | (s2 >= lim * lim) | (lim <= 0.0));
         // Coulomb slip of broken bonds: rare, finished after the loop (keeps a square root
         // and a division per lane out of the common path).
-        over[l] = !intact & (s2 > lim * lim);
-        lim_l[l] = lim;
-        s2_l[l] = s2;
-        fn_l[l] = fnrm;
+        let over = !intact & (s2 > lim * lim);
+        rare[l] = brk | over;
         let fo = sub_scaled(f, n, fnrm);
         for c in 0..3 {
             blk.fs[c][l] = f[c];
             blk.nrm[c][l] = n[c];
             out.f[c][l] = fo[c];
-            n_l[c][l] = n[c];
         }
         if ROT {
             let t = cross(n, f);
@@ -425,26 +398,9 @@ fn eval_block<const ROT: bool>(
                 out.tb[c][l] = t[c] * lb;
             }
         }
-        dist_l[l] = dist;
-        la_l[l] = la;
-    }
-    let mut any_over = false;
-    for &x in &over {
-        any_over |= x;
-    }
-    if any_over {
-        for l in 0..W {
-            if over[l] {
-                let lim = lim_l[l];
-                let sc = if lim > 0.0 { lim / s2_l[l].sqrt() } else { 0.0 };
-                let fs = Vec3::new(blk.fs[0][l], blk.fs[1][l], blk.fs[2][l]) * sc;
-                let n = Vec3::new(n_l[0][l], n_l[1][l], n_l[2][l]);
-                finish::<ROT>(blk, out, l, fs, n, fn_l[l], la_l[l], dist_l[l] - la_l[l]);
-            }
-        }
     }
     let mut any = false;
-    for &x in &brk {
+    for &x in &rare {
         any |= x;
     }
     if !any {
@@ -452,23 +408,59 @@ fn eval_block<const ROT: bool>(
     }
     let mut broke = 0;
     for l in 0..W {
-        if brk[l] {
-            let n = Vec3::new(n_l[0][l], n_l[1][l], n_l[2][l]);
-            fix_break::<ROT>(
-                blk,
-                out,
-                l,
-                tens[l],
-                n,
-                dist_l[l],
-                la_l[l],
-                ra_l[l] + rb_l[l],
-                tan_res,
-            );
+        if !rare[l] {
+            continue;
+        }
+        // The lane's values as the loop computed them (same helpers, same inputs; `blk.fs`
+        // and `blk.nrm` now hold the new shear force and normal).
+        let (ra, rb) = (ra_l[l], rb_l[l]);
+        let pa_l = [pa[0][l], pa[1][l], pa[2][l]];
+        let pb_l = [pb[0][l], pb[1][l], pb[2][l]];
+        let (dist, _, la) = geometry(pa_l, pb_l, ra, rb);
+        let (fnrm, lim) = normal_and_limit(blk, l, dist);
+        let f = [blk.fs[0][l], blk.fs[1][l], blk.fs[2][l]];
+        let s2 = dot(f, f);
+        let n = Vec3::new(blk.nrm[0][l], blk.nrm[1][l], blk.nrm[2][l]);
+        if blk.fmin[l] < 0.0 {
+            // An intact bond that breaks.
+            let tens = -fnrm >= blk.ft[l];
+            fix_break::<ROT>(blk, out, l, tens, n, dist, la, ra + rb, law.tan_res);
             broke += 1;
+        } else {
+            // A broken bond or contact sliding at its Coulomb limit.
+            let sc = if lim > 0.0 { lim / s2.sqrt() } else { 0.0 };
+            let fs = Vec3::new(f[0], f[1], f[2]) * sc;
+            finish::<ROT>(blk, out, l, fs, n, fnrm, la, dist - la);
         }
     }
     broke
+}
+
+/// Centre distance `D`, unit normal `a → b` and lever arm `l_a = (D + R_a − R_b)/2` of a
+/// pair. The floor of `D²` only matters for padding lanes (a = b), where it makes n = 0.
+#[inline(always)]
+fn geometry(pa: [f64; 3], pb: [f64; 3], ra: f64, rb: f64) -> (f64, [f64; 3], f64) {
+    let d = [pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]];
+    let d2 = dot(d, d);
+    let dist = if d2 > f64::MIN_POSITIVE {
+        d2
+    } else {
+        f64::MIN_POSITIVE
+    }
+    .sqrt();
+    let inv = dist.recip();
+    let n = [d[0] * inv, d[1] * inv, d[2] * inv];
+    (dist, n, 0.5 * (dist + ra - rb))
+}
+
+/// Normal force `max(k_n(D_eq − D), f_min)` of lane `l` at distance `dist` and its shear
+/// limit `f_c + F_n·tan`.
+#[inline(always)]
+fn normal_and_limit(blk: &Block, l: usize, dist: f64) -> (f64, f64) {
+    let fe = blk.kn[l] * (blk.d_eq[l] - dist);
+    let fmin = blk.fmin[l];
+    let fnrm = if fe > fmin { fe } else { fmin };
+    (fnrm, blk.fc[l] + fnrm * blk.tanp[l])
 }
 
 /// Writes the final shear force `fs` of lane `l` and its results: force `fs − n·F_n`,
@@ -634,10 +626,33 @@ mod lanes {
         out
     }
 
-    /// With AVX2 the plain code: Zen 3's hardware gathers are slower than the scalar loads
-    /// LLVM emits for it.
+    /// With AVX2: each half of a field assembled in a register from four scalar loads
+    /// (Zen 3's hardware gathers are slower), then stored whole, so that the kernel's 256-bit
+    /// reloads are forwarded from one store each.
     #[cfg(saxum_avx2)]
-    use portable as imp;
+    #[inline(always)]
+    fn imp<const F: usize, const K: usize>(table: &[[f64; F]], idx: &[u32; W]) -> [[f64; W]; K] {
+        use std::arch::x86_64::*;
+        let n1 = table.len() - 1;
+        let r: [&[f64; F]; W] = std::array::from_fn(|l| &table[(idx[l] as usize).min(n1)]);
+        let mut out = [[0.0; W]; K];
+        for c in 0..K {
+            for h in 0..2 {
+                // SAFETY: AVX2 is enabled (cfg); the store writes 4 values of the row `out[c]`
+                // at offset `4h` (unaligned).
+                unsafe {
+                    let v = _mm256_setr_pd(
+                        r[4 * h][c],
+                        r[4 * h + 1][c],
+                        r[4 * h + 2][c],
+                        r[4 * h + 3][c],
+                    );
+                    _mm256_storeu_pd(out[c].as_mut_ptr().add(4 * h), v);
+                }
+            }
+        }
+        out
+    }
 
     /// The whole records with AVX2: two 256-bit loads per lane and four 4×4 transposes
     /// (8 shuffles each).
