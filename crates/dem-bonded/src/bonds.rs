@@ -320,8 +320,8 @@ fn eval_block<const ROT: bool>(
     let vel: &[[f64; 3]] = &bytemuck::cast_slice(k.vel)[..n];
     let ga = lanes::records(rec, &blk.a);
     let gb = lanes::records(rec, &blk.b);
-    let va: [[f64; W]; 3] = lanes::portable(vel, &blk.a);
-    let vb: [[f64; W]; 3] = lanes::portable(vel, &blk.b);
+    let va: [[f64; W]; 3] = lanes::gather(vel, &blk.a);
+    let vb: [[f64; W]; 3] = lanes::gather(vel, &blk.b);
     let pa = [ga[0], ga[1], ga[2]];
     let pb = [gb[0], gb[1], gb[2]];
     let (wa, wb) = if ROT {
@@ -626,33 +626,10 @@ mod lanes {
         out
     }
 
-    /// With AVX2: each half of a field assembled in a register from four scalar loads
-    /// (Zen 3's hardware gathers are slower), then stored whole, so that the kernel's 256-bit
-    /// reloads are forwarded from one store each.
+    /// With AVX2 the plain code: Zen 3's hardware gathers are slower than the scalar loads
+    /// LLVM emits for it (building each half in a register first measured the same).
     #[cfg(saxum_avx2)]
-    #[inline(always)]
-    fn imp<const F: usize, const K: usize>(table: &[[f64; F]], idx: &[u32; W]) -> [[f64; W]; K] {
-        use std::arch::x86_64::*;
-        let n1 = table.len() - 1;
-        let r: [&[f64; F]; W] = std::array::from_fn(|l| &table[(idx[l] as usize).min(n1)]);
-        let mut out = [[0.0; W]; K];
-        for c in 0..K {
-            for h in 0..2 {
-                // SAFETY: AVX2 is enabled (cfg); the store writes 4 values of the row `out[c]`
-                // at offset `4h` (unaligned).
-                unsafe {
-                    let v = _mm256_setr_pd(
-                        r[4 * h][c],
-                        r[4 * h + 1][c],
-                        r[4 * h + 2][c],
-                        r[4 * h + 3][c],
-                    );
-                    _mm256_storeu_pd(out[c].as_mut_ptr().add(4 * h), v);
-                }
-            }
-        }
-        out
-    }
+    use portable as imp;
 
     /// The whole records with AVX2: two 256-bit loads per lane and four 4×4 transposes
     /// (8 shuffles each).
