@@ -626,10 +626,44 @@ mod lanes {
         out
     }
 
-    /// With AVX2 the plain code: Zen 3's hardware gathers are slower than the scalar loads
-    /// LLVM emits for it (building each half in a register first measured the same).
+    /// With AVX2 (Zen 3's hardware gathers are slower than plain loads): rows of three
+    /// values (the velocities) are loaded with one masked 256-bit load each (the fourth
+    /// element is masked, so nothing past the row is read) and transposed 4×4; other tables
+    /// in plain code.
     #[cfg(saxum_avx2)]
-    use portable as imp;
+    #[inline(always)]
+    fn imp<const F: usize, const K: usize>(table: &[[f64; F]], idx: &[u32; W]) -> [[f64; W]; K] {
+        use std::arch::x86_64::*;
+        if F != 3 || K != 3 {
+            return portable(table, idx);
+        }
+        let n1 = table.len() - 1;
+        let r: [&[f64; F]; W] = std::array::from_fn(|l| &table[(idx[l] as usize).min(n1)]);
+        let mut out = [[0.0; W]; K];
+        // SAFETY: AVX2 is enabled (cfg); each masked load reads the 3 values of a row (the
+        // masked fourth lane is not accessed); the stores write 4 values of a row of `out`
+        // at offset 0 or 4 (K = 3 rows).
+        unsafe {
+            let m = _mm256_setr_epi64x(-1, -1, -1, 0);
+            for q in 0..2 {
+                let v: [__m256d; 4] =
+                    std::array::from_fn(|j| _mm256_maskload_pd(r[4 * q + j].as_ptr(), m));
+                let t0 = _mm256_unpacklo_pd(v[0], v[1]);
+                let t1 = _mm256_unpackhi_pd(v[0], v[1]);
+                let t2 = _mm256_unpacklo_pd(v[2], v[3]);
+                let t3 = _mm256_unpackhi_pd(v[2], v[3]);
+                let cols = [
+                    _mm256_permute2f128_pd::<0x20>(t0, t2),
+                    _mm256_permute2f128_pd::<0x20>(t1, t3),
+                    _mm256_permute2f128_pd::<0x31>(t0, t2),
+                ];
+                for (c, col) in cols.iter().enumerate().take(K) {
+                    _mm256_storeu_pd(out[c].as_mut_ptr().add(4 * q), *col);
+                }
+            }
+        }
+        out
+    }
 
     /// The whole records with AVX2: two 256-bit loads per lane and four 4×4 transposes
     /// (8 shuffles each).
