@@ -121,7 +121,9 @@ const DEAD_BLOCK: Block = Block {
     state: [DEAD; W],
 };
 
-/// All bonds of a specimen, in blocks (bond `k` is lane `k % W` of block `k / W`).
+/// All bonds of a specimen, in blocks (bond `k` is lane `k % W` of block `k / W`). There is
+/// always at least one padding lane after the last bond (lane `len()`), whose results are
+/// zero: [`crate::incidence`] points its padding entries there.
 #[derive(Debug, Clone, Default)]
 pub struct Bonds {
     /// The bond state.
@@ -148,7 +150,9 @@ impl Bonds {
                 .all(|it| (it.a as usize) < n && (it.b as usize) < n),
             "bond between spheres outside the particle set"
         );
-        let nb = inters.len().div_ceil(W);
+        // One lane more than the bonds: the lane after the last bond is always a padding
+        // lane, whose results stay zero, for the padding entries of the incidence sums.
+        let nb = (inters.len() + 1).div_ceil(W);
         let mut blocks = vec![DEAD_BLOCK; nb];
         for (k, (it, p)) in inters.iter().zip(par).enumerate() {
             let (blk, l) = (&mut blocks[k / W], k % W);

@@ -146,7 +146,9 @@ impl Incidence {
         // Every interaction has an `a` side, so `a_start[n]` counts them.
         let count = a_start[n] as usize;
         assert!(b_inc.len() == count && b_inc.iter().all(|&k| (k as usize) < count));
-        let need = count.div_ceil(W) * OUT_LEN;
+        // The results hold a padding lane (zero results) after the last interaction, lane
+        // `count` (see [`crate::bonds::Bonds`]): padding entries point there.
+        let need = (count + 1).div_ceil(W) * OUT_LEN;
         // The gathers take signed 32-bit element offsets.
         assert!(
             need <= i32::MAX as usize,
@@ -166,7 +168,7 @@ impl Incidence {
             let part = |l: usize| (c * W / WINDOW) * WINDOW + order[c * W + l] as usize;
             let cols = (0..lanes).map(|l| len(part(l))).max().unwrap_or(0);
             for j in 0..cols {
-                let (mut off, mut sb, mut va) = ([0u32; W], 0u8, 0u8);
+                let (mut off, mut sb, mut va) = ([offset(count as u32); W], 0u8, 0u8);
                 for l in 0..lanes {
                     let i = part(l);
                     let na = (a_start[i + 1] - a_start[i]) as usize;
@@ -228,7 +230,7 @@ fn imp<const ROT: bool>(
     // `outs.len()·OUT_LEN` contiguous `f64`. [`Incidence::rebuild`] stores offsets
     // `(k/W)·OUT_LEN + k%W` of interactions `k` below `need/OUT_LEN·W`; the largest element
     // read is that plus `2·TA + 2·W < OUT_LEN`, inside `need`, and [`Incidence::add`] checked
-    // `need ≤ outs.len()·OUT_LEN`. Padding lanes have offset 0 and are masked out of the
+    // `need ≤ outs.len()·OUT_LEN`. Padding lanes (offset of the padding lane) are masked out of the
     // gathers. `off[j]` and each `s[c]` are `W` = 8 contiguous values (unaligned accesses).
     unsafe {
         let base = outs.as_ptr() as *const f64;
@@ -273,8 +275,9 @@ fn imp<const ROT: bool>(
 
 /// The same sums with AVX2. Zen 3's hardware gathers are slower than scalar loads here
 /// (gather stage 0.55 against 0.36 ms per step at 10k spheres), so each row of a column is
-/// assembled from four scalar loads per half; padding lanes read the table's first value
-/// (offset 0) and keep their sum (blend).
+/// assembled from four scalar loads per half. Padding entries point to the padding lane
+/// after the last interaction, whose results are zero, so they are added without a mask:
+/// a sum that starts at +0 is never −0, and adding ±0 to it changes no bit.
 #[cfg(saxum_avx2)]
 #[allow(unsafe_code)]
 #[inline(always)]
@@ -282,14 +285,14 @@ fn imp<const ROT: bool>(
     outs: &[BlockOut],
     off: &[[u32; W]],
     side_b: &[u8],
-    valid: &[u8],
+    _valid: &[u8],
     s: &mut [[f64; W]; 6],
 ) {
     use std::arch::x86_64::*;
-    // SAFETY: as in the AVX-512 version (same offsets, same bound `need`). A column exists
-    // only for a chunk with at least one entry, so the table is not empty and the padding
-    // lanes' offset 0 (plus a row offset below `OUT_LEN`) is inside it. `off[j]` and each
-    // half of `s[c]` are contiguous values (unaligned accesses).
+    // SAFETY: every offset, padding included, is that of an interaction `k ≤ count` (the
+    // padding lane), `(k/W)·OUT_LEN + k%W`; the largest element read is that plus
+    // `2·TA + 2·W < OUT_LEN`, inside `need`, which [`Incidence::add`] checked against
+    // `outs`. `off[j]` and each half of `s[c]` are contiguous values (unaligned accesses).
     unsafe {
         let base = outs.as_ptr() as *const f64;
         let sign = _mm256_set1_pd(-0.0);
@@ -299,18 +302,6 @@ fn imp<const ROT: bool>(
             a[1] = _mm256_loadu_pd(s[c].as_ptr().add(4));
         }
         let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
-        // Lane mask (all ones per 32-bit lane) of a bit set.
-        let expand = |m: u8| {
-            let b = _mm256_and_si256(_mm256_set1_epi32(m as i32), bits);
-            _mm256_cmpeq_epi32(b, bits)
-        };
-        // The 64-bit lane masks of halves 0 and 1 of a 32-bit lane mask.
-        let wide = |m: __m256i| {
-            [
-                _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm256_castsi256_si128(m))),
-                _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm256_extracti128_si256::<1>(m))),
-            ]
-        };
         // Row `row` of the entries `o` of half `h`.
         let load = |o: &[u32; W], h: usize, row: usize| {
             let p = |l: usize| *base.add(o[4 * h + l] as usize + row);
@@ -318,16 +309,27 @@ fn imp<const ROT: bool>(
         };
         let ta = _mm256_set1_epi32(TA as i32);
         for j in 0..off.len() {
-            let kv32 = expand(valid[j]);
-            let kb32 = expand(side_b[j]);
-            let kv = wide(kv32);
-            let kb = wide(kb32);
+            // Lane mask (all ones per 32-bit lane) of the `b` entries, and its 64-bit halves
+            // reduced to the sign bit.
+            let kb32 = _mm256_cmpeq_epi32(
+                _mm256_and_si256(_mm256_set1_epi32(side_b[j] as i32), bits),
+                bits,
+            );
+            let kb = [
+                _mm256_and_pd(
+                    _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm256_castsi256_si128(kb32))),
+                    sign,
+                ),
+                _mm256_and_pd(
+                    _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm256_extracti128_si256::<1>(kb32))),
+                    sign,
+                ),
+            ];
             for c in 0..3 {
                 for h in 0..2 {
                     // Exact negation of the `b` lanes (sign flip).
-                    let g = _mm256_xor_pd(load(&off[j], h, c * W), _mm256_and_pd(kb[h], sign));
-                    let a = acc[c][h];
-                    acc[c][h] = _mm256_blendv_pd(a, _mm256_add_pd(a, g), kv[h]);
+                    let g = _mm256_xor_pd(load(&off[j], h, c * W), kb[h]);
+                    acc[c][h] = _mm256_add_pd(acc[c][h], g);
                 }
             }
             if ROT {
@@ -338,9 +340,7 @@ fn imp<const ROT: bool>(
                 _mm256_storeu_si256(ot_u.as_mut_ptr() as *mut __m256i, ot);
                 for c in 0..3 {
                     for h in 0..2 {
-                        let a = acc[3 + c][h];
-                        let g = load(&ot_u, h, c * W);
-                        acc[3 + c][h] = _mm256_blendv_pd(a, _mm256_add_pd(a, g), kv[h]);
+                        acc[3 + c][h] = _mm256_add_pd(acc[3 + c][h], load(&ot_u, h, c * W));
                     }
                 }
             }
@@ -423,7 +423,7 @@ mod tests {
                 ta: [[0.0; W]; 3],
                 tb: [[0.0; W]; 3],
             };
-            pairs.len().div_ceil(W)
+            (pairs.len() + 1).div_ceil(W)
         ];
         for k in 0..pairs.len() {
             let (o, l) = (&mut outs[k / W], k % W);
