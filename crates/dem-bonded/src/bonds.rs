@@ -220,11 +220,12 @@ impl Bonds {
         c
     }
 
-    /// Empty storage (no interactions) for a set of `n` particles.
+    /// Empty storage (no interactions) for a set of `n` particles: one block of padding
+    /// lanes, as after the last bond of [`Bonds::new`].
     pub fn empty(n: usize) -> Bonds {
         Bonds {
-            blocks: Vec::new(),
-            outs: Vec::new(),
+            blocks: vec![DEAD_BLOCK],
+            outs: vec![ZERO_OUT],
             len: 0,
             particles: n,
         }
