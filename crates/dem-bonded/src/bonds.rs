@@ -651,23 +651,36 @@ mod lanes {
         unsafe {
             let m = _mm256_setr_epi64x(-1, -1, -1, 0);
             for q in 0..2 {
-                let v: [__m256d; 4] =
-                    std::array::from_fn(|j| _mm256_maskload_pd(r[4 * q + j].as_ptr(), m));
-                let t0 = _mm256_unpacklo_pd(v[0], v[1]);
-                let t1 = _mm256_unpackhi_pd(v[0], v[1]);
-                let t2 = _mm256_unpacklo_pd(v[2], v[3]);
-                let t3 = _mm256_unpackhi_pd(v[2], v[3]);
-                let cols = [
-                    _mm256_permute2f128_pd::<0x20>(t0, t2),
-                    _mm256_permute2f128_pd::<0x20>(t1, t3),
-                    _mm256_permute2f128_pd::<0x31>(t0, t2),
-                ];
+                let cols = transpose4(std::array::from_fn(|j| {
+                    _mm256_maskload_pd(r[4 * q + j].as_ptr(), m)
+                }));
                 for (c, col) in cols.iter().enumerate().take(K) {
                     _mm256_storeu_pd(out[c].as_mut_ptr().add(4 * q), *col);
                 }
             }
         }
         out
+    }
+
+    /// 4×4 transpose of four rows of 4 values: column `c` of the result holds element `c`
+    /// of each row (4 unpacks and 4 lane permutes).
+    #[cfg(saxum_avx2)]
+    #[inline(always)]
+    fn transpose4(v: [std::arch::x86_64::__m256d; 4]) -> [std::arch::x86_64::__m256d; 4] {
+        use std::arch::x86_64::*;
+        // SAFETY: AVX2 is enabled (cfg); register operations only.
+        unsafe {
+            let t0 = _mm256_unpacklo_pd(v[0], v[1]);
+            let t1 = _mm256_unpackhi_pd(v[0], v[1]);
+            let t2 = _mm256_unpacklo_pd(v[2], v[3]);
+            let t3 = _mm256_unpackhi_pd(v[2], v[3]);
+            [
+                _mm256_permute2f128_pd::<0x20>(t0, t2),
+                _mm256_permute2f128_pd::<0x20>(t1, t3),
+                _mm256_permute2f128_pd::<0x31>(t0, t2),
+                _mm256_permute2f128_pd::<0x31>(t1, t3),
+            ]
+        }
     }
 
     /// The whole records with AVX2: two 256-bit loads per lane and four 4×4 transposes
@@ -685,18 +698,9 @@ mod lanes {
         unsafe {
             for q in 0..2 {
                 for h in 0..2 {
-                    let v: [__m256d; 4] =
-                        std::array::from_fn(|j| _mm256_loadu_pd(r[4 * q + j].as_ptr().add(4 * h)));
-                    let t0 = _mm256_unpacklo_pd(v[0], v[1]);
-                    let t1 = _mm256_unpackhi_pd(v[0], v[1]);
-                    let t2 = _mm256_unpacklo_pd(v[2], v[3]);
-                    let t3 = _mm256_unpackhi_pd(v[2], v[3]);
-                    let cols = [
-                        _mm256_permute2f128_pd::<0x20>(t0, t2),
-                        _mm256_permute2f128_pd::<0x20>(t1, t3),
-                        _mm256_permute2f128_pd::<0x31>(t0, t2),
-                        _mm256_permute2f128_pd::<0x31>(t1, t3),
-                    ];
+                    let cols = transpose4(std::array::from_fn(|j| {
+                        _mm256_loadu_pd(r[4 * q + j].as_ptr().add(4 * h))
+                    }));
                     for (c, col) in cols.iter().enumerate() {
                         _mm256_storeu_pd(out[4 * h + c].as_mut_ptr().add(4 * q), *col);
                     }
