@@ -552,6 +552,15 @@ mod lanes {
     use super::W;
     const _: () = assert!(W == 8, "the gathers fill one 512-bit register of f64");
 
+    /// The rows `table[min(idx[l], len − 1)]` of the lanes. Panics on an empty table.
+    #[cfg(any(saxum_avx512, saxum_avx2))]
+    #[inline(always)]
+    fn rows<'a, const F: usize>(table: &'a [[f64; F]], idx: &[u32; W]) -> [&'a [f64; F]; W] {
+        assert!(!table.is_empty());
+        let n1 = table.len() - 1;
+        std::array::from_fn(|l| &table[(idx[l] as usize).min(n1)])
+    }
+
     /// `out[c][l] = table[min(idx[l], len − 1)][c]` for `c < K` (K ≤ F). Panics on an empty
     /// table or one too long for 32-bit element offsets.
     #[inline(always)]
@@ -590,9 +599,7 @@ mod lanes {
     #[inline(always)]
     pub fn records(rec: &[[f64; 8]], idx: &[u32; W]) -> [[f64; W]; 8] {
         use std::arch::x86_64::*;
-        assert!(!rec.is_empty());
-        let n1 = rec.len() - 1;
-        let r: [&[f64; 8]; W] = std::array::from_fn(|l| &rec[(idx[l] as usize).min(n1)]);
+        let r = rows(rec, idx);
         let mut out = [[0.0; W]; 8];
         // SAFETY: each pointer comes from a reference to 8 contiguous f64 (a record, or an
         // output row); unaligned loads and stores.
@@ -642,8 +649,7 @@ mod lanes {
         if F != 3 || K != 3 {
             return portable(table, idx);
         }
-        let n1 = table.len() - 1;
-        let r: [&[f64; F]; W] = std::array::from_fn(|l| &table[(idx[l] as usize).min(n1)]);
+        let r = rows(table, idx);
         let mut out = [[0.0; W]; K];
         // SAFETY: AVX2 is enabled (cfg); each masked load reads the 3 values of a row (the
         // masked fourth lane is not accessed); the stores write 4 values of a row of `out`
@@ -689,9 +695,7 @@ mod lanes {
     #[inline(always)]
     pub fn records(rec: &[[f64; 8]], idx: &[u32; W]) -> [[f64; W]; 8] {
         use std::arch::x86_64::*;
-        assert!(!rec.is_empty());
-        let n1 = rec.len() - 1;
-        let r: [&[f64; 8]; W] = std::array::from_fn(|l| &rec[(idx[l] as usize).min(n1)]);
+        let r = rows(rec, idx);
         let mut out = [[0.0; W]; 8];
         // SAFETY: each pointer comes from a reference to 8 contiguous f64 (a record, or an
         // output row); the offsets 0 and 4 leave 4 values each; unaligned loads and stores.

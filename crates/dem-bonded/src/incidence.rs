@@ -7,7 +7,8 @@
 //! Kreutzer et al. (2014, SIAM J. Sci. Comput. 36, C401): particles in chunks of [`W`]
 //! consecutive slots, the entries of each chunk column-major and padded to the chunk's
 //! longest list, so that one column adds one entry to each of the `W` particles at once
-//! (one hardware gather per component with AVX-512, a scalar loop elsewhere).
+//! (one hardware gather per component with AVX-512; scalar loads into 256-bit vectors with
+//! AVX2, whose hardware gathers are slower on Zen 3; a scalar loop elsewhere).
 //!
 //! Within windows of [`WINDOW`] consecutive particles, the particles are ordered by their
 //! number of entries before they are cut into chunks (the σ of SELL-C-σ), so that a chunk's
@@ -15,9 +16,11 @@
 //! slots are entries, against 64% with chunks of consecutive particles).
 //!
 //! Each particle's entries keep a fixed order (its interactions as `a`, ascending, then as
-//! `b`, ascending), so the sum, and therefore the run, does not depend on the thread count;
-//! padding lanes are masked out, so the result is the plain sequential sum in that order, bit
-//! for bit.
+//! `b`, ascending), so the sum, and therefore the run, does not depend on the thread count.
+//! Padding entries point to the padding lane after the last interaction (always present,
+//! with zero results, see [`crate::bonds::Bonds`]); they are masked out (AVX-512, plain code)
+//! or add ±0 to a sum that started at +0 (AVX2), which changes no bit. The result is the plain
+//! sequential sum in that order, bit for bit.
 
 use crate::bonds::{BlockOut, W};
 
@@ -230,8 +233,9 @@ fn imp<const ROT: bool>(
     // `outs.len()·OUT_LEN` contiguous `f64`. [`Incidence::rebuild`] stores offsets
     // `(k/W)·OUT_LEN + k%W` of interactions `k` below `need/OUT_LEN·W`; the largest element
     // read is that plus `2·TA + 2·W < OUT_LEN`, inside `need`, and [`Incidence::add`] checked
-    // `need ≤ outs.len()·OUT_LEN`. Padding lanes (offset of the padding lane) are masked out of the
-    // gathers. `off[j]` and each `s[c]` are `W` = 8 contiguous values (unaligned accesses).
+    // `need ≤ outs.len()·OUT_LEN`. Padding lanes (offset of the padding lane) are masked out
+    // of the gathers. `off[j]` and each `s[c]` are `W` = 8 contiguous values (unaligned
+    // accesses).
     unsafe {
         let base = outs.as_ptr() as *const f64;
         let sign = _mm512_set1_epi64(i64::MIN);
