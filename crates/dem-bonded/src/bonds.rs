@@ -30,6 +30,7 @@ use crate::law::{
     add_scaled, cross, dot, lever_sum, norm2, sub_cross, sub_scaled, Inter, Kin, Law, Par,
     BROKEN_SHEAR, BROKEN_TENSILE, JUST_SHEAR, JUST_TENSILE,
 };
+use lanes::G;
 use rayon::prelude::*;
 use saxum_core::Vec3;
 
@@ -323,84 +324,86 @@ fn eval_block<const ROT: bool>(
     }
     let rec = &k.rec[..n];
     let vel: &[[f64; 3]] = &bytemuck::cast_slice(k.vel)[..n];
-    let ga = lanes::records(rec, &blk.a);
-    let gb = lanes::records(rec, &blk.b);
-    let va: [[f64; W]; 3] = lanes::gather(vel, &blk.a);
-    let vb: [[f64; W]; 3] = lanes::gather(vel, &blk.b);
-    let pa = [ga[0], ga[1], ga[2]];
-    let pb = [gb[0], gb[1], gb[2]];
-    let (wa, wb) = if ROT {
-        ([ga[4], ga[5], ga[6]], [gb[4], gb[5], gb[6]])
-    } else {
-        ([[0.0; W]; 3], [[0.0; W]; 3])
-    };
-    let ra_l = ga[3];
-    let rb_l = gb[3];
     let half_dt = 0.5 * dt;
     let ratio = law.ratio;
     // Lanes that need the scalar finish: an intact bond that breaks, or a broken one that
     // slides (Coulomb clip). Their other intermediate values are recomputed there, with the
     // same helpers, instead of being stored for every lane.
     let mut rare = [false; W];
-    // Lane-parallel arithmetic: no indexing but by `l`, no branches but selects; the vector
-    // helpers of [`crate::law`] round exactly as the scalar law does.
-    for l in 0..W {
-        let (ra, rb) = (ra_l[l], rb_l[l]);
-        let pa_l = [pa[0][l], pa[1][l], pa[2][l]];
-        let pb_l = [pb[0][l], pb[1][l], pb[2][l]];
-        let (dist, n, la) = geometry(pa_l, pb_l, ra, rb);
-        let lb = dist - la;
-        // Rotate the stored shear force with the normal: fs −= fs × (n_old × n).
-        let old = [blk.nrm[0][l], blk.nrm[1][l], blk.nrm[2][l]];
-        let mut f = [blk.fs[0][l], blk.fs[1][l], blk.fs[2][l]];
-        f = sub_cross(f, f, cross(old, n));
-        if ROT {
-            // Then by the mean spin about the normal.
-            let sp = [
-                wa[0][l] + wb[0][l],
-                wa[1][l] + wb[1][l],
-                wa[2][l] + wb[2][l],
+    // The lanes in groups of `G` (one vector register): each group's particle data are
+    // loaded and transposed right before its arithmetic, so that the transposed values stay
+    // in registers instead of a round trip through the stack.
+    for o in (0..W).step_by(G) {
+        let ga = lanes::records(rec, &blk.a, o);
+        let gb = lanes::records(rec, &blk.b, o);
+        let va: [[f64; G]; 3] = lanes::gather(vel, &blk.a, o);
+        let vb: [[f64; G]; 3] = lanes::gather(vel, &blk.b, o);
+        let (wa, wb) = if ROT {
+            ([ga[4], ga[5], ga[6]], [gb[4], gb[5], gb[6]])
+        } else {
+            ([[0.0; G]; 3], [[0.0; G]; 3])
+        };
+        // Lane-parallel arithmetic: no indexing but by `i` (lane `o + i`), no branches but
+        // selects; the vector helpers of [`crate::law`] round exactly as the scalar law does.
+        for i in 0..G {
+            let l = o + i;
+            let (ra, rb) = (ga[3][i], gb[3][i]);
+            let pa_l = [ga[0][i], ga[1][i], ga[2][i]];
+            let pb_l = [gb[0][i], gb[1][i], gb[2][i]];
+            let (dist, n, la) = geometry(pa_l, pb_l, ra, rb);
+            let lb = dist - la;
+            // Rotate the stored shear force with the normal: fs −= fs × (n_old × n).
+            let old = [blk.nrm[0][l], blk.nrm[1][l], blk.nrm[2][l]];
+            let mut f = [blk.fs[0][l], blk.fs[1][l], blk.fs[2][l]];
+            f = sub_cross(f, f, cross(old, n));
+            if ROT {
+                // Then by the mean spin about the normal.
+                let sp = [
+                    wa[0][i] + wb[0][i],
+                    wa[1][i] + wb[1][i],
+                    wa[2][i] + wb[2][i],
+                ];
+                let s = half_dt * dot(n, sp);
+                f = sub_cross(f, f, [n[0] * s, n[1] * s, n[2] * s]);
+            }
+            // Remove the normal component.
+            f = sub_scaled(f, n, dot(f, n));
+            // Tangential relative velocity of the contact point:
+            // ω_b × (−l_b n) − ω_a × (l_a n) = −(l_a ω_a + l_b ω_b) × n.
+            let mut u = [
+                vb[0][i] - va[0][i],
+                vb[1][i] - va[1][i],
+                vb[2][i] - va[2][i],
             ];
-            let s = half_dt * dot(n, sp);
-            f = sub_cross(f, f, [n[0] * s, n[1] * s, n[2] * s]);
-        }
-        // Remove the normal component.
-        f = sub_scaled(f, n, dot(f, n));
-        // Tangential relative velocity of the contact point:
-        // ω_b × (−l_b n) − ω_a × (l_a n) = −(l_a ω_a + l_b ω_b) × n.
-        let mut u = [
-            vb[0][l] - va[0][l],
-            vb[1][l] - va[1][l],
-            vb[2][l] - va[2][l],
-        ];
-        if ROT {
-            let e = [wa[0][l], wa[1][l], wa[2][l]];
-            let w = [wb[0][l], wb[1][l], wb[2][l]];
-            u = sub_cross(u, lever_sum(la, e, lb, w), n);
-        }
-        let kn = blk.kn[l];
-        let g = (ratio * kn) * dt;
-        f = add_scaled(f, sub_scaled(u, n, dot(u, n)), g);
-        // Normal force, strength limits.
-        let (fnrm, lim) = normal_and_limit(blk, l, dist);
-        let s2 = dot(f, f);
-        let intact = blk.fmin[l] < 0.0;
-        let brk = intact & ((-fnrm >= blk.ft[l]) | (s2 >= lim * lim) | (lim <= 0.0));
-        // Coulomb slip of broken bonds: rare, finished after the loop (keeps a square root
-        // and a division per lane out of the common path).
-        let over = !intact & (s2 > lim * lim);
-        rare[l] = brk | over;
-        let fo = sub_scaled(f, n, fnrm);
-        for c in 0..3 {
-            blk.fs[c][l] = f[c];
-            blk.nrm[c][l] = n[c];
-            out.f[c][l] = fo[c];
-        }
-        if ROT {
-            let t = cross(n, f);
+            if ROT {
+                let e = [wa[0][i], wa[1][i], wa[2][i]];
+                let w = [wb[0][i], wb[1][i], wb[2][i]];
+                u = sub_cross(u, lever_sum(la, e, lb, w), n);
+            }
+            let kn = blk.kn[l];
+            let g = (ratio * kn) * dt;
+            f = add_scaled(f, sub_scaled(u, n, dot(u, n)), g);
+            // Normal force, strength limits.
+            let (fnrm, lim) = normal_and_limit(blk, l, dist);
+            let s2 = dot(f, f);
+            let intact = blk.fmin[l] < 0.0;
+            let brk = intact & ((-fnrm >= blk.ft[l]) | (s2 >= lim * lim) | (lim <= 0.0));
+            // Coulomb slip of broken bonds: rare, finished after the loop (keeps a square root
+            // and a division per lane out of the common path).
+            let over = !intact & (s2 > lim * lim);
+            rare[l] = brk | over;
+            let fo = sub_scaled(f, n, fnrm);
             for c in 0..3 {
-                out.ta[c][l] = t[c] * la;
-                out.tb[c][l] = t[c] * lb;
+                blk.fs[c][l] = f[c];
+                blk.nrm[c][l] = n[c];
+                out.f[c][l] = fo[c];
+            }
+            if ROT {
+                let t = cross(n, f);
+                for c in 0..3 {
+                    out.ta[c][l] = t[c] * la;
+                    out.tb[c][l] = t[c] * lb;
+                }
             }
         }
     }
@@ -418,10 +421,9 @@ fn eval_block<const ROT: bool>(
         }
         // The lane's values as the loop computed them (same helpers, same inputs; `blk.fs`
         // and `blk.nrm` now hold the new shear force and normal).
-        let (ra, rb) = (ra_l[l], rb_l[l]);
-        let pa_l = [pa[0][l], pa[1][l], pa[2][l]];
-        let pb_l = [pb[0][l], pb[1][l], pb[2][l]];
-        let (dist, _, la) = geometry(pa_l, pb_l, ra, rb);
+        let (qa, qb) = (&rec[blk.a[l] as usize], &rec[blk.b[l] as usize]);
+        let (ra, rb) = (qa[3], qb[3]);
+        let (dist, _, la) = geometry([qa[0], qa[1], qa[2]], [qb[0], qb[1], qb[2]], ra, rb);
         let (fnrm, lim) = normal_and_limit(blk, l, dist);
         let f = [blk.fs[0][l], blk.fs[1][l], blk.fs[2][l]];
         let s2 = dot(f, f);
@@ -539,47 +541,70 @@ fn fix_break<const ROT: bool>(
     finish::<ROT>(blk, out, l, fs, n, fnrm, la, dist - la);
 }
 
-/// Lane gathers: field `c` of record `idx[l]` of a table into lane `l`. With AVX-512, the
+/// Lane gathers: field `c` of record `idx[o + i]` of a table into lane `i` of a group of
+/// [`G`] lanes starting at lane `o` of a block. With AVX-512 a group is the whole block: the
 /// particle records are loaded whole (one 512-bit load per lane, then an 8×8 transpose) and
-/// the velocities with one hardware gather per component; LLVM assembles the same values
-/// from scalar loads and inserts, about 10 instructions per field and block (the gathers cut
-/// the kernel by 11–20% at 10k spheres, the record transposes another 3–4%). The `unsafe`
-/// of the bonded kernel is here: the indices are clamped into the table inside, so the
-/// functions are safe for any input, and their results equal [`lanes::portable`], the
-/// plain-code path used without AVX-512 (unit test).
+/// the velocities with one hardware gather per component (the gathers cut the kernel by
+/// 11–20% at 10k spheres, the record transposes another 3–4%, on Intel). With AVX2 a group
+/// is 4 lanes: two 256-bit loads per record and 4×4 transposes, velocities by masked row
+/// loads (Zen 3's hardware gathers are slower than plain loads). The `unsafe` of the bonded
+/// kernel is here: the indices are clamped into the table inside, so the functions are safe
+/// for any input, and their results equal [`lanes::portable`], the plain-code path used
+/// without AVX2 (unit test).
 #[allow(unsafe_code)]
 mod lanes {
     use super::W;
     const _: () = assert!(W == 8, "the gathers fill one 512-bit register of f64");
+    const _: () = assert!(W.is_multiple_of(G));
 
-    /// The rows `table[min(idx[l], len − 1)]` of the lanes. Panics on an empty table.
+    /// Lanes per group: one vector register of f64.
+    #[cfg(saxum_avx512)]
+    pub const G: usize = 8;
+    /// Lanes per group: one vector register of f64.
+    #[cfg(not(saxum_avx512))]
+    pub const G: usize = 4;
+
+    /// The rows `table[min(idx[o + i], len − 1)]` of the group's lanes. Panics on an empty
+    /// table or when `o + G > W`.
     #[cfg(any(saxum_avx512, saxum_avx2))]
     #[inline(always)]
-    fn rows<'a, const F: usize>(table: &'a [[f64; F]], idx: &[u32; W]) -> [&'a [f64; F]; W] {
+    fn rows<'a, const F: usize>(
+        table: &'a [[f64; F]],
+        idx: &[u32; W],
+        o: usize,
+    ) -> [&'a [f64; F]; G] {
         assert!(!table.is_empty());
         let n1 = table.len() - 1;
-        std::array::from_fn(|l| &table[(idx[l] as usize).min(n1)])
+        let idx = &idx[o..o + G];
+        std::array::from_fn(|i| &table[(idx[i] as usize).min(n1)])
     }
 
-    /// `out[c][l] = table[min(idx[l], len − 1)][c]` for `c < K` (K ≤ F). Panics on an empty
-    /// table or one too long for 32-bit element offsets.
+    /// `out[c][i] = table[min(idx[o + i], len − 1)][c]` for `c < K` (K ≤ F). Panics on an
+    /// empty table, one too long for 32-bit element offsets, or `o + G > W`.
     #[inline(always)]
     pub fn gather<const F: usize, const K: usize>(
         table: &[[f64; F]],
         idx: &[u32; W],
-    ) -> [[f64; W]; K] {
+        o: usize,
+    ) -> [[f64; G]; K] {
         assert!(!table.is_empty() && K <= F && table.len() * F <= i32::MAX as usize);
-        imp::<F, K>(table, idx)
+        assert!(o + G <= W);
+        imp::<F, K>(table, idx, o)
     }
 
     #[cfg(saxum_avx512)]
     #[inline(always)]
-    fn imp<const F: usize, const K: usize>(table: &[[f64; F]], idx: &[u32; W]) -> [[f64; W]; K] {
+    fn imp<const F: usize, const K: usize>(
+        table: &[[f64; F]],
+        idx: &[u32; W],
+        _o: usize,
+    ) -> [[f64; G]; K] {
         use std::arch::x86_64::*;
-        let mut out = [[0.0; W]; K];
+        let mut out = [[0.0; G]; K];
         // SAFETY: every index is clamped to `len − 1`, so element `idx·F + c` (c < K ≤ F) is
         // inside `table` (the offsets fit in i32: checked by the caller); `idx` and each
-        // `out[c]` are 8 contiguous values (unaligned load and store).
+        // `out[c]` are 8 contiguous values (unaligned load and store). A group is the whole
+        // block (G = W), so `o` = 0.
         unsafe {
             let v = _mm256_loadu_si256(idx.as_ptr() as *const __m256i);
             let v = _mm256_min_epu32(v, _mm256_set1_epi32((table.len() - 1) as i32));
@@ -597,14 +622,14 @@ mod lanes {
     /// and an 8×8 transpose (23 shuffles) instead of a gather per field.
     #[cfg(saxum_avx512)]
     #[inline(always)]
-    pub fn records(rec: &[[f64; 8]], idx: &[u32; W]) -> [[f64; W]; 8] {
+    pub fn records(rec: &[[f64; 8]], idx: &[u32; W], o: usize) -> [[f64; G]; 8] {
         use std::arch::x86_64::*;
-        let r = rows(rec, idx);
-        let mut out = [[0.0; W]; 8];
+        let r = rows(rec, idx, o);
+        let mut out = [[0.0; G]; 8];
         // SAFETY: each pointer comes from a reference to 8 contiguous f64 (a record, or an
         // output row); unaligned loads and stores.
         unsafe {
-            let v: [__m512d; W] = std::array::from_fn(|l| _mm512_loadu_pd(r[l].as_ptr()));
+            let v: [__m512d; G] = std::array::from_fn(|l| _mm512_loadu_pd(r[l].as_ptr()));
             let t0 = _mm512_unpacklo_pd(v[0], v[1]);
             let t1 = _mm512_unpackhi_pd(v[0], v[1]);
             let t2 = _mm512_unpacklo_pd(v[2], v[3]);
@@ -644,25 +669,27 @@ mod lanes {
     /// in plain code.
     #[cfg(saxum_avx2)]
     #[inline(always)]
-    fn imp<const F: usize, const K: usize>(table: &[[f64; F]], idx: &[u32; W]) -> [[f64; W]; K] {
+    fn imp<const F: usize, const K: usize>(
+        table: &[[f64; F]],
+        idx: &[u32; W],
+        o: usize,
+    ) -> [[f64; G]; K] {
         use std::arch::x86_64::*;
         if F != 3 || K != 3 {
-            return portable(table, idx);
+            return portable(table, idx, o);
         }
-        let r = rows(table, idx);
-        let mut out = [[0.0; W]; K];
+        let r = rows(table, idx, o);
+        let mut out = [[0.0; G]; K];
         // SAFETY: AVX2 is enabled (cfg); each masked load reads the 3 values of a row (the
-        // masked fourth lane is not accessed); the stores write 4 values of a row of `out`
-        // at offset 0 or 4 (K = 3 rows).
+        // masked fourth lane is not accessed); the stores write the 4 values of a row of
+        // `out` (K = 3 rows).
         unsafe {
             let m = _mm256_setr_epi64x(-1, -1, -1, 0);
-            for q in 0..2 {
-                let cols = transpose4(std::array::from_fn(|j| {
-                    _mm256_maskload_pd(r[4 * q + j].as_ptr(), m)
-                }));
-                for (c, col) in cols.iter().enumerate().take(K) {
-                    _mm256_storeu_pd(out[c].as_mut_ptr().add(4 * q), *col);
-                }
+            let cols = transpose4(std::array::from_fn(|j| {
+                _mm256_maskload_pd(r[j].as_ptr(), m)
+            }));
+            for (c, col) in cols.iter().enumerate().take(K) {
+                _mm256_storeu_pd(out[c].as_mut_ptr(), *col);
             }
         }
         out
@@ -689,55 +716,55 @@ mod lanes {
         }
     }
 
-    /// The whole records with AVX2: two 256-bit loads per lane and four 4×4 transposes
-    /// (8 shuffles each).
+    /// The whole records of a group with AVX2: two 256-bit loads per lane and two 4×4
+    /// transposes (8 shuffles each).
     #[cfg(saxum_avx2)]
     #[inline(always)]
-    pub fn records(rec: &[[f64; 8]], idx: &[u32; W]) -> [[f64; W]; 8] {
+    pub fn records(rec: &[[f64; 8]], idx: &[u32; W], o: usize) -> [[f64; G]; 8] {
         use std::arch::x86_64::*;
-        let r = rows(rec, idx);
-        let mut out = [[0.0; W]; 8];
-        // SAFETY: each pointer comes from a reference to 8 contiguous f64 (a record, or an
-        // output row); the offsets 0 and 4 leave 4 values each; unaligned loads and stores.
+        let r = rows(rec, idx, o);
+        let mut out = [[0.0; G]; 8];
+        // SAFETY: each pointer comes from a reference to 8 contiguous f64 (a record) or to a
+        // row of 4 of `out`; the offsets 0 and 4 leave 4 values each; unaligned accesses.
         unsafe {
-            for q in 0..2 {
-                for h in 0..2 {
-                    let cols = transpose4(std::array::from_fn(|j| {
-                        _mm256_loadu_pd(r[4 * q + j].as_ptr().add(4 * h))
-                    }));
-                    for (c, col) in cols.iter().enumerate() {
-                        _mm256_storeu_pd(out[4 * h + c].as_mut_ptr().add(4 * q), *col);
-                    }
+            for h in 0..2 {
+                let cols = transpose4(std::array::from_fn(|j| {
+                    _mm256_loadu_pd(r[j].as_ptr().add(4 * h))
+                }));
+                for (c, col) in cols.iter().enumerate() {
+                    _mm256_storeu_pd(out[4 * h + c].as_mut_ptr(), *col);
                 }
             }
         }
         out
     }
 
-    /// The whole records `rec[min(idx[l], len − 1)]`, field-major (plain code).
+    /// The whole records `rec[min(idx[o + i], len − 1)]`, field-major (plain code).
     #[cfg(not(any(saxum_avx512, saxum_avx2)))]
     #[inline(always)]
-    pub fn records(rec: &[[f64; 8]], idx: &[u32; W]) -> [[f64; W]; 8] {
-        gather(rec, idx)
+    pub fn records(rec: &[[f64; 8]], idx: &[u32; W], o: usize) -> [[f64; G]; 8] {
+        gather(rec, idx, o)
     }
 
     #[cfg(not(any(saxum_avx512, saxum_avx2)))]
     use portable as imp;
 
-    /// The same gather in plain code: the path without AVX-512, and the reference of the
-    /// vector path in the tests.
+    /// The same gather in plain code: the path without AVX2, and the reference of the
+    /// vector paths in the tests.
     #[cfg_attr(any(saxum_avx512, saxum_avx2), allow(dead_code))]
     #[inline(always)]
     pub(super) fn portable<const F: usize, const K: usize>(
         table: &[[f64; F]],
         idx: &[u32; W],
-    ) -> [[f64; W]; K] {
+        o: usize,
+    ) -> [[f64; G]; K] {
         let n1 = table.len() - 1;
-        let mut out = [[0.0; W]; K];
-        for l in 0..W {
-            let row = &table[(idx[l] as usize).min(n1)];
+        let idx = &idx[o..o + G];
+        let mut out = [[0.0; G]; K];
+        for i in 0..G {
+            let row = &table[(idx[i] as usize).min(n1)];
             for c in 0..K {
-                out[c][l] = row[c];
+                out[c][i] = row[c];
             }
         }
         out
@@ -899,19 +926,21 @@ mod tests {
         for t in 0..50u64 {
             // Indices anywhere in the table, and past its end (clamped to the last record).
             let idx: [u32; W] = std::array::from_fn(|l| (unit(9, 2, t, l as u64) * 45.0) as u32);
-            let g: [[f64; W]; 7] = lanes::gather(&table, &idx);
-            let p: [[f64; W]; 7] = lanes::portable(&table, &idx);
-            let gv: [[f64; W]; 3] = lanes::gather(&vel, &idx);
-            let pv: [[f64; W]; 3] = lanes::portable(&vel, &idx);
-            assert_eq!(g, p);
-            assert_eq!(gv, pv);
-            let r: [[f64; W]; 8] = lanes::records(&table, &idx);
-            let pr: [[f64; W]; 8] = lanes::portable(&table, &idx);
-            assert_eq!(r, pr);
-            for l in 0..W {
-                let i = (idx[l] as usize).min(36);
-                assert_eq!(g[3][l], table[i][3]);
-                assert_eq!(gv[2][l], vel[i][2]);
+            for o in (0..W).step_by(G) {
+                let g: [[f64; G]; 7] = lanes::gather(&table, &idx, o);
+                let p: [[f64; G]; 7] = lanes::portable(&table, &idx, o);
+                let gv: [[f64; G]; 3] = lanes::gather(&vel, &idx, o);
+                let pv: [[f64; G]; 3] = lanes::portable(&vel, &idx, o);
+                assert_eq!(g, p);
+                assert_eq!(gv, pv);
+                let r: [[f64; G]; 8] = lanes::records(&table, &idx, o);
+                let pr: [[f64; G]; 8] = lanes::portable(&table, &idx, o);
+                assert_eq!(r, pr);
+                for i in 0..G {
+                    let j = (idx[o + i] as usize).min(36);
+                    assert_eq!(g[3][i], table[j][3]);
+                    assert_eq!(gv[2][i], vel[j][2]);
+                }
             }
         }
     }
