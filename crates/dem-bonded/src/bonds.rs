@@ -37,16 +37,21 @@ use saxum_core::Vec3;
 /// Lanes per block.
 pub const W: usize = 8;
 
-/// What the kernel reads of one particle, packed in one cache line: position (3),
-/// radius, angular velocity (3, zero without rotation), padding. Gathering one record per
-/// lane costs a single load where separate arrays cost seven.
+/// What the kernel reads of one particle, packed in one cache line: position (3), a zero,
+/// angular velocity (3, zero without rotation), radius (index [`RAD`]). Gathering one record
+/// per lane costs a single load where separate arrays cost seven. The zero makes the first
+/// half of the difference of two records the centre vector `x_b − x_a` (and 0), the second
+/// half holds the spin and the radius, which the kernel needs per sphere.
 pub type Rec = [f64; 8];
+
+/// Index of the radius in a [`Rec`].
+pub const RAD: usize = 7;
 
 /// Packs particle `i`'s record.
 #[inline(always)]
 pub fn record(pos: &Vec3, radius: f64, angvel: Option<&Vec3>) -> Rec {
     let w = angvel.copied().unwrap_or_else(Vec3::zeros);
-    [pos.x, pos.y, pos.z, radius, w.x, w.y, w.z, 0.0]
+    [pos.x, pos.y, pos.z, 0.0, w.x, w.y, w.z, radius]
 }
 
 /// Packs the records of all particles into `out` (angular velocities empty without
@@ -334,12 +339,9 @@ fn eval_block<const ROT: bool>(
     // loaded and transposed right before its arithmetic, so that the transposed values stay
     // in registers instead of a round trip through the stack.
     for o in (0..W).step_by(G) {
-        let ga = lanes::records(rec, &blk.a, o);
-        let gb = lanes::records(rec, &blk.b, o);
-        let va: [[f64; G]; 3] = lanes::gather(vel, &blk.a, o);
-        let vb: [[f64; G]; 3] = lanes::gather(vel, &blk.b, o);
+        let q = lanes::pairs(rec, vel, &blk.a, &blk.b, o);
         let (wa, wb) = if ROT {
-            ([ga[4], ga[5], ga[6]], [gb[4], gb[5], gb[6]])
+            (q.wa, q.wb)
         } else {
             ([[0.0; G]; 3], [[0.0; G]; 3])
         };
@@ -347,10 +349,8 @@ fn eval_block<const ROT: bool>(
         // selects; the vector helpers of [`crate::law`] round exactly as the scalar law does.
         for i in 0..G {
             let l = o + i;
-            let (ra, rb) = (ga[3][i], gb[3][i]);
-            let pa_l = [ga[0][i], ga[1][i], ga[2][i]];
-            let pb_l = [gb[0][i], gb[1][i], gb[2][i]];
-            let (dist, n, la) = geometry(pa_l, pb_l, ra, rb);
+            let (ra, rb) = (q.ra[i], q.rb[i]);
+            let (dist, n, la) = geometry([q.d[0][i], q.d[1][i], q.d[2][i]], ra, rb);
             let lb = dist - la;
             // Rotate the stored shear force with the normal: fs −= fs × (n_old × n).
             let old = [blk.nrm[0][l], blk.nrm[1][l], blk.nrm[2][l]];
@@ -370,11 +370,7 @@ fn eval_block<const ROT: bool>(
             f = sub_scaled(f, n, dot(f, n));
             // Tangential relative velocity of the contact point:
             // ω_b × (−l_b n) − ω_a × (l_a n) = −(l_a ω_a + l_b ω_b) × n.
-            let mut u = [
-                vb[0][i] - va[0][i],
-                vb[1][i] - va[1][i],
-                vb[2][i] - va[2][i],
-            ];
+            let mut u = [q.u[0][i], q.u[1][i], q.u[2][i]];
             if ROT {
                 let e = [wa[0][i], wa[1][i], wa[2][i]];
                 let w = [wb[0][i], wb[1][i], wb[2][i]];
@@ -422,8 +418,9 @@ fn eval_block<const ROT: bool>(
         // The lane's values as the loop computed them (same helpers, same inputs; `blk.fs`
         // and `blk.nrm` now hold the new shear force and normal).
         let (qa, qb) = (&rec[blk.a[l] as usize], &rec[blk.b[l] as usize]);
-        let (ra, rb) = (qa[3], qb[3]);
-        let (dist, _, la) = geometry([qa[0], qa[1], qa[2]], [qb[0], qb[1], qb[2]], ra, rb);
+        let (ra, rb) = (qa[RAD], qb[RAD]);
+        let d = [qb[0] - qa[0], qb[1] - qa[1], qb[2] - qa[2]];
+        let (dist, _, la) = geometry(d, ra, rb);
         let (fnrm, lim) = normal_and_limit(blk, l, dist);
         let f = [blk.fs[0][l], blk.fs[1][l], blk.fs[2][l]];
         let s2 = dot(f, f);
@@ -444,10 +441,10 @@ fn eval_block<const ROT: bool>(
 }
 
 /// Centre distance `D`, unit normal `a → b` and lever arm `l_a = (D + R_a − R_b)/2` of a
-/// pair. The floor of `D²` only matters for padding lanes (a = b), where it makes n = 0.
+/// pair from its centre vector `d = x_b − x_a`. The floor of `D²` only matters for padding
+/// lanes (a = b), where it makes n = 0.
 #[inline(always)]
-fn geometry(pa: [f64; 3], pb: [f64; 3], ra: f64, rb: f64) -> (f64, [f64; 3], f64) {
-    let d = [pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]];
+fn geometry(d: [f64; 3], ra: f64, rb: f64) -> (f64, [f64; 3], f64) {
     let d2 = dot(d, d);
     let dist = if d2 > f64::MIN_POSITIVE {
         d2
@@ -616,6 +613,113 @@ mod lanes {
             }
         }
         out
+    }
+
+    /// What the kernel needs of the two spheres of a group's lanes, field-major.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Pairs {
+        /// Centre vector `x_b − x_a`.
+        pub d: [[f64; G]; 3],
+        /// Radii.
+        pub ra: [f64; G],
+        pub rb: [f64; G],
+        /// Angular velocities.
+        pub wa: [[f64; G]; 3],
+        pub wb: [[f64; G]; 3],
+        /// Relative velocity `v_b − v_a`.
+        pub u: [[f64; G]; 3],
+    }
+
+    /// [`Pairs`] of the lanes `o..o + G` of the bonds `(a[l], b[l])` from the records and
+    /// the velocities (indices clamped as in [`gather`]), composed of the field gathers and
+    /// lane-wise differences: the path without AVX2 and with AVX-512, and the reference of
+    /// the AVX2 path in the tests.
+    #[cfg_attr(saxum_avx2, allow(dead_code))]
+    #[inline(always)]
+    pub(super) fn composed_pairs(
+        rec: &[[f64; 8]],
+        vel: &[[f64; 3]],
+        a: &[u32; W],
+        b: &[u32; W],
+        o: usize,
+    ) -> Pairs {
+        let (ga, gb) = (records(rec, a, o), records(rec, b, o));
+        let (va, vb) = (gather::<3, 3>(vel, a, o), gather::<3, 3>(vel, b, o));
+        let diff = |x: &[[f64; G]], y: &[[f64; G]]| -> [[f64; G]; 3] {
+            std::array::from_fn(|c| std::array::from_fn(|i| y[c][i] - x[c][i]))
+        };
+        Pairs {
+            d: diff(&ga[..3], &gb[..3]),
+            ra: ga[super::RAD],
+            rb: gb[super::RAD],
+            wa: [ga[4], ga[5], ga[6]],
+            wb: [gb[4], gb[5], gb[6]],
+            u: diff(&va, &vb),
+        }
+    }
+
+    #[cfg(not(saxum_avx2))]
+    pub(super) use composed_pairs as pairs;
+
+    /// [`Pairs`] with AVX2: the differences are taken on whole rows before the transposes
+    /// (the first record halves give `x_b − x_a` and 0, the velocity rows `v_b − v_a`), so a
+    /// group needs four 4×4 transposes instead of six; the same subtractions, so the same
+    /// values bit for bit.
+    #[cfg(saxum_avx2)]
+    #[inline(always)]
+    pub fn pairs(
+        rec: &[[f64; 8]],
+        vel: &[[f64; 3]],
+        a: &[u32; W],
+        b: &[u32; W],
+        o: usize,
+    ) -> Pairs {
+        use std::arch::x86_64::*;
+        assert!(o + G <= W);
+        let (qa, qb) = (rows(rec, a, o), rows(rec, b, o));
+        let (ua, ub) = (rows(vel, a, o), rows(vel, b, o));
+        let z = [0.0; G];
+        let mut p = Pairs {
+            d: [z; 3],
+            ra: z,
+            rb: z,
+            wa: [z; 3],
+            wb: [z; 3],
+            u: [z; 3],
+        };
+        // SAFETY: AVX2 is enabled (cfg); each pointer comes from a reference to a record (8
+        // f64, loads at offsets 0 and 4), to a velocity row (3 f64, masked load: the fourth
+        // element is not accessed) or to a field of `p` (4 f64); unaligned accesses.
+        unsafe {
+            let m = _mm256_setr_epi64x(-1, -1, -1, 0);
+            let d = transpose4(std::array::from_fn(|j| {
+                _mm256_sub_pd(
+                    _mm256_loadu_pd(qb[j].as_ptr()),
+                    _mm256_loadu_pd(qa[j].as_ptr()),
+                )
+            }));
+            let sa = transpose4(std::array::from_fn(|j| {
+                _mm256_loadu_pd(qa[j].as_ptr().add(4))
+            }));
+            let sb = transpose4(std::array::from_fn(|j| {
+                _mm256_loadu_pd(qb[j].as_ptr().add(4))
+            }));
+            let u = transpose4(std::array::from_fn(|j| {
+                _mm256_sub_pd(
+                    _mm256_maskload_pd(ub[j].as_ptr(), m),
+                    _mm256_maskload_pd(ua[j].as_ptr(), m),
+                )
+            }));
+            for c in 0..3 {
+                _mm256_storeu_pd(p.d[c].as_mut_ptr(), d[c]);
+                _mm256_storeu_pd(p.wa[c].as_mut_ptr(), sa[c]);
+                _mm256_storeu_pd(p.wb[c].as_mut_ptr(), sb[c]);
+                _mm256_storeu_pd(p.u[c].as_mut_ptr(), u[c]);
+            }
+            _mm256_storeu_pd(p.ra.as_mut_ptr(), sa[3]);
+            _mm256_storeu_pd(p.rb.as_mut_ptr(), sb[3]);
+        }
+        p
     }
 
     /// The whole records `rec[min(idx[l], len − 1)]`, field-major: one 512-bit load per lane
@@ -936,6 +1040,21 @@ mod tests {
                 let r: [[f64; G]; 8] = lanes::records(&table, &idx, o);
                 let pr: [[f64; G]; 8] = lanes::portable(&table, &idx, o);
                 assert_eq!(r, pr);
+                // Pairs of records against the plain gathers and differences.
+                let jdx: [u32; W] = std::array::from_fn(|l| idx[(l + 3) % W] / 2);
+                let q = lanes::pairs(&table, &vel, &idx, &jdx, o);
+                assert_eq!(q, lanes::composed_pairs(&table, &vel, &idx, &jdx, o));
+                let pj: [[f64; G]; 8] = lanes::portable(&table, &jdx, o);
+                let pvj: [[f64; G]; 3] = lanes::portable(&vel, &jdx, o);
+                for i in 0..G {
+                    for c in 0..3 {
+                        assert_eq!(q.d[c][i].to_bits(), (pj[c][i] - pr[c][i]).to_bits());
+                        assert_eq!(q.u[c][i].to_bits(), (pvj[c][i] - pv[c][i]).to_bits());
+                        assert_eq!(q.wa[c][i], pr[4 + c][i]);
+                        assert_eq!(q.wb[c][i], pj[4 + c][i]);
+                    }
+                    assert_eq!((q.ra[i], q.rb[i]), (pr[RAD][i], pj[RAD][i]));
+                }
                 for i in 0..G {
                     let j = (idx[o + i] as usize).min(36);
                     assert_eq!(g[3][i], table[j][3]);
