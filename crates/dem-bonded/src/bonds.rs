@@ -7,7 +7,9 @@
 //! changes how it is evaluated: the bonds (fixed at setup, sorted by their first sphere) are
 //! stored in blocks of [`W`] lanes, each field a `[f64; W]` array, and one block is evaluated
 //! lane-parallel without branches so the compiler issues SIMD instructions (AVX2/AVX-512 with
-//! `target-cpu=native`).
+//! `target-cpu=native`), in groups of one vector register (4 lanes with AVX2, 8 with AVX-512)
+//! whose particle data are transposed in registers. Each bond's results go to one 64-byte
+//! [`Row`], which the per-particle sums of [`crate::incidence`] read whole.
 //!
 //! Branch-free form of the law. Each bond carries, besides `k_n` and `D_eq`, a lower bound
 //! `f_min` of the normal force, the cohesive limit `f_c` and the friction coefficient:
@@ -95,23 +97,19 @@ pub struct Block {
     pub state: [u8; W],
 }
 
-/// The results of one block in the last evaluation.
-#[derive(Debug, Clone, Copy)]
+/// The results of one interaction in the last evaluation, one cache line:
+/// `[f_x, f_y, f_z, l_a, t_x, t_y, t_z, l_b]`, the force on `a` (N; `−f` acts on `b`), the
+/// lever arms `l_a`, `l_b` (m) and `t = n × F_s` (N; zero without rotation), so that the
+/// torques are `l_a·t` on `a` and `l_b·t` on `b`. The per-particle sums of
+/// [`crate::incidence`] read a row with two 256-bit loads.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 #[repr(C, align(64))]
-pub struct BlockOut {
-    /// Total force on `a` (N); `−f` acts on `b`.
-    pub f: [[f64; W]; 3],
-    /// Torque on `a` (N·m), zero without rotation.
-    pub ta: [[f64; W]; 3],
-    /// Torque on `b` (N·m), zero without rotation.
-    pub tb: [[f64; W]; 3],
-}
+pub struct Row(pub [f64; 8]);
 
-const ZERO_OUT: BlockOut = BlockOut {
-    f: [[0.0; W]; 3],
-    ta: [[0.0; W]; 3],
-    tb: [[0.0; W]; 3],
-};
+/// Index of `l_a` in a [`Row`] (the force is before it).
+pub const LA: usize = 3;
+/// Index of `l_b` in a [`Row`] (`t` is before it, from index 4).
+pub const LB: usize = 7;
 
 const DEAD_BLOCK: Block = Block {
     a: [0; W],
@@ -127,15 +125,16 @@ const DEAD_BLOCK: Block = Block {
     state: [DEAD; W],
 };
 
-/// All bonds of a specimen, in blocks (bond `k` is lane `k % W` of block `k / W`). There is
-/// always at least one padding lane after the last bond (lane `len()`), whose results are
-/// zero: [`crate::incidence`] points its padding entries there.
+/// All bonds of a specimen, in blocks (bond `k` is lane `k % W` of block `k / W`), and their
+/// results (row `k`). There is always at least one padding lane after the last bond (lane
+/// `len()`).
 #[derive(Debug, Clone, Default)]
 pub struct Bonds {
     /// The bond state.
     pub blocks: Vec<Block>,
-    /// The per-bond results of the last evaluation.
-    pub outs: Vec<BlockOut>,
+    /// The per-bond results of the last evaluation (`W` rows per block; the rows of padding
+    /// lanes are not read).
+    pub outs: Vec<Row>,
     len: usize,
     particles: usize,
 }
@@ -157,7 +156,7 @@ impl Bonds {
             "bond between spheres outside the particle set"
         );
         // One lane more than the bonds: the lane after the last bond is always a padding
-        // lane, whose results stay zero, for the padding entries of the incidence sums.
+        // lane (the same shape for every constructor, `Bonds::empty` included).
         let nb = (inters.len() + 1).div_ceil(W);
         let mut blocks = vec![DEAD_BLOCK; nb];
         for (k, (it, p)) in inters.iter().zip(par).enumerate() {
@@ -178,7 +177,7 @@ impl Bonds {
         }
         Bonds {
             blocks,
-            outs: vec![ZERO_OUT; nb],
+            outs: vec![Row::default(); nb * W],
             len: inters.len(),
             particles: n,
         }
@@ -202,7 +201,7 @@ impl Bonds {
         );
         self.blocks
             .par_iter_mut()
-            .zip(self.outs.par_iter_mut())
+            .zip(self.outs.par_chunks_exact_mut(W))
             .with_min_len(MIN_BLOCKS)
             .map(|(blk, out)| eval_block::<ROT>(blk, out, k, law, dt))
             .sum()
@@ -231,7 +230,7 @@ impl Bonds {
     pub fn empty(n: usize) -> Bonds {
         Bonds {
             blocks: vec![DEAD_BLOCK],
-            outs: vec![ZERO_OUT],
+            outs: vec![Row::default(); W],
             len: 0,
             particles: n,
         }
@@ -293,33 +292,37 @@ impl Bonds {
     /// Force on `a` of bond `k` in the last evaluation (N).
     #[inline]
     pub fn force(&self, k: usize) -> Vec3 {
-        let (o, l) = (&self.outs[k / W], k % W);
-        Vec3::new(o.f[0][l], o.f[1][l], o.f[2][l])
+        let r = &self.outs[k].0;
+        Vec3::new(r[0], r[1], r[2])
     }
 
-    /// Torques on `a` and on `b` of bond `k` in the last evaluation (N·m).
+    /// Torques on `a` and on `b` of bond `k` in the last evaluation (N·m): `l_a·t`, `l_b·t`.
     #[inline]
     pub fn torques(&self, k: usize) -> (Vec3, Vec3) {
-        let (o, l) = (&self.outs[k / W], k % W);
-        (
-            Vec3::new(o.ta[0][l], o.ta[1][l], o.ta[2][l]),
-            Vec3::new(o.tb[0][l], o.tb[1][l], o.tb[2][l]),
-        )
+        let r = &self.outs[k].0;
+        let t = Vec3::new(r[4], r[5], r[6]);
+        (t * r[LA], t * r[LB])
+    }
+
+    /// The result rows of the interactions, row `k` for interaction `k`.
+    pub fn rows(&self) -> &[Row] {
+        &self.outs[..self.len]
     }
 }
 
-/// Evaluates the `W` bonds of `blk` at the current kinematics `k`, writes their results to
+/// Evaluates the `W` bonds of `blk` at the current kinematics `k`, writes their result rows
 /// `out` and updates their state; returns the number of bonds that broke (marked
 /// `JUST_TENSILE` / `JUST_SHEAR`). `ROT` includes the rotational terms. The caller
 /// ([`Bonds::eval`]) guarantees that every index of `blk` is below the lengths of `k`.
 #[inline(always)]
 fn eval_block<const ROT: bool>(
     blk: &mut Block,
-    out: &mut BlockOut,
+    out: &mut [Row],
     k: &Kin,
     law: &Law,
     dt: f64,
 ) -> u32 {
+    let out: &mut [Row; W] = out.try_into().expect("W result rows per block");
     // Gather the particle data of the lanes ([`lanes`]). Every index is clamped to `n − 1`
     // there (a no-op: [`Bonds::new`] checked the indices, [`Bonds::eval`] the lengths), which
     // keeps the loads in bounds for any input without branches.
@@ -345,6 +348,9 @@ fn eval_block<const ROT: bool>(
         } else {
             ([[0.0; G]; 3], [[0.0; G]; 3])
         };
+        // The group's results, field-major (row field `c` of lane `o + i` at `res[c][i]`),
+        // stored as rows after the loop.
+        let mut res = [[0.0; G]; 8];
         // Lane-parallel arithmetic: no indexing but by `i` (lane `o + i`), no branches but
         // selects; the vector helpers of [`crate::law`] round exactly as the scalar law does.
         for i in 0..G {
@@ -392,16 +398,18 @@ fn eval_block<const ROT: bool>(
             for c in 0..3 {
                 blk.fs[c][l] = f[c];
                 blk.nrm[c][l] = n[c];
-                out.f[c][l] = fo[c];
+                res[c][i] = fo[c];
             }
+            res[LA][i] = la;
             if ROT {
                 let t = cross(n, f);
                 for c in 0..3 {
-                    out.ta[c][l] = t[c] * la;
-                    out.tb[c][l] = t[c] * lb;
+                    res[4 + c][i] = t[c];
                 }
+                res[LB][i] = lb;
             }
         }
+        lanes::store_rows(&res, out, o);
     }
     let mut any = false;
     for &x in &rare {
@@ -420,7 +428,7 @@ fn eval_block<const ROT: bool>(
         let (qa, qb) = (&rec[blk.a[l] as usize], &rec[blk.b[l] as usize]);
         let (ra, rb) = (qa[RAD], qb[RAD]);
         let d = [qb[0] - qa[0], qb[1] - qa[1], qb[2] - qa[2]];
-        let (dist, _, la) = geometry(d, ra, rb);
+        let (dist, _, _) = geometry(d, ra, rb);
         let (fnrm, lim) = normal_and_limit(blk, l, dist);
         let f = [blk.fs[0][l], blk.fs[1][l], blk.fs[2][l]];
         let s2 = dot(f, f);
@@ -428,13 +436,13 @@ fn eval_block<const ROT: bool>(
         if blk.fmin[l] < 0.0 {
             // An intact bond that breaks.
             let tens = -fnrm >= blk.ft[l];
-            fix_break::<ROT>(blk, out, l, tens, n, dist, la, ra + rb, law.tan_res);
+            fix_break::<ROT>(blk, &mut out[l], l, tens, n, dist, ra + rb, law.tan_res);
             broke += 1;
         } else {
             // A broken bond or contact sliding at its Coulomb limit.
             let sc = if lim > 0.0 { lim / s2.sqrt() } else { 0.0 };
             let fs = Vec3::new(f[0], f[1], f[2]) * sc;
-            finish::<ROT>(blk, out, l, fs, n, fnrm, la, dist - la);
+            finish::<ROT>(blk, &mut out[l], l, fs, n, fnrm);
         }
     }
     broke
@@ -467,32 +475,19 @@ fn normal_and_limit(blk: &Block, l: usize, dist: f64) -> (f64, f64) {
     (fnrm, blk.fc[l] + fnrm * blk.tanp[l])
 }
 
-/// Writes the final shear force `fs` of lane `l` and its results: force `fs − n·F_n`,
-/// torques `l_a·(n × fs)`, `l_b·(n × fs)` (same operations as the lane loop).
+/// Writes the final shear force `fs` of lane `l` and its result row `out`: force
+/// `fs − n·F_n`, `t = n × fs` (same operations as the lane loop; the lever arms are already
+/// there).
 #[inline]
-#[allow(clippy::too_many_arguments)]
-fn finish<const ROT: bool>(
-    blk: &mut Block,
-    out: &mut BlockOut,
-    l: usize,
-    fs: Vec3,
-    n: Vec3,
-    fnrm: f64,
-    la: f64,
-    lb: f64,
-) {
+fn finish<const ROT: bool>(blk: &mut Block, out: &mut Row, l: usize, fs: Vec3, n: Vec3, fnrm: f64) {
     let (fa, na) = ([fs.x, fs.y, fs.z], [n.x, n.y, n.z]);
     let f = sub_scaled(fa, na, fnrm);
     for c in 0..3 {
         blk.fs[c][l] = fs[c];
-        out.f[c][l] = f[c];
+        out.0[c] = f[c];
     }
     if ROT {
-        let t = cross(na, fa);
-        for c in 0..3 {
-            out.ta[c][l] = t[c] * la;
-            out.tb[c][l] = t[c] * lb;
-        }
+        out.0[4..7].copy_from_slice(&cross(na, fa));
     }
 }
 
@@ -504,12 +499,11 @@ fn finish<const ROT: bool>(
 #[allow(clippy::too_many_arguments)]
 fn fix_break<const ROT: bool>(
     blk: &mut Block,
-    out: &mut BlockOut,
+    out: &mut Row,
     l: usize,
     tensile: bool,
     n: Vec3,
     dist: f64,
-    la: f64,
     rsum: f64,
     tan_res: f64,
 ) {
@@ -535,7 +529,7 @@ fn fix_break<const ROT: bool>(
     if fnrm == 0.0 {
         fs = Vec3::zeros();
     }
-    finish::<ROT>(blk, out, l, fs, n, fnrm, la, dist - la);
+    finish::<ROT>(blk, out, l, fs, n, fnrm);
 }
 
 /// Lane gathers: field `c` of record `idx[o + i]` of a table into lane `i` of a group of
@@ -550,7 +544,7 @@ fn fix_break<const ROT: bool>(
 /// without AVX2 (unit test).
 #[allow(unsafe_code)]
 mod lanes {
-    use super::W;
+    use super::{Row, W};
     const _: () = assert!(W == 8, "the gathers fill one 512-bit register of f64");
     const _: () = assert!(W.is_multiple_of(G));
 
@@ -722,18 +716,14 @@ mod lanes {
         p
     }
 
-    /// The whole records `rec[min(idx[l], len − 1)]`, field-major: one 512-bit load per lane
-    /// and an 8×8 transpose (23 shuffles) instead of a gather per field.
+    /// 8×8 transpose of eight rows of 8 values: register `c` of the result holds element
+    /// `c` of each row (8 unpacks and 16 lane shuffles).
     #[cfg(saxum_avx512)]
     #[inline(always)]
-    pub fn records(rec: &[[f64; 8]], idx: &[u32; W], o: usize) -> [[f64; G]; 8] {
+    fn transpose8(v: [std::arch::x86_64::__m512d; 8]) -> [std::arch::x86_64::__m512d; 8] {
         use std::arch::x86_64::*;
-        let r = rows(rec, idx, o);
-        let mut out = [[0.0; G]; 8];
-        // SAFETY: each pointer comes from a reference to 8 contiguous f64 (a record, or an
-        // output row); unaligned loads and stores.
+        // SAFETY: AVX-512 is enabled (cfg); register operations only.
         unsafe {
-            let v: [__m512d; G] = std::array::from_fn(|l| _mm512_loadu_pd(r[l].as_ptr()));
             let t0 = _mm512_unpacklo_pd(v[0], v[1]);
             let t1 = _mm512_unpackhi_pd(v[0], v[1]);
             let t2 = _mm512_unpacklo_pd(v[2], v[3]);
@@ -750,7 +740,7 @@ mod lanes {
             let u5 = _mm512_shuffle_f64x2::<0xDD>(t4, t6);
             let u6 = _mm512_shuffle_f64x2::<0x88>(t5, t7);
             let u7 = _mm512_shuffle_f64x2::<0xDD>(t5, t7);
-            let cols = [
+            [
                 _mm512_shuffle_f64x2::<0x88>(u0, u4),
                 _mm512_shuffle_f64x2::<0x88>(u2, u6),
                 _mm512_shuffle_f64x2::<0x88>(u1, u5),
@@ -759,12 +749,44 @@ mod lanes {
                 _mm512_shuffle_f64x2::<0xDD>(u2, u6),
                 _mm512_shuffle_f64x2::<0xDD>(u1, u5),
                 _mm512_shuffle_f64x2::<0xDD>(u3, u7),
-            ];
+            ]
+        }
+    }
+
+    /// The whole records `rec[min(idx[l], len − 1)]`, field-major: one 512-bit load per lane
+    /// and an 8×8 transpose instead of a gather per field.
+    #[cfg(saxum_avx512)]
+    #[inline(always)]
+    pub fn records(rec: &[[f64; 8]], idx: &[u32; W], o: usize) -> [[f64; G]; 8] {
+        use std::arch::x86_64::*;
+        let r = rows(rec, idx, o);
+        let mut out = [[0.0; G]; 8];
+        // SAFETY: each pointer comes from a reference to 8 contiguous f64 (a record, or an
+        // output field); unaligned loads and stores.
+        unsafe {
+            let cols = transpose8(std::array::from_fn(|l| _mm512_loadu_pd(r[l].as_ptr())));
             for c in 0..8 {
                 _mm512_storeu_pd(out[c].as_mut_ptr(), cols[c]);
             }
         }
         out
+    }
+
+    /// Stores a group's field-major results `res` as the rows `out[o..o + G]`
+    /// (`res[c][i]` → `out[o + i][c]`): one 8×8 transpose.
+    #[cfg(saxum_avx512)]
+    #[inline(always)]
+    pub fn store_rows(res: &[[f64; G]; 8], out: &mut [Row; W], o: usize) {
+        use std::arch::x86_64::*;
+        let out = &mut out[o..o + G];
+        // SAFETY: each pointer comes from a reference to 8 contiguous f64 (a field of `res`,
+        // or a row of `out`); unaligned loads and stores.
+        unsafe {
+            let rows = transpose8(std::array::from_fn(|c| _mm512_loadu_pd(res[c].as_ptr())));
+            for (r, v) in out.iter_mut().zip(rows) {
+                _mm512_storeu_pd(r.0.as_mut_ptr(), v);
+            }
+        }
     }
 
     /// With AVX2 (Zen 3's hardware gathers are slower than plain loads): rows of three
@@ -842,6 +864,42 @@ mod lanes {
         }
         out
     }
+
+    /// Stores a group's field-major results `res` as the rows `out[o..o + G]`
+    /// (`res[c][i]` → `out[o + i][c]`) with AVX2: one 4×4 transpose per half row.
+    #[cfg(saxum_avx2)]
+    #[inline(always)]
+    pub fn store_rows(res: &[[f64; G]; 8], out: &mut [Row; W], o: usize) {
+        use std::arch::x86_64::*;
+        let out = &mut out[o..o + G];
+        // SAFETY: AVX2 is enabled (cfg); each load reads a field of `res` (4 f64), each store
+        // writes 4 of the 8 values of a row of `out` (offset 0 or 4); unaligned accesses.
+        unsafe {
+            for h in 0..2 {
+                let rows = transpose4(std::array::from_fn(|j| {
+                    _mm256_loadu_pd(res[4 * h + j].as_ptr())
+                }));
+                for (r, v) in out.iter_mut().zip(rows) {
+                    _mm256_storeu_pd(r.0.as_mut_ptr().add(4 * h), v);
+                }
+            }
+        }
+    }
+
+    /// Stores the group's results as rows (plain code): the path without AVX2, and the
+    /// reference of the vector paths in the tests.
+    #[cfg_attr(any(saxum_avx512, saxum_avx2), allow(dead_code))]
+    #[inline(always)]
+    pub(super) fn portable_store_rows(res: &[[f64; G]; 8], out: &mut [Row; W], o: usize) {
+        for (i, r) in out[o..o + G].iter_mut().enumerate() {
+            for c in 0..8 {
+                r.0[c] = res[c][i];
+            }
+        }
+    }
+
+    #[cfg(not(any(saxum_avx512, saxum_avx2)))]
+    pub(super) use portable_store_rows as store_rows;
 
     /// The whole records `rec[min(idx[o + i], len − 1)]`, field-major (plain code).
     #[cfg(not(any(saxum_avx512, saxum_avx2)))]
@@ -1022,7 +1080,7 @@ mod tests {
     }
 
     #[test]
-    fn lane_gather_matches_plain_code_and_clamps() {
+    fn lane_gathers_and_row_stores_match_plain_code_and_clamp() {
         let table: Vec<[f64; 8]> = (0..37)
             .map(|i| std::array::from_fn(|c| unit(5, 1, i as u64, c as u64) - 0.5))
             .collect();
@@ -1054,6 +1112,20 @@ mod tests {
                         assert_eq!(q.wb[c][i], pj[4 + c][i]);
                     }
                     assert_eq!((q.ra[i], q.rb[i]), (pr[RAD][i], pj[RAD][i]));
+                }
+                // Results stored back as rows: the group's rows only.
+                let mut rows = [Row([7.0; 8]); W];
+                let mut plain = rows;
+                lanes::store_rows(&pr, &mut rows, o);
+                lanes::portable_store_rows(&pr, &mut plain, o);
+                assert_eq!(rows, plain);
+                for (l, r) in rows.iter().enumerate() {
+                    if (o..o + G).contains(&l) {
+                        let j = (idx[l] as usize).min(36);
+                        assert_eq!(r.0, table[j]);
+                    } else {
+                        assert_eq!(r.0, [7.0; 8]);
+                    }
                 }
                 for i in 0..G {
                     let j = (idx[o + i] as usize).min(36);

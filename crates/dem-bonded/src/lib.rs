@@ -16,8 +16,8 @@
 //!   damping and gravity as effects ([`effects`]);
 //! * kick–drift–kick integration ([`saxum_core::integrate`]), Yade's P-wave time step.
 //!
-//! Forces are computed per interaction in parallel and gathered per particle through an
-//! incidence table ([`incidence`]), each particle's sum in a fixed order, so results are
+//! Forces are computed per interaction in parallel and gathered per particle through its
+//! interaction lists ([`incidence`]), each particle's sum in a fixed order, so results are
 //! bit-for-bit independent of the rayon thread count ([`solver`]).
 
 pub mod bonds;

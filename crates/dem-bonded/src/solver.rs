@@ -9,12 +9,12 @@
 //! (rayon, no shared writes):
 //!
 //! 1. every block of bonds, then of contacts, is evaluated lane-parallel; each interaction
-//!    writes its own results (force on `a`, torques on `a` and on `b`), no sums. The kernel
+//!    writes its own result row (force on `a`, lever arms, `n × F_s`), no sums. The kernel
 //!    reads each sphere's position, radius and spin from one packed 64-byte record
 //!    ([`crate::bonds::Rec`]), written by the drift;
 //! 2. for each particle `i`, its force and torque are summed from its bonds as `a`
-//!    (contiguous), its bonds as `b` (CSR incidence list), then its contacts likewise, each
-//!    in ascending interaction order.
+//!    (contiguous rows), its bonds as `b` (CSR list), then its contacts likewise, each in
+//!    ascending interaction order ([`crate::incidence`]).
 //!
 //! The kicks, the drift and Cundall damping run as flat vector loops over the components,
 //! with `1/m`, `1/I` cached per component (0 for prescribed particles).
@@ -61,9 +61,9 @@
 //! the rigid walls of the last step are included (branch −n_w·(R − δ/2), the wall force on
 //! the particle), so the volume average of the particle stresses balances the platen loads.
 
-use crate::bonds::{fill_records, record, Bonds, Rec, W};
+use crate::bonds::{fill_records, record, Bonds, Rec};
 use crate::effects::{DemState, Gravity, LocalDamping, Rotation, ViscousDamping};
-use crate::incidence::{window_order, Csr, Incidence, WINDOW};
+use crate::incidence::Csr;
 use crate::law::{strain_energy, Inter, Kin, Law, Par, CONTACT, INTACT, JUST_TENSILE};
 use crate::setup::detect_bonds;
 use crate::DemError;
@@ -106,9 +106,9 @@ pub struct DemSolver {
     conts: Bonds,
     intact: usize,
     /// The bonds of each particle (as `a`, then as `b`) for the gather (fixed at setup).
-    bond_inc: Incidence,
+    bond_csr: Csr,
     /// The contacts of each particle, likewise (rebuilt with the contact list).
-    cont_inc: Incidence,
+    cont_csr: Csr,
     bond_start: Vec<u32>,
     bond_nbr: Vec<u32>,
     verlet: VerletList,
@@ -215,13 +215,8 @@ impl DemSolver {
             })
             .collect();
         let nbonds = inters.len();
-        // Chunk order of the gather: by bond count within each window (fixed at setup; the
-        // contacts use the same order so each particle's sum keeps bonds, then contacts).
+        // The bonds of each particle for the gather (fixed at setup).
         let bond_csr = Csr::of(n, bonds.pairs.iter().copied());
-        let count: Vec<usize> = (0..n).map(|i| bond_csr.count(i)).collect();
-        let order = window_order(&count);
-        let mut bond_inc = Incidence::default();
-        bond_inc.rebuild(&bond_csr, &order);
         // Sorted bonded partners of each particle (both directions).
         let mut cnt = vec![0u32; n + 1];
         for &(a, b) in &bonds.pairs {
@@ -290,8 +285,8 @@ impl DemSolver {
             bonds: Bonds::new(&inters, &par, &law, n),
             conts: Bonds::empty(n),
             intact: nbonds,
-            bond_inc,
-            cont_inc: Incidence::default(),
+            bond_csr,
+            cont_csr: Csr::of(n, std::iter::empty()),
             bond_start: cnt,
             bond_nbr,
             verlet: VerletList::new(Cutoff::RadiusSum(1.0), cfg.skin * rmin, true),
@@ -529,45 +524,32 @@ impl DemSolver {
         }
     }
 
-    /// Pass 2 of the force stage: adds the bond results (both sides) and the `b`-side
-    /// contact records to the particle sums (which hold the `a`-side contact sums), in a
-    /// fixed order per particle.
+    /// Pass 2 of the force stage: the force and torque of each particle, summed from its
+    /// bonds (as `a`, then as `b`), then its contacts likewise, in a fixed order per particle
+    /// ([`Csr::add`]).
     fn gather<const ROT: bool>(&mut self) {
         let p = &mut self.state.particles;
-        let (bi, ci) = (&self.bond_inc, &self.cont_inc);
-        let (bo, co) = (&self.bonds.outs[..], &self.conts.outs[..]);
-        let order = bi.order();
-        // One window of particles: the sums of its chunks (bonds, then contacts, each particle
-        // in its fixed order), then the results in particle order.
-        let window = |w: usize, f: &mut [Vec3], mut t: Option<&mut [Vec3]>| {
-            let mut s = [[[0.0; W]; 6]; WINDOW / W];
-            let c0 = w * WINDOW / W;
-            let chunks = f.len().div_ceil(W);
-            for (q, sq) in s.iter_mut().enumerate().take(chunks) {
-                bi.add::<ROT>(c0 + q, bo, sq);
-                ci.add::<ROT>(c0 + q, co, sq);
-            }
-            for (slot, &loc) in order[w * WINDOW..w * WINDOW + f.len()].iter().enumerate() {
-                let (sq, l, i) = (&s[slot / W], slot % W, loc as usize);
-                f[i] = Vec3::new(sq[0][l], sq[1][l], sq[2][l]);
-                if let Some(t) = t.as_deref_mut() {
-                    t[i] = Vec3::new(sq[3][l], sq[4][l], sq[5][l]);
-                }
-            }
+        let (bc, cc) = (&self.bond_csr, &self.cont_csr);
+        let (bo, co) = (self.bonds.rows(), self.conts.rows());
+        let sum = |i: usize| {
+            let (mut f, mut t) = ([0.0; 4], [0.0; 4]);
+            bc.add::<ROT>(i, bo, &mut f, &mut t);
+            cc.add::<ROT>(i, co, &mut f, &mut t);
+            (Vec3::new(f[0], f[1], f[2]), Vec3::new(t[0], t[1], t[2]))
         };
         if ROT {
             p.force
-                .par_chunks_mut(WINDOW)
-                .zip(p.torque.par_chunks_mut(WINDOW))
+                .par_iter_mut()
+                .zip(p.torque.par_iter_mut())
                 .enumerate()
-                .with_min_len(MIN_LEN / WINDOW)
-                .for_each(|(w, (f, t))| window(w, f, Some(t)));
+                .with_min_len(MIN_LEN)
+                .for_each(|(i, (f, t))| (*f, *t) = sum(i));
         } else {
             p.force
-                .par_chunks_mut(WINDOW)
+                .par_iter_mut()
                 .enumerate()
-                .with_min_len(MIN_LEN / WINDOW)
-                .for_each(|(w, f)| window(w, f, None));
+                .with_min_len(MIN_LEN)
+                .for_each(|(i, f)| *f = sum(i).0);
         }
     }
 
@@ -836,7 +818,7 @@ impl DemSolver {
     }
 
     /// Updates the Verlet list and, when it was rebuilt (or `force`), the contact records and
-    /// the incidence list. Allocation happens only here.
+    /// their per-particle lists. Allocation happens only here.
     fn update_contacts(&mut self, force: bool) {
         let p = &self.state.particles;
         let rebuilt = self.verlet.update(&p.pos, &p.radius);
@@ -878,11 +860,9 @@ impl DemSolver {
             .iter()
             .map(|it| law.par(p.radius[it.a as usize], p.radius[it.b as usize]))
             .collect();
-        // The per-particle lists of the contacts (pushed in ascending `a`), in the bonds'
-        // chunk order.
+        // The per-particle lists of the contacts (pushed in ascending `a`).
         let n = p.len();
-        let csr = Csr::of(n, list.iter().map(|it| (it.a, it.b)));
-        self.cont_inc.rebuild(&csr, self.bond_inc.order());
+        self.cont_csr = Csr::of(n, list.iter().map(|it| (it.a, it.b)));
         self.conts = Bonds::contacts(&list, &cpar, &law, n);
         self.wall_stale = true;
     }
