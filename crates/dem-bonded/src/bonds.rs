@@ -341,6 +341,20 @@ fn eval_block<const ROT: bool>(
     // The lanes in groups of `G` (one vector register): each group's particle data are
     // loaded and transposed right before its arithmetic, so that the transposed values stay
     // in registers instead of a round trip through the stack.
+    // First the centre distance and normal of every lane: the square roots and divisions of
+    // the groups issue back to back, so their latencies overlap.
+    let mut gd = [0.0; W];
+    let mut gn = [[0.0; W]; 3];
+    for o in (0..W).step_by(G) {
+        let q = lanes::pairs(rec, vel, &blk.a, &blk.b, o);
+        for i in 0..G {
+            let (dist, n) = centre([q.d[0][i], q.d[1][i], q.d[2][i]]);
+            gd[o + i] = dist;
+            for c in 0..3 {
+                gn[c][o + i] = n[c];
+            }
+        }
+    }
     for o in (0..W).step_by(G) {
         let q = lanes::pairs(rec, vel, &blk.a, &blk.b, o);
         let (wa, wb) = if ROT {
@@ -356,7 +370,8 @@ fn eval_block<const ROT: bool>(
         for i in 0..G {
             let l = o + i;
             let (ra, rb) = (q.ra[i], q.rb[i]);
-            let (dist, n, la) = geometry([q.d[0][i], q.d[1][i], q.d[2][i]], ra, rb);
+            let (dist, n) = (gd[l], [gn[0][l], gn[1][l], gn[2][l]]);
+            let la = lever(dist, ra, rb);
             let lb = dist - la;
             // Rotate the stored shear force with the normal: fs −= fs × (n_old × n).
             let old = [blk.nrm[0][l], blk.nrm[1][l], blk.nrm[2][l]];
@@ -453,6 +468,13 @@ fn eval_block<const ROT: bool>(
 /// lanes (a = b), where it makes n = 0.
 #[inline(always)]
 fn geometry(d: [f64; 3], ra: f64, rb: f64) -> (f64, [f64; 3], f64) {
+    let (dist, n) = centre(d);
+    (dist, n, lever(dist, ra, rb))
+}
+
+/// Centre distance `D` and unit normal `d/D` of the centre vector `d`.
+#[inline(always)]
+fn centre(d: [f64; 3]) -> (f64, [f64; 3]) {
     let d2 = dot(d, d);
     let dist = if d2 > f64::MIN_POSITIVE {
         d2
@@ -462,7 +484,13 @@ fn geometry(d: [f64; 3], ra: f64, rb: f64) -> (f64, [f64; 3], f64) {
     .sqrt();
     let inv = dist.recip();
     let n = [d[0] * inv, d[1] * inv, d[2] * inv];
-    (dist, n, 0.5 * (dist + ra - rb))
+    (dist, n)
+}
+
+/// Lever arm `l_a = (D + R_a − R_b)/2`.
+#[inline(always)]
+fn lever(dist: f64, ra: f64, rb: f64) -> f64 {
+    0.5 * (dist + ra - rb)
 }
 
 /// Normal force `max(k_n(D_eq − D), f_min)` of lane `l` at distance `dist` and its shear
