@@ -108,6 +108,10 @@ impl Csr {
     }
 }
 
+/// Sign masks of the two sides (+0 leaves a value as it is, −0 flips its sign).
+#[cfg(any(saxum_avx512, saxum_avx2))]
+static SIGN: [[f64; 4]; 2] = [[0.0; 4], [-0.0; 4]];
+
 /// With AVX2 (also on AVX-512 machines): 4-wide sums, each half row one 256-bit load; the
 /// side selects the sign mask and the lever arm, without a branch.
 #[cfg(any(saxum_avx512, saxum_avx2))]
@@ -126,7 +130,7 @@ fn imp<const ROT: bool>(ents: &[u32], rows: &[Row], f: &mut [f64; 4], t: &mut [f
             let r = &rows[(e & !B_SIDE) as usize];
             let p = r.0.as_ptr();
             // Exact negation of `f` on the `b` side (sign flip), then the add: `s + (−f)`.
-            let sign = _mm256_castsi256_pd(_mm256_set1_epi64x(((side as u64) << 63) as i64));
+            let sign = _mm256_loadu_pd(SIGN[side].as_ptr());
             sf = _mm256_add_pd(sf, _mm256_xor_pd(_mm256_loadu_pd(p), sign));
             if ROT {
                 let l = _mm256_broadcast_sd(&r.0[LA + 4 * side]);

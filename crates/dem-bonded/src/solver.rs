@@ -537,19 +537,26 @@ impl DemSolver {
             cc.add::<ROT>(i, co, &mut f, &mut t);
             (Vec3::new(f[0], f[1], f[2]), Vec3::new(t[0], t[1], t[2]))
         };
+        // Chunks of particles, each a plain loop (no call per particle).
         if ROT {
             p.force
-                .par_iter_mut()
-                .zip(p.torque.par_iter_mut())
+                .par_chunks_mut(MIN_LEN)
+                .zip(p.torque.par_chunks_mut(MIN_LEN))
                 .enumerate()
-                .with_min_len(MIN_LEN)
-                .for_each(|(i, (f, t))| (*f, *t) = sum(i));
+                .for_each(|(c, (f, t))| {
+                    for (j, (f, t)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
+                        (*f, *t) = sum(c * MIN_LEN + j);
+                    }
+                });
         } else {
             p.force
-                .par_iter_mut()
+                .par_chunks_mut(MIN_LEN)
                 .enumerate()
-                .with_min_len(MIN_LEN)
-                .for_each(|(i, f)| *f = sum(i).0);
+                .for_each(|(c, f)| {
+                    for (j, f) in f.iter_mut().enumerate() {
+                        *f = sum(c * MIN_LEN + j).0;
+                    }
+                });
         }
     }
 
