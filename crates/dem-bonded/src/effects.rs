@@ -120,13 +120,51 @@ fn cundall(f: &mut [f64], v: &[f64], lambda: f64) -> f64 {
     e
 }
 
-/// [`cundall`] on `f` (velocity components `v`), then the half kick `v += f·(h·w)` with the
-/// damped force (`w` = 1/m or 1/I per component): two vector loops over the same (cache-hot)
-/// chunk; returns the dissipated power. Bitwise the same as [`cundall`] followed by the kick.
+/// [`cundall`] on `f` (velocity components `v`) and the half kick `v += f·(h·w)` with the
+/// damped force (`w` = 1/m or 1/I per component), in one vector loop (each component is
+/// damped, then kicked, before the next is read); returns the dissipated power, taken with
+/// the velocity before the kick. Bitwise the same as [`cundall`] followed by the kick.
 #[inline(always)]
 fn cundall_kick(f: &mut [f64], v: &mut [f64], w: &[f64], lambda: f64, h: f64) -> f64 {
-    let e = cundall(f, v, lambda);
-    crate::kick_seq(v, f, w, h);
+    let mut acc = [0.0f64; 8];
+    // One component: the damped force and the dissipated power, as in [`cundall`].
+    let one = |f: f64, v: f64| -> (f64, f64) {
+        let d = lambda * f.abs();
+        let s = if v.abs() > 0.0 { d.copysign(v) } else { 0.0 };
+        (f - s, d * v.abs())
+    };
+    let mut fc = f.chunks_exact_mut(8);
+    let mut vc = v.chunks_exact_mut(8);
+    let mut wc = w.chunks_exact(8);
+    for ((f8, v8), w8) in (&mut fc).zip(&mut vc).zip(&mut wc) {
+        let f8: &mut [f64; 8] = f8.try_into().expect("chunk of 8");
+        let v8: &mut [f64; 8] = v8.try_into().expect("chunk of 8");
+        let w8: &[f64; 8] = w8.try_into().expect("chunk of 8");
+        let (mut fo, mut vo) = ([0.0f64; 8], [0.0f64; 8]);
+        for l in 0..8 {
+            let (o, e) = one(f8[l], v8[l]);
+            fo[l] = o;
+            acc[l] += e;
+            vo[l] = v8[l] + o * (h * w8[l]);
+        }
+        *f8 = fo;
+        *v8 = vo;
+    }
+    let rest = fc
+        .into_remainder()
+        .iter_mut()
+        .zip(vc.into_remainder().iter_mut())
+        .zip(wc.remainder());
+    for (l, ((f, v), &w)) in rest.enumerate() {
+        let (o, e) = one(*f, *v);
+        *f = o;
+        acc[l] += e;
+        *v += o * (h * w);
+    }
+    let mut e = 0.0;
+    for a in acc {
+        e += a;
+    }
     e
 }
 
