@@ -37,7 +37,11 @@ use rayon::prelude::*;
 use saxum_core::Vec3;
 
 /// Lanes per block.
+#[cfg(saxum_avx512)]
 pub const W: usize = 8;
+/// Lanes per block.
+#[cfg(not(saxum_avx512))]
+pub const W: usize = 16;
 
 /// What the kernel reads of one particle, packed in one cache line: position (3), a zero,
 /// angular velocity (3, zero without rotation), radius (index [`RAD`]). Gathering one record
@@ -573,6 +577,7 @@ fn fix_break<const ROT: bool>(
 #[allow(unsafe_code)]
 mod lanes {
     use super::{Row, W};
+    #[cfg(saxum_avx512)]
     const _: () = assert!(W == 8, "the gathers fill one 512-bit register of f64");
     const _: () = assert!(W.is_multiple_of(G));
 

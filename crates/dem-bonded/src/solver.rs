@@ -3,10 +3,10 @@
 //! ## Data layout and parallel force computation
 //! Particles are spatially sorted (Morton order, [`ParticleSet::spatial_sort`]) at setup.
 //! The bonds created at setup (`0..bonds_initial`, kept for the whole run, intact or broken)
-//! and the new frictional contacts found by the Verlet list are each stored in blocks of 8
-//! lanes ([`crate::bonds`]), sorted by their first sphere `a`; `k_n`, `t·A_int` and `c·A_int`
-//! are precomputed per interaction ([`Par`]). The force stage has two passes, both parallel
-//! (rayon, no shared writes):
+//! and the new frictional contacts found by the Verlet list are each stored in blocks of 16
+//! lanes (8 with AVX-512; [`crate::bonds`]), sorted by their first sphere `a`; `k_n`,
+//! `t·A_int` and `c·A_int` are precomputed per interaction ([`Par`]). The force stage has two
+//! passes, both parallel (rayon, no shared writes):
 //!
 //! 1. every block of bonds, then of contacts, is evaluated lane-parallel; each interaction
 //!    writes its own result row (force on `a`, lever arms, `n × F_s`), no sums. The kernel
