@@ -1053,6 +1053,9 @@ impl Solver for DemSolver {
             self.kick(0.5 * dt);
             self.timers.add("integrate", t3.elapsed());
         }
+        // The second half kick changed the velocities and spins the records hold (the next
+        // drift rewrites them; a direct `compute_forces` must not read them stale).
+        self.rec_stale = true;
         self.time += dt;
         self.steps += 1;
         self.effects.run(Stage::PostStep, &mut self.state, dt);

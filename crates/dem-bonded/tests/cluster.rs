@@ -207,3 +207,27 @@ fn fused_and_separate_integration_passes_agree() {
     let separate = run_with(1, b);
     assert_identical(&fused, &separate, "fused vs separate passes");
 }
+
+/// A force evaluation called directly after a step reads the velocities and spins of the end
+/// of that step (the kernel's packed records are refreshed, not read stale): the same forces
+/// as on a solver whose particles were just handed out for editing.
+#[test]
+fn forces_after_a_step_read_the_current_velocities() {
+    let effects = [EffectConfig::Rotation];
+    let mut s1 = cluster(5, true, &effects, 0.05, 0.5);
+    let mut s2 = cluster(5, true, &effects, 0.05, 0.5);
+    let dt = s1.stable_dt();
+    let mut b = Boundary::default();
+    for s in [&mut s1, &mut s2] {
+        for _ in 0..20 {
+            s.step(dt, &mut b);
+        }
+    }
+    s1.compute_forces(dt, &mut b);
+    let _ = s2.particles_mut();
+    s2.compute_forces(dt, &mut b);
+    let (p1, p2) = (s1.particles(), s2.particles());
+    assert!(p1.force.iter().any(|f| *f != Vec3::zeros()));
+    assert_eq!(p1.force, p2.force);
+    assert_eq!(p1.torque, p2.torque);
+}
