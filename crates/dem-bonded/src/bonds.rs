@@ -564,16 +564,18 @@ fn fix_break<const ROT: bool>(
     finish::<ROT>(blk, out, l, fs, n, fnrm);
 }
 
-/// Lane gathers: field `c` of record `idx[o + i]` of a table into lane `i` of a group of
-/// [`G`] lanes starting at lane `o` of a block. With AVX-512 a group is the whole block: the
-/// particle records are loaded whole (one 512-bit load per lane, then an 8×8 transpose) and
-/// the velocities with one hardware gather per component (the gathers cut the kernel by
-/// 11–20% at 10k spheres, the record transposes another 3–4%, on Intel). With AVX2 a group
-/// is 4 lanes: two 256-bit loads per record and 4×4 transposes, velocities by masked row
-/// loads (Zen 3's hardware gathers are slower than plain loads). The `unsafe` of the bonded
-/// kernel is here: the indices are clamped into the table inside, so the functions are safe
-/// for any input, and their results equal [`lanes::portable`], the plain-code path used
-/// without AVX2 (unit test).
+/// Lane gathers and stores: field `c` of record `idx[o + i]` of a table into lane `i` of a
+/// group of [`G`] lanes starting at lane `o` of a block, and a group's results back into
+/// rows. With AVX-512 a group is the whole block (8 lanes): the particle records are loaded
+/// whole (one 512-bit load per lane, then an 8×8 transpose) and the velocities with one
+/// hardware gather per component (the gathers cut the kernel by 11–20% at 10k spheres, the
+/// record transposes another 3–4%, on Intel). With AVX2 a group is 4 lanes (`lanes::pairs`): two
+/// 256-bit loads per record and one masked load per velocity row, the differences taken on
+/// whole rows, then 4×4 transposes (Zen 3's hardware gathers are slower than plain loads).
+/// The `unsafe` of the bonded kernel is here: the indices are clamped into the table inside,
+/// so the functions are safe for any input, and their results equal the plain-code paths
+/// ([`lanes::portable`], [`lanes::composed_pairs`], [`lanes::portable_store_rows`]; unit
+/// test).
 #[allow(unsafe_code)]
 mod lanes {
     use super::{Row, W};
@@ -822,38 +824,6 @@ mod lanes {
         }
     }
 
-    /// With AVX2 (Zen 3's hardware gathers are slower than plain loads): rows of three
-    /// values (the velocities) are loaded with one masked 256-bit load each (the fourth
-    /// element is masked, so nothing past the row is read) and transposed 4×4; other tables
-    /// in plain code.
-    #[cfg(saxum_avx2)]
-    #[inline(always)]
-    fn imp<const F: usize, const K: usize>(
-        table: &[[f64; F]],
-        idx: &[u32; W],
-        o: usize,
-    ) -> [[f64; G]; K] {
-        use std::arch::x86_64::*;
-        if F != 3 || K != 3 {
-            return portable(table, idx, o);
-        }
-        let r = rows(table, idx, o);
-        let mut out = [[0.0; G]; K];
-        // SAFETY: AVX2 is enabled (cfg); each masked load reads the 3 values of a row (the
-        // masked fourth lane is not accessed); the stores write the 4 values of a row of
-        // `out` (K = 3 rows).
-        unsafe {
-            let m = _mm256_setr_epi64x(-1, -1, -1, 0);
-            let cols = transpose4(std::array::from_fn(|j| {
-                _mm256_maskload_pd(r[j].as_ptr(), m)
-            }));
-            for (c, col) in cols.iter().enumerate().take(K) {
-                _mm256_storeu_pd(out[c].as_mut_ptr(), *col);
-            }
-        }
-        out
-    }
-
     /// 4×4 transpose of four rows of 4 values: column `c` of the result holds element `c`
     /// of each row (4 unpacks and 4 lane permutes).
     #[cfg(saxum_avx2)]
@@ -873,29 +843,6 @@ mod lanes {
                 _mm256_permute2f128_pd::<0x31>(t1, t3),
             ]
         }
-    }
-
-    /// The whole records of a group with AVX2: two 256-bit loads per lane and two 4×4
-    /// transposes (8 shuffles each).
-    #[cfg(saxum_avx2)]
-    #[inline(always)]
-    pub fn records(rec: &[[f64; 8]], idx: &[u32; W], o: usize) -> [[f64; G]; 8] {
-        use std::arch::x86_64::*;
-        let r = rows(rec, idx, o);
-        let mut out = [[0.0; G]; 8];
-        // SAFETY: each pointer comes from a reference to 8 contiguous f64 (a record) or to a
-        // row of 4 of `out`; the offsets 0 and 4 leave 4 values each; unaligned accesses.
-        unsafe {
-            for h in 0..2 {
-                let cols = transpose4(std::array::from_fn(|j| {
-                    _mm256_loadu_pd(r[j].as_ptr().add(4 * h))
-                }));
-                for (c, col) in cols.iter().enumerate() {
-                    _mm256_storeu_pd(out[4 * h + c].as_mut_ptr(), *col);
-                }
-            }
-        }
-        out
     }
 
     /// Stores a group's field-major results `res` as the rows `out[o..o + G]`
@@ -934,18 +881,20 @@ mod lanes {
     #[cfg(not(any(saxum_avx512, saxum_avx2)))]
     pub(super) use portable_store_rows as store_rows;
 
-    /// The whole records `rec[min(idx[o + i], len − 1)]`, field-major (plain code).
-    #[cfg(not(any(saxum_avx512, saxum_avx2)))]
+    /// The whole records `rec[min(idx[o + i], len − 1)]`, field-major (plain code; with
+    /// AVX2 only the reference of [`pairs`] in the tests).
+    #[cfg(not(saxum_avx512))]
+    #[cfg_attr(saxum_avx2, allow(dead_code))]
     #[inline(always)]
     pub fn records(rec: &[[f64; 8]], idx: &[u32; W], o: usize) -> [[f64; G]; 8] {
         gather(rec, idx, o)
     }
 
-    #[cfg(not(any(saxum_avx512, saxum_avx2)))]
+    #[cfg(not(saxum_avx512))]
     use portable as imp;
 
-    /// The same gather in plain code: the path without AVX2, and the reference of the
-    /// vector paths in the tests.
+    /// The same gather in plain code: the path without AVX-512 (with AVX2 only for the
+    /// reference of [`pairs`]), and the reference of the vector paths in the tests.
     #[cfg_attr(any(saxum_avx512, saxum_avx2), allow(dead_code))]
     #[inline(always)]
     pub(super) fn portable<const F: usize, const K: usize>(

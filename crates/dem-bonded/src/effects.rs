@@ -82,12 +82,7 @@ impl LocalDamping {
 #[inline(always)]
 fn cundall(f: &mut [f64], v: &[f64], lambda: f64) -> f64 {
     let mut acc = [0.0f64; 8];
-    // One component: the damped force and the dissipated power.
-    let one = |f: f64, v: f64| -> (f64, f64) {
-        let d = lambda * f.abs();
-        let s = if v.abs() > 0.0 { d.copysign(v) } else { 0.0 };
-        (f - s, d * v.abs())
-    };
+    let one = |f: f64, v: f64| damped(f, v, lambda);
     let mut fc = f.chunks_exact_mut(8);
     let mut vc = v.chunks_exact(8);
     for (f8, v8) in (&mut fc).zip(&mut vc) {
@@ -113,6 +108,21 @@ fn cundall(f: &mut [f64], v: &[f64], lambda: f64) -> f64 {
         *f = o;
         acc[l] += e;
     }
+    total(acc)
+}
+
+/// One component of [`cundall`]: the damped force `f − λ|f|·sign(v)` and the dissipated power
+/// `λ|f||v|`.
+#[inline(always)]
+fn damped(f: f64, v: f64, lambda: f64) -> (f64, f64) {
+    let d = lambda * f.abs();
+    let s = if v.abs() > 0.0 { d.copysign(v) } else { 0.0 };
+    (f - s, d * v.abs())
+}
+
+/// The partial sums of the power, combined in a fixed order.
+#[inline(always)]
+fn total(acc: [f64; 8]) -> f64 {
     let mut e = 0.0;
     for a in acc {
         e += a;
@@ -127,12 +137,7 @@ fn cundall(f: &mut [f64], v: &[f64], lambda: f64) -> f64 {
 #[inline(always)]
 fn cundall_kick(f: &mut [f64], v: &mut [f64], w: &[f64], lambda: f64, h: f64) -> f64 {
     let mut acc = [0.0f64; 8];
-    // One component: the damped force and the dissipated power, as in [`cundall`].
-    let one = |f: f64, v: f64| -> (f64, f64) {
-        let d = lambda * f.abs();
-        let s = if v.abs() > 0.0 { d.copysign(v) } else { 0.0 };
-        (f - s, d * v.abs())
-    };
+    let one = |f: f64, v: f64| damped(f, v, lambda);
     let mut fc = f.chunks_exact_mut(8);
     let mut vc = v.chunks_exact_mut(8);
     let mut wc = w.chunks_exact(8);
@@ -161,11 +166,7 @@ fn cundall_kick(f: &mut [f64], v: &mut [f64], w: &[f64], lambda: f64, h: f64) ->
         acc[l] += e;
         *v += o * (h * w);
     }
-    let mut e = 0.0;
-    for a in acc {
-        e += a;
-    }
-    e
+    total(acc)
 }
 
 /// Runs `body` over fixed chunks of `out` in parallel and sums the returned energies in chunk
