@@ -342,11 +342,12 @@ fn eval_block<const ROT: bool>(
     // slides (Coulomb clip). Their other intermediate values are recomputed there, with the
     // same helpers, instead of being stored for every lane.
     let mut rare = [false; W];
-    // The lanes in groups of `G` (one vector register): each group's particle data are
+    // The lanes go in groups of `G` (one vector register): each group's particle data are
     // loaded and transposed right before its arithmetic, so that the transposed values stay
-    // in registers instead of a round trip through the stack.
-    // First the centre distance and normal of every lane: the square roots and divisions of
-    // the groups issue back to back, so their latencies overlap.
+    // in registers instead of a round trip through the stack ([`lanes::pairs`] is called
+    // twice per group; each call keeps only what its loop reads). First the centre distance
+    // and normal of every lane, so the square roots and divisions of the groups issue back
+    // to back and their latencies overlap; then the rest of the law.
     let mut gd = [0.0; W];
     let mut gn = [[0.0; W]; 3];
     for o in (0..W).step_by(G) {
