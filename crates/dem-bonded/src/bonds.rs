@@ -130,8 +130,7 @@ const DEAD_BLOCK: Block = Block {
 };
 
 /// All bonds of a specimen, in blocks (bond `k` is lane `k % W` of block `k / W`), and their
-/// results (row `k`). There is always at least one padding lane after the last bond (lane
-/// `len()`).
+/// results (row `k`). The lanes of the last block after the last bond are padding lanes.
 #[derive(Debug, Clone, Default)]
 pub struct Bonds {
     /// The bond state.
@@ -159,9 +158,7 @@ impl Bonds {
                 .all(|it| (it.a as usize) < n && (it.b as usize) < n),
             "bond between spheres outside the particle set"
         );
-        // One lane more than the bonds: the lane after the last bond is always a padding
-        // lane (the same shape for every constructor, `Bonds::empty` included).
-        let nb = (inters.len() + 1).div_ceil(W);
+        let nb = inters.len().div_ceil(W);
         let mut blocks = vec![DEAD_BLOCK; nb];
         for (k, (it, p)) in inters.iter().zip(par).enumerate() {
             let (blk, l) = (&mut blocks[k / W], k % W);
@@ -229,12 +226,11 @@ impl Bonds {
         c
     }
 
-    /// Empty storage (no interactions) for a set of `n` particles: one block of padding
-    /// lanes, as after the last bond of [`Bonds::new`].
+    /// Empty storage (no interactions) for a set of `n` particles.
     pub fn empty(n: usize) -> Bonds {
         Bonds {
-            blocks: vec![DEAD_BLOCK],
-            outs: vec![Row::default(); W],
+            blocks: Vec::new(),
+            outs: Vec::new(),
             len: 0,
             particles: n,
         }

@@ -65,16 +65,6 @@ pub struct Inter {
     pub state: u8,
 }
 
-/// Per-step record of one interaction kept for its second sphere `b` (the `a` side is summed
-/// directly into the particle arrays by the kernel, see [`crate::solver`]).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Out {
-    /// Total force on `a` (N); `−f` acts on `b`.
-    pub f: Vec3,
-    /// Torque on `b` (N·m): `l_b·(n × F_s)` (zero without rotation).
-    pub tb: Vec3,
-}
-
 /// Result of one evaluation of [`interact`].
 #[derive(Debug, Clone, Copy)]
 pub struct Eval {

@@ -30,7 +30,7 @@ pub mod solver;
 
 pub use effects::DemState;
 pub use error::DemError;
-pub use law::{Eval, Inter, Law, Out, Par};
+pub use law::{Eval, Inter, Law, Par};
 pub use solver::DemSolver;
 
 /// Vector components as one flat slice (for the per-component vector loops).
