@@ -70,6 +70,7 @@ pub fn solver(n_target: usize, effects: &[EffectConfig]) -> DemSolver {
         interaction: Interaction::Coordination(10.0),
         timestep_safety: 0.5,
         skin: 0.3,
+        shear_increment: Default::default(),
     };
     let mut s = DemSolver::new(&sp, 3000.0, &cfg, effects, 1).expect("bench solver");
     let p = s.particles_mut();

@@ -78,7 +78,7 @@ fn set_overrides_reach_through_enum_variants() {
     assert_eq!(l.scene.seed, 11);
     assert!(matches!(
         l.scene.effects[1],
-        scene::EffectConfig::LocalDamping { lambda } if lambda == 0.3
+        scene::EffectConfig::LocalDamping { lambda, .. } if lambda == 0.3
     ));
     let e = scene::load_with(&f, &["method.young=-1".into()]).unwrap_err();
     assert!(e.to_string().contains("method.Dem.young"), "{e}");

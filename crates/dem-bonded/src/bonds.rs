@@ -14,23 +14,28 @@
 //! Branch-free form of the law. Each bond carries, besides `k_n` and `D_eq`, a lower bound
 //! `f_min` of the normal force, the cohesive limit `f_c` and the friction coefficient:
 //!
-//! | state  | `D_eq`        | `f_min` | `f_t`  | `f_c`     | `tan`     |
-//! |--------|---------------|---------|--------|-----------|-----------|
-//! | intact | initial `D`   | −∞      | `t·A`  | `c·A`     | `tan φ`   |
-//! | broken | `R_x + R_y`   | 0       | +∞     | 0         | `tan φ_r` |
+//! | state                          | `D_eq`          | `f_min` | `f_t`  | `f_c` | `tan`     |
+//! |--------------------------------|-----------------|---------|--------|-------|-----------|
+//! | intact                         | initial `D`     | −∞      | `t·A`  | `c·A` | `tan φ`   |
+//! | broken in shear, not erased    | initial `D`     | 0       | +∞     | 0     | `tan φ`   |
+//! | contact                        | `D` at creation | 0       | +∞     | 0     | `tan φ_r` |
+//! | erased                         | [`OPEN`] (−∞)   | 0       | +∞     | 0     | `tan φ_r` |
 //!
-//! so that `F_n = max(k_n(D_eq − D), f_min)` and `lim = f_c + F_n·tan` cover both states; the
-//! Coulomb clip `|F_s| ≤ lim` applies to broken bonds (an intact bond at its limit breaks
-//! instead). A broken bond whose spheres separate gets `F_n = 0`, `lim = 0`, so its shear
-//! force is clipped to zero, which is Yade's erasing of the interaction. A lane that breaks
-//! in this step is finished by a scalar fix-up (`fix_break`) from the same intermediate
-//! values, so the result of every bond is independent of the other lanes of its block, and
-//! bitwise identical to the reference scalar law of [`crate::law::interact`] up to the sign
-//! of zero forces (checked by a unit test).
+//! so that `F_n = max(k_n(D_eq − D), f_min)` and `lim = f_c + F_n·tan` cover every state; the
+//! Coulomb clip `|F_s| ≤ lim` applies to the frictional states (an intact bond at its limit
+//! breaks instead). A frictional lane without compression (`F_n = 0`: erased, created in
+//! this step, or moved apart) has its shear force set to zero by a select; the erase and
+//! creation transitions of [`crate::law`] (`D > D_eq` erases, touching creates at `D_eq = D`)
+//! are selects on `D_eq` and `tan`. A lane that breaks in this step, or slides, is finished
+//! by a scalar fix-up (`fix_break`, `finish`) from the same intermediate values, so the result
+//! of every bond is independent of the other lanes of its block, and bitwise identical to the
+//! reference scalar law of [`crate::law::interact`] up to the sign of zero forces (checked by
+//! a unit test).
 
 use crate::law::{
-    add_scaled, cross, dot, lever_sum, norm2, sub_cross, sub_scaled, Inter, Kin, Law, Par,
-    BROKEN_SHEAR, BROKEN_TENSILE, JUST_SHEAR, JUST_TENSILE,
+    add_scaled, cross, dot, lever_sum, next_contact, shear_arms, shear_break, sub_cross,
+    sub_scaled, tensile_break, Inter, Kin, Law, Par, ShearIncrement, BROKEN_SHEAR,
+    BROKEN_TENSILE, JUST_SHEAR, JUST_TENSILE, OPEN,
 };
 use lanes::G;
 use rayon::prelude::*;
@@ -81,15 +86,15 @@ pub struct Block {
     pub a: [u32; W],
     /// Second sphere (slot).
     pub b: [u32; W],
-    /// Equilibrium distance (m), `R_a + R_b` once broken.
+    /// Equilibrium distance (m), [`OPEN`] while erased.
     pub d_eq: [f64; W],
     /// k_n (N/m).
     pub kn: [f64; W],
-    /// Tensile limit `t·A_int` (N), +∞ once broken.
+    /// Tensile limit `t·A_int` (N; 0: none), +∞ once broken.
     pub ft: [f64; W],
     /// Cohesive part of the shear limit `c·A_int` (N), 0 once broken.
     pub fc: [f64; W],
-    /// Friction coefficient of the shear limit: `tan φ`, `tan φ_res` once broken.
+    /// Friction coefficient of the shear limit (`tan φ` of bonds, `tan φ_res` of contacts).
     pub tanp: [f64; W],
     /// Lower bound of the normal force: −∞ intact, 0 broken (compression only).
     pub fmin: [f64; W],
@@ -146,12 +151,12 @@ pub struct Bonds {
 const MIN_BLOCKS: usize = 64;
 
 impl Bonds {
-    /// Stores `inters` (all [`crate::law::INTACT`]) with their constants `par`, between spheres of a set of
-    /// `n` particles.
+    /// Stores `inters` (all [`crate::law::INTACT`]) with their constants `par`, between spheres
+    /// of a set of `n` particles.
     ///
     /// # Panics
     /// When a sphere index is not below `n` (the kernel relies on it).
-    pub fn new(inters: &[Inter], par: &[Par], law: &Law, n: usize) -> Bonds {
+    pub fn new(inters: &[Inter], par: &[Par], n: usize) -> Bonds {
         assert!(
             inters
                 .iter()
@@ -168,7 +173,7 @@ impl Bonds {
             blk.kn[l] = p.kn;
             blk.ft[l] = p.ft;
             blk.fc[l] = p.fc;
-            blk.tanp[l] = law.tan_phi;
+            blk.tanp[l] = it.tan;
             blk.fmin[l] = f64::NEG_INFINITY;
             for c in 0..3 {
                 blk.fs[c][l] = it.fs[c];
@@ -200,28 +205,34 @@ impl Bonds {
                 && (!ROT || k.angvel.len() == n),
             "kinematics do not match the bonded particle set"
         );
-        self.blocks
+        let blocks = self
+            .blocks
             .par_iter_mut()
             .zip(self.outs.par_chunks_exact_mut(W))
-            .with_min_len(MIN_BLOCKS)
-            .map(|(blk, out)| eval_block::<ROT>(blk, out, k, law, dt))
-            .sum()
+            .with_min_len(MIN_BLOCKS);
+        match law.shear {
+            ShearIncrement::AvoidRatcheting => blocks
+                .map(|(blk, out)| eval_block::<ROT, true>(blk, out, k, law, dt))
+                .sum(),
+            ShearIncrement::ContactPoint => blocks
+                .map(|(blk, out)| eval_block::<ROT, false>(blk, out, k, law, dt))
+                .sum(),
+        }
     }
 
-    /// Stores new frictional contacts `inters` (state [`crate::law::CONTACT`], `d_eq` =
-    /// R_a + R_b, shear state carried over) with the constants of the broken row: they follow
-    /// exactly the law of broken bonds.
+    /// Stores frictional contacts `inters` (state [`crate::law::CONTACT`]; `d_eq`, friction
+    /// and shear state carried over, `d_eq =` [`OPEN`] for a new one) with the constants of
+    /// the frictional rows of the table above.
     ///
     /// # Panics
     /// When a sphere index is not below `n`.
-    pub fn contacts(inters: &[Inter], par: &[Par], law: &Law, n: usize) -> Bonds {
-        let mut c = Bonds::new(inters, par, law, n);
+    pub fn contacts(inters: &[Inter], par: &[Par], n: usize) -> Bonds {
+        let mut c = Bonds::new(inters, par, n);
         for k in 0..inters.len() {
             let (blk, l) = (&mut c.blocks[k / W], k % W);
             blk.fmin[l] = 0.0;
             blk.ft[l] = f64::INFINITY;
             blk.fc[l] = 0.0;
-            blk.tanp[l] = law.tan_res;
         }
         c
     }
@@ -256,6 +267,7 @@ impl Bonds {
             fs: Vec3::new(blk.fs[0][l], blk.fs[1][l], blk.fs[2][l]),
             nrm: Vec3::new(blk.nrm[0][l], blk.nrm[1][l], blk.nrm[2][l]),
             state: blk.state[l],
+            tan: blk.tanp[l],
         }
     }
 
@@ -312,10 +324,11 @@ impl Bonds {
 
 /// Evaluates the `W` bonds of `blk` at the current kinematics `k`, writes their result rows
 /// `out` and updates their state; returns the number of bonds that broke (marked
-/// `JUST_TENSILE` / `JUST_SHEAR`). `ROT` includes the rotational terms. The caller
+/// `JUST_TENSILE` / `JUST_SHEAR`). `ROT` includes the rotational terms, `AR` selects the
+/// shear increment ([`ShearIncrement::AvoidRatcheting`] when true). The caller
 /// ([`Bonds::eval`]) guarantees that every index of `blk` is below the lengths of `k`.
 #[inline(always)]
-fn eval_block<const ROT: bool>(
+fn eval_block<const ROT: bool, const AR: bool>(
     blk: &mut Block,
     out: &mut [Row],
     k: &Kin,
@@ -334,6 +347,7 @@ fn eval_block<const ROT: bool>(
     let vel: &[[f64; 3]] = &bytemuck::cast_slice(k.vel)[..n];
     let half_dt = 0.5 * dt;
     let ratio = law.ratio;
+    let tan_res = law.tan_res;
     // Lanes that need the scalar finish: an intact bond that breaks, or a broken one that
     // slides (Coulomb clip). Their other intermediate values are recomputed there, with the
     // same helpers, instead of being stored for every lane.
@@ -390,24 +404,31 @@ fn eval_block<const ROT: bool>(
             }
             // Remove the normal component.
             f = sub_scaled(f, n, dot(f, n));
-            // Tangential relative velocity of the contact point:
-            // ω_b × (−l_b n) − ω_a × (l_a n) = −(l_a ω_a + l_b ω_b) × n.
-            let mut u = [q.u[0][i], q.u[1][i], q.u[2][i]];
+            // Tangential relative velocity (ShearIncrement): α(v_b − v_a) − (c_a ω_a + c_b ω_b) × n.
+            let (alpha, ca, cb) = shear_arms(AR, dist, ra, rb, la, lb);
+            let mut u = [q.u[0][i] * alpha, q.u[1][i] * alpha, q.u[2][i] * alpha];
             if ROT {
                 let e = [wa[0][i], wa[1][i], wa[2][i]];
                 let w = [wb[0][i], wb[1][i], wb[2][i]];
-                u = sub_cross(u, lever_sum(la, e, lb, w), n);
+                u = sub_cross(u, lever_sum(ca, e, cb, w), n);
             }
             let kn = blk.kn[l];
             let g = (ratio * kn) * dt;
             f = add_scaled(f, sub_scaled(u, n, dot(u, n)), g);
             // Normal force, strength limits.
             let (fnrm, lim) = normal_and_limit(blk, l, dist);
-            let s2 = dot(f, f);
             let intact = blk.fmin[l] < 0.0;
-            let brk = intact & ((-fnrm >= blk.ft[l]) | (s2 >= lim * lim) | (lim <= 0.0));
-            // Coulomb slip of broken bonds: rare, finished after the loop (keeps a square root
-            // and a division per lane out of the common path).
+            // Frictional lanes: erased when moved apart past D_eq, created anew on touching.
+            let (d_new, t_new) = next_contact(blk.d_eq[l], blk.tanp[l], dist, ra + rb, tan_res);
+            blk.d_eq[l] = if intact { blk.d_eq[l] } else { d_new };
+            blk.tanp[l] = if intact { blk.tanp[l] } else { t_new };
+            // Without compression a frictional lane carries no shear force.
+            let slack = !intact & !(fnrm > 0.0);
+            let f = if slack { [0.0; 3] } else { f };
+            let s2 = dot(f, f);
+            let brk = intact & (tensile_break(fnrm, blk.ft[l]) | shear_break(s2, lim));
+            // Coulomb slip of frictional lanes: rare, finished after the loop (keeps a square
+            // root and a division per lane out of the common path).
             let over = !intact & (s2 > lim * lim);
             rare[l] = brk | over;
             let fo = sub_scaled(f, n, fnrm);
@@ -451,11 +472,11 @@ fn eval_block<const ROT: bool>(
         let n = Vec3::new(blk.nrm[0][l], blk.nrm[1][l], blk.nrm[2][l]);
         if blk.fmin[l] < 0.0 {
             // An intact bond that breaks.
-            let tens = -fnrm >= blk.ft[l];
-            fix_break::<ROT>(blk, &mut out[l], l, tens, n, dist, ra + rb, law.tan_res);
+            let tens = tensile_break(fnrm, blk.ft[l]);
+            fix_break::<ROT>(blk, &mut out[l], l, tens, n, fnrm, lim, s2, tan_res);
             broke += 1;
         } else {
-            // A broken bond or contact sliding at its Coulomb limit.
+            // A frictional lane sliding at its Coulomb limit.
             let sc = if lim > 0.0 { lim / s2.sqrt() } else { 0.0 };
             let fs = Vec3::new(f[0], f[1], f[2]) * sc;
             finish::<ROT>(blk, &mut out[l], l, fs, n, fnrm);
@@ -520,9 +541,11 @@ fn finish<const ROT: bool>(blk: &mut Block, out: &mut Row, l: usize, fs: Vec3, n
     }
 }
 
-/// Lane `l` broke in this step: it becomes a frictional compression-only contact at once
-/// (no force in tension; in shear the force is clipped to the residual Coulomb limit), its
-/// constants switch to the broken row of the table above.
+/// Lane `l` broke in this step, in tension (`tensile`) or in shear, at normal force `fnrm`
+/// with shear limit `lim` and the shear force of the loop (`|F_s|² = s2`, in `blk.fs`): as in
+/// [`crate::law::interact`], a tensile break and a shear break in tension erase it (no force
+/// in this step); a shear break in compression keeps `D_eq` and `tan φ`, the shear force
+/// clipped to `lim`. Its constants switch to the frictional rows of the table above.
 #[cold]
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
@@ -532,33 +555,24 @@ fn fix_break<const ROT: bool>(
     l: usize,
     tensile: bool,
     n: Vec3,
-    dist: f64,
-    rsum: f64,
+    fnrm: f64,
+    lim: f64,
+    s2: f64,
     tan_res: f64,
 ) {
     blk.state[l] = if tensile { JUST_TENSILE } else { JUST_SHEAR };
-    blk.d_eq[l] = rsum;
     blk.fmin[l] = 0.0;
     blk.ft[l] = f64::INFINITY;
     blk.fc[l] = 0.0;
-    blk.tanp[l] = tan_res;
-    let kn = blk.kn[l];
-    let un = rsum - dist;
-    let fnrm = if un > 0.0 { kn * un } else { 0.0 };
-    let mut fs = Vec3::new(blk.fs[0][l], blk.fs[1][l], blk.fs[2][l]);
-    let lim = fnrm * tan_res;
-    let s2 = norm2(&fs);
-    if s2 > lim * lim {
-        if lim > 0.0 {
-            fs *= lim / s2.sqrt();
-        } else {
-            fs = Vec3::zeros();
-        }
-    }
-    if fnrm == 0.0 {
-        fs = Vec3::zeros();
-    }
-    finish::<ROT>(blk, out, l, fs, n, fnrm);
+    let (fs, f_n) = if tensile || fnrm < 0.0 {
+        blk.d_eq[l] = OPEN;
+        blk.tanp[l] = tan_res;
+        (Vec3::zeros(), 0.0)
+    } else {
+        let fs = Vec3::new(blk.fs[0][l], blk.fs[1][l], blk.fs[2][l]);
+        (fs * (lim / s2.sqrt()), fnrm)
+    };
+    finish::<ROT>(blk, out, l, fs, n, f_n);
 }
 
 /// Lane gathers and stores: field `c` of record `idx[o + i]` of a table into lane `i` of a
@@ -915,14 +929,20 @@ mod lanes {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::law::{interact, First, BROKEN_TENSILE, INTACT};
+    use crate::law::{interact, First, BROKEN_SHEAR, BROKEN_TENSILE, CONTACT, INTACT};
     use saxum_core::rng::unit;
 
+    /// Number of pair kinds of [`check`].
+    const KINDS: usize = 9;
+
     /// The blocked kernel against the scalar reference law on random pairs in every state:
-    /// intact, intact breaking in tension and in shear, broken in contact (sliding or not),
-    /// broken and separated; with and without rotation. Same forces, torques, shear state,
-    /// normals and state codes, bit for bit (up to the sign of zero).
-    fn check<const ROT: bool>() {
+    /// intact; intact breaking in tension, in shear in compression and in shear in tension;
+    /// contacts loaded (sliding or not) and moved apart past their reference; erased pairs
+    /// touching (created anew) and separated; bonds broken in shear still in compression; with
+    /// and without rotation, for both shear increments, over two evaluations (the second sees
+    /// the transitions of the first). Same forces, torques, shear state, normals, references,
+    /// friction and state codes, bit for bit (up to the sign of zero).
+    fn check<const ROT: bool>(shear: ShearIncrement) {
         let law = Law {
             young: 16e9,
             ratio: 0.5,
@@ -930,8 +950,9 @@ mod tests {
             cohesion: 30e6,
             tan_phi: 0.5,
             tan_res: 0.3,
+            shear,
         };
-        let n = 2 * 45;
+        let n = 2 * 5 * KINDS;
         let u = |i: usize, k: u64| unit(3, 7, i as u64, k);
         let mut pos = Vec::new();
         let mut vel = Vec::new();
@@ -941,21 +962,26 @@ mod tests {
         let mut par = Vec::new();
         for j in 0..n / 2 {
             let (ra, rb) = (1e-3 * (1.0 + u(j, 0)), 1e-3 * (1.0 + u(j, 1)));
+            let rsum = ra + rb;
             let dir = Vec3::new(u(j, 2) - 0.5, u(j, 3) - 0.5, u(j, 4) - 0.5).normalize();
-            let kind = j % 5;
-            // Equilibrium at contact; the current gap decides the regime.
-            let d_eq = (ra + rb) * (1.0 + 0.02 * (u(j, 5) - 0.5));
-            let strain = match kind {
-                0 => 1e-5 * (u(j, 6) - 0.5), // intact, elastic
-                1 => 2e-3,                   // intact, tensile break
-                2 => -1e-4,                  // intact in compression; large shear below
-                3 => -2e-2,                  // broken, in contact
-                _ => 3e-2,                   // broken, separated
+            let kind = j % KINDS;
+            // Reference distance, state, friction and current distance of each regime.
+            let gap = 1.0 + 0.02 * (u(j, 5) - 0.5);
+            let (d_eq, state, tan, dist) = match kind {
+                0 => (rsum * gap, INTACT, law.tan_phi, rsum * gap * (1.0 + 1e-5 * (u(j, 6) - 0.5))),
+                1 => (rsum * 0.97, INTACT, law.tan_phi, rsum * 0.97 * 1.002),
+                2 => (rsum * gap, INTACT, law.tan_phi, rsum * gap * (1.0 - 1e-4)),
+                3 => (rsum * gap, INTACT, law.tan_phi, rsum * gap * (1.0 + 2e-5)),
+                4 => (rsum * 0.999, CONTACT, law.tan_res, rsum * 0.98),
+                5 => (rsum * 0.99, CONTACT, law.tan_res, rsum * 0.995),
+                6 => (OPEN, BROKEN_TENSILE, law.tan_res, rsum * 0.99),
+                7 => (OPEN, CONTACT, law.tan_res, rsum * 1.03),
+                _ => (rsum * 1.1, BROKEN_SHEAR, law.tan_phi, rsum * 1.09),
             };
             let x0 = Vec3::new(u(j, 7), u(j, 8), u(j, 9));
             pos.push(x0);
-            pos.push(x0 + dir * (d_eq * (1.0 + strain)));
-            let sv = if kind == 2 { 1.0 } else { 1e-2 };
+            pos.push(x0 + dir * dist);
+            let sv = if kind == 2 || kind == 3 { 1.0 } else { 1e-2 };
             for _ in 0..2 {
                 let i = vel.len();
                 vel.push(Vec3::new(u(i, 10) - 0.5, u(i, 11) - 0.5, u(i, 12) - 0.5) * sv);
@@ -970,30 +996,34 @@ mod tests {
             if kind == 2 {
                 fs *= 1.05 * (p.fc + 1e-4 * d_eq * p.kn * law.tan_phi) / fs.norm();
             }
+            if kind == 3 {
+                fs *= 1.05 * p.fc / fs.norm();
+            }
+            if kind == 4 || kind == 8 {
+                // Around the Coulomb limit: some slide, some stick.
+                let f_n = p.kn * (d_eq - dist);
+                fs *= (0.5 + u(j, 19)) * f_n * tan / fs.norm();
+            }
             let (a, b) = (2 * j as u32, 2 * j as u32 + 1);
             inters.push(Inter {
                 a,
                 b,
                 d_eq,
-                fs: if kind == 4 { Vec3::zeros() } else { fs },
+                fs: if d_eq == OPEN { Vec3::zeros() } else { fs },
                 nrm: old_n,
-                state: INTACT,
+                state,
+                tan,
             });
             par.push(p);
         }
-        let mut bonds = Bonds::new(&inters, &par, &law, n);
-        // Break the bonds meant to be broken, as the solver does.
-        for (j, it) in inters.iter_mut().enumerate() {
-            if j % 5 >= 3 {
+        let mut bonds = Bonds::new(&inters, &par, n);
+        // The frictional rows of the table, as the solver sets them.
+        for (j, it) in inters.iter().enumerate() {
+            if it.state != INTACT {
                 let (blk, l) = (&mut bonds.blocks[j / W], j % W);
-                blk.state[l] = BROKEN_TENSILE;
-                blk.d_eq[l] = rad[2 * j] + rad[2 * j + 1];
                 blk.fmin[l] = 0.0;
                 blk.ft[l] = f64::INFINITY;
                 blk.fc[l] = 0.0;
-                blk.tanp[l] = law.tan_res;
-                it.state = BROKEN_TENSILE;
-                it.d_eq = rad[2 * j] + rad[2 * j + 1];
             }
         }
         let angvel = if ROT { ang.clone() } else { Vec::new() };
@@ -1007,55 +1037,62 @@ mod tests {
             rec: &rec,
         };
         let dt = 1e-7;
-        let broke = bonds.eval::<ROT>(&kin, &law, dt);
-        let mut broke_ref = 0;
-        let mut seen = [0usize; 5];
-        for (j, it) in inters.iter_mut().enumerate() {
-            let a = it.a as usize;
-            let fa = First {
-                pos: pos[a],
-                vel: vel[a],
-                angvel: if ROT { ang[a] } else { Vec3::zeros() },
-                radius: rad[a],
-            };
-            let e = interact::<ROT>(it, &par[j], &fa, &kin, &law, dt);
-            broke_ref += e.broke;
-            let got = bonds.get(j);
-            assert_eq!(got.state, it.state, "bond {j} state");
-            let same = |x: Vec3, y: Vec3, what: &str| {
-                for c in 0..3 {
-                    assert!(
-                        x[c] == y[c],
-                        "bond {j} (kind {}) {what}: {x:?} vs {y:?}",
-                        j % 5
-                    );
+        let mut seen = [[0usize; KINDS]; 2];
+        for pass in 0..2 {
+            let broke = bonds.eval::<ROT>(&kin, &law, dt);
+            let mut broke_ref = 0;
+            for (j, it) in inters.iter_mut().enumerate() {
+                let a = it.a as usize;
+                let fa = First {
+                    pos: pos[a],
+                    vel: vel[a],
+                    angvel: if ROT { ang[a] } else { Vec3::zeros() },
+                    radius: rad[a],
+                };
+                let e = interact::<ROT>(it, &par[j], &fa, &kin, &law, dt);
+                broke_ref += e.broke;
+                let got = bonds.get(j);
+                let kind = j % KINDS;
+                assert_eq!(got.state, it.state, "bond {j} (kind {kind}) state");
+                assert_eq!(got.d_eq.to_bits(), it.d_eq.to_bits(), "bond {j} (kind {kind}) d_eq");
+                assert_eq!(got.tan, it.tan, "bond {j} (kind {kind}) friction");
+                let same = |x: Vec3, y: Vec3, what: &str| {
+                    for c in 0..3 {
+                        assert!(x[c] == y[c], "bond {j} (kind {kind}) {what}: {x:?} vs {y:?}");
+                    }
+                };
+                same(got.fs, it.fs, "shear force");
+                same(got.nrm, it.nrm, "normal");
+                same(bonds.force(j), e.f, "force");
+                let (ta, tb) = bonds.torques(j);
+                if ROT {
+                    same(ta, e.t * e.la, "torque a");
+                    same(tb, e.t * e.lb, "torque b");
                 }
-            };
-            same(got.fs, it.fs, "shear force");
-            same(got.nrm, it.nrm, "normal");
-            same(bonds.force(j), e.f, "force");
-            let (ta, tb) = bonds.torques(j);
-            if ROT {
-                same(ta, e.t * e.la, "torque a");
-                same(tb, e.t * e.lb, "torque b");
+                if e.f != Vec3::zeros() || e.broke > 0 {
+                    seen[pass][kind] += 1;
+                }
             }
-            if e.f != Vec3::zeros() || e.broke > 0 {
-                seen[j % 5] += 1;
+            assert_eq!(broke, broke_ref);
+            if pass == 0 {
+                let states: Vec<u8> = (0..inters.len()).map(|j| bonds.state(j)).collect();
+                assert!(
+                    states.contains(&JUST_TENSILE) && states.contains(&JUST_SHEAR),
+                    "{states:?}"
+                );
+                for k in 0..inters.len() {
+                    bonds.settle(k);
+                    let it = &mut inters[k];
+                    it.state = bonds.state(k);
+                }
             }
         }
-        assert_eq!(broke, broke_ref);
-        // Every regime was exercised: tensile (1) and shear (2) breaks happen, loaded
-        // contacts (3) carry force, separated ones (4) carry none.
-        assert!(
-            seen[0] > 0 && seen[1] > 0 && seen[2] > 0 && seen[3] > 0,
-            "{seen:?}"
-        );
-        assert_eq!(seen[4], 0);
-        let states: Vec<u8> = (0..inters.len()).map(|j| bonds.state(j)).collect();
-        assert!(
-            states.contains(&JUST_TENSILE) && states.contains(&JUST_SHEAR),
-            "{states:?}"
-        );
+        // Every regime was exercised in the first pass: breaks (1–3), loaded frictional
+        // pairs (4, 8) carry force; pairs moved apart (5), created in this step (6) and
+        // separated (7) carry none.
+        let s = seen[0];
+        assert!(s[0] > 0 && s[1] > 0 && s[2] > 0 && s[3] > 0 && s[4] > 0 && s[8] > 0, "{s:?}");
+        assert_eq!((s[5], s[6], s[7]), (0, 0, 0), "{s:?}");
     }
 
     #[test]
@@ -1117,7 +1154,9 @@ mod tests {
 
     #[test]
     fn blocked_kernel_matches_scalar_law() {
-        check::<false>();
-        check::<true>();
+        for shear in [ShearIncrement::AvoidRatcheting, ShearIncrement::ContactPoint] {
+            check::<false>(shear);
+            check::<true>(shear);
+        }
     }
 }

@@ -4,9 +4,11 @@
 //!   it runs in no stage, it only declares [`Needs::ROTATION`]. Without it spheres do not
 //!   rotate, no rotational array exists and the kernel is compiled without rotational terms.
 //! * [`LocalDamping`] — Cundall's non-viscous local damping (seed 001, Scholtès & Donzé 2013;
-//!   Cundall 1987): per component of force and torque, `F_k ← F_k − λ·sign(v_k)·|F_k|`, with
-//!   the mid-step velocity v(t + dt/2) (the velocity the second kick starts from, as in Yade's
-//!   leapfrog `NewtonIntegrator`). Energy removed per step: `Σ λ·|F_k|·|v_k|·dt`.
+//!   Cundall 1987): per component of force and torque, `F_k ← F_k − λ·sign(ṽ_k)·|F_k|`. By
+//!   default ([`DampingForm::StepVelocity`], Yade's `NewtonIntegrator::cundallDamp2nd`) ṽ is
+//!   the velocity predicted at the force's time, `ṽ_k = v_k + ½dt·F_k/m` from the mid-step
+//!   velocity v (the one the second kick starts from; ω and T/I for the spins); with
+//!   [`DampingForm::MidStep`] ṽ = v. Energy removed per step: `Σ λ·|F_k|·|ṽ_k|·dt`.
 //! * [`ViscousDamping`] — mass-proportional viscous damping `F ← F − c·m·v` (and
 //!   `T ← T − c·I·ω`), `c = 2·ratio·ω_ref`; ω_ref is the solver's estimate of the lowest
 //!   longitudinal mode of the specimen, `π·sqrt(Y/ρ)/L_max` (a bar of the longest specimen
@@ -22,7 +24,12 @@
 //! account does not depend on the number of threads.
 
 use rayon::prelude::*;
+pub use saxum_core::scene::DampingForm;
+use saxum_core::particles::flags;
 use saxum_core::{Effect, Needs, ParticleSet, Stage, StageMask, Vec3};
+
+/// Particles whose velocity is prescribed (not integrated): their `1/m` and `1/I` are 0.
+pub(crate) const PRESCRIBED: u8 = flags::FIXED | flags::GRIP_LOW | flags::GRIP_HIGH;
 
 /// Particle chunk of the fixed-order reductions.
 pub const CHUNK: usize = 1024;
@@ -60,64 +67,81 @@ impl Effect<DemState> for Rotation {
 pub struct LocalDamping {
     /// λ in [0, 1).
     pub lambda: f64,
+    /// Which velocity gives the sign.
+    pub form: DampingForm,
     partial: Vec<f64>,
+    inv: Vec<f64>,
 }
 
 impl LocalDamping {
-    /// Local damping with coefficient `lambda`.
-    pub fn new(lambda: f64) -> Self {
+    /// Local damping with coefficient `lambda` in the given form.
+    pub fn new(lambda: f64, form: DampingForm) -> Self {
         LocalDamping {
             lambda,
+            form,
             partial: Vec::new(),
+            inv: Vec::new(),
+        }
+    }
+
+    /// The factor of `F_k·(1/m)` in the velocity whose sign is opposed: `½dt` for
+    /// [`DampingForm::StepVelocity`], 0 for [`DampingForm::MidStep`].
+    fn lead(&self, dt: f64) -> f64 {
+        match self.form {
+            DampingForm::StepVelocity => 0.5 * dt,
+            DampingForm::MidStep => 0.0,
         }
     }
 }
 
-/// Cundall's local damping on flat force components `f` (velocity components `v`):
-/// `f_k −= λ|f_k|·sign(v_k)`; returns the dissipated power `Σ λ|f_k||v_k|`. Branch-free
-/// (the velocity signs are random, so branches would mispredict about half the time):
-/// `f − copysign(d, v)` is exactly `f − d` or `f + d`, and `v = ±0` (or NaN) leaves `f`
-/// unchanged. The power is summed in 8 interleaved partial sums (combined in a fixed order),
-/// so the loop vectorises instead of waiting on one serial sum.
+/// Cundall's local damping on flat force components `f` (velocity components `v`, inverse
+/// masses `w`): `f_k −= λ|f_k|·sign(ṽ_k)`, `ṽ_k = v_k + f_k·(lead·w_k)`; returns the
+/// dissipated power `Σ λ|f_k||ṽ_k|`. Branch-free (the velocity signs are random, so branches
+/// would mispredict about half the time): `f − copysign(d, ṽ)` is exactly `f − d` or `f + d`,
+/// and `ṽ = ±0` (or NaN) leaves `f` unchanged. The power is summed in 8 interleaved partial
+/// sums (combined in a fixed order), so the loop vectorises instead of waiting on one serial
+/// sum.
 #[inline(always)]
-fn cundall(f: &mut [f64], v: &[f64], lambda: f64) -> f64 {
+fn cundall(f: &mut [f64], v: &[f64], w: &[f64], lambda: f64, lead: f64) -> f64 {
     let mut acc = [0.0f64; 8];
-    let one = |f: f64, v: f64| damped(f, v, lambda);
+    let one = |f: f64, v: f64, w: f64| damped(f, v + f * (lead * w), lambda);
     let mut fc = f.chunks_exact_mut(8);
     let mut vc = v.chunks_exact(8);
-    for (f8, v8) in (&mut fc).zip(&mut vc) {
+    let mut wc = w.chunks_exact(8);
+    for ((f8, v8), w8) in (&mut fc).zip(&mut vc).zip(&mut wc) {
         // Whole 8-value arrays (loads, selects, one store), which LLVM turns into vector
         // code; through `&mut` per element it stayed scalar.
         let f8: &mut [f64; 8] = f8.try_into().expect("chunk of 8");
         let v8: &[f64; 8] = v8.try_into().expect("chunk of 8");
+        let w8: &[f64; 8] = w8.try_into().expect("chunk of 8");
         let mut out = [0.0f64; 8];
         for l in 0..8 {
-            let (o, e) = one(f8[l], v8[l]);
+            let (o, e) = one(f8[l], v8[l], w8[l]);
             out[l] = o;
             acc[l] += e;
         }
         *f8 = out;
     }
-    for (l, (f, &v)) in fc
+    let rest = fc
         .into_remainder()
         .iter_mut()
         .zip(vc.remainder())
-        .enumerate()
-    {
-        let (o, e) = one(*f, v);
+        .zip(wc.remainder());
+    for (l, ((f, &v), &w)) in rest.enumerate() {
+        let (o, e) = one(*f, v, w);
         *f = o;
         acc[l] += e;
     }
     total(acc)
 }
 
-/// One component of [`cundall`]: the damped force `f − λ|f|·sign(v)` and the dissipated power
-/// `λ|f||v|`.
+/// One component of [`cundall`]: the damped force `f − λ|f|·sign(s)` and the dissipated power
+/// `λ|f||s|`, `s` the velocity whose sign is opposed.
 #[inline(always)]
-fn damped(f: f64, v: f64, lambda: f64) -> (f64, f64) {
+fn damped(f: f64, s: f64, lambda: f64) -> (f64, f64) {
     let d = lambda * f.abs();
-    let s = if v.abs() > 0.0 { d.copysign(v) } else { 0.0 };
-    (f - s, d * v.abs())
+    let c = if s.abs() > 0.0 { d.copysign(s) } else { 0.0 };
+    (f - c, d * s.abs())
 }
 
 /// The partial sums of the power, combined in a fixed order.
@@ -132,12 +156,12 @@ fn total(acc: [f64; 8]) -> f64 {
 
 /// [`cundall`] on `f` (velocity components `v`) and the half kick `v += f·(h·w)` with the
 /// damped force (`w` = 1/m or 1/I per component), in one vector loop (each component is
-/// damped, then kicked, before the next is read); returns the dissipated power, taken with
-/// the velocity before the kick. Bitwise the same as [`cundall`] followed by the kick.
+/// damped, then kicked, before the next is read); returns the dissipated power. Bitwise the
+/// same as [`cundall`] followed by the kick.
 #[inline(always)]
-fn cundall_kick(f: &mut [f64], v: &mut [f64], w: &[f64], lambda: f64, h: f64) -> f64 {
+fn cundall_kick(f: &mut [f64], v: &mut [f64], w: &[f64], lambda: f64, lead: f64, h: f64) -> f64 {
     let mut acc = [0.0f64; 8];
-    let one = |f: f64, v: f64| damped(f, v, lambda);
+    let one = |f: f64, v: f64, w: f64| damped(f, v + f * (lead * w), lambda);
     let mut fc = f.chunks_exact_mut(8);
     let mut vc = v.chunks_exact_mut(8);
     let mut wc = w.chunks_exact(8);
@@ -147,7 +171,7 @@ fn cundall_kick(f: &mut [f64], v: &mut [f64], w: &[f64], lambda: f64, h: f64) ->
         let w8: &[f64; 8] = w8.try_into().expect("chunk of 8");
         let (mut fo, mut vo) = ([0.0f64; 8], [0.0f64; 8]);
         for l in 0..8 {
-            let (o, e) = one(f8[l], v8[l]);
+            let (o, e) = one(f8[l], v8[l], w8[l]);
             fo[l] = o;
             acc[l] += e;
             vo[l] = v8[l] + o * (h * w8[l]);
@@ -161,7 +185,7 @@ fn cundall_kick(f: &mut [f64], v: &mut [f64], w: &[f64], lambda: f64, h: f64) ->
         .zip(vc.into_remainder().iter_mut())
         .zip(wc.remainder());
     for (l, ((f, v), &w)) in rest.enumerate() {
-        let (o, e) = one(*f, *v);
+        let (o, e) = one(*f, *v, w);
         *f = o;
         acc[l] += e;
         *v += o * (h * w);
@@ -194,21 +218,36 @@ impl Effect<DemState> for LocalDamping {
         StageMask::of(Stage::PostForce)
     }
     fn apply(&mut self, _stage: Stage, s: &mut DemState, dt: f64) {
-        let lambda = self.lambda;
+        let (lambda, lead) = (self.lambda, self.lead(dt));
         let p = &mut s.particles;
+        // 1/m per component, 0 for prescribed particles (as the solver's kicks use).
+        let inv_of = |x: &[f64], inv: &mut Vec<f64>| {
+            inv.clear();
+            inv.extend((0..3 * x.len()).map(|j| {
+                if p.flags[j / 3] & PRESCRIBED == 0 {
+                    1.0 / x[j / 3]
+                } else {
+                    0.0
+                }
+            }));
+        };
+        let mut inv = std::mem::take(&mut self.inv);
+        inv_of(&p.mass, &mut inv);
         let vel = crate::flat(&p.vel);
         let e = chunked(&mut self.partial, &mut p.force, |base, fc| {
-            let n = 3 * fc.len();
-            cundall(crate::flat_mut(fc), &vel[3 * base..3 * base + n], lambda)
+            let r = 3 * base..3 * (base + fc.len());
+            cundall(crate::flat_mut(fc), &vel[r.clone()], &inv[r], lambda, lead)
         });
         let mut er = 0.0;
         if p.has_rotation() {
+            inv_of(&p.inertia, &mut inv);
             let w = crate::flat(&p.angvel);
             er = chunked(&mut self.partial, &mut p.torque, |base, tc| {
-                let n = 3 * tc.len();
-                cundall(crate::flat_mut(tc), &w[3 * base..3 * base + n], lambda)
+                let r = 3 * base..3 * (base + tc.len());
+                cundall(crate::flat_mut(tc), &w[r.clone()], &inv[r], lambda, lead)
             });
         }
+        self.inv = inv;
         s.damped += (e + er) * dt;
     }
 }
@@ -219,7 +258,7 @@ impl LocalDamping {
     /// particles; `inv_i` unused without rotation); adds the dissipated energy to
     /// `s.damped`. Same result, bit for bit, as [`Effect::apply`] then the kick.
     pub fn damp_kick(&mut self, s: &mut DemState, inv_m: &[f64], inv_i: &[f64], h: f64, dt: f64) {
-        let lambda = self.lambda;
+        let (lambda, lead) = (self.lambda, self.lead(dt));
         let p = &mut s.particles;
         let n = p.len();
         let nchunk = n.div_ceil(CHUNK);
@@ -232,7 +271,7 @@ impl LocalDamping {
                 .zip(v.par_chunks_mut(3 * CHUNK))
                 .zip(w.par_chunks(3 * CHUNK))
                 .zip(part.par_iter_mut())
-                .for_each(|(((f, v), w), e)| *e = cundall_kick(f, v, w, lambda, h));
+                .for_each(|(((f, v), w), e)| *e = cundall_kick(f, v, w, lambda, lead, h));
         };
         flat_run(
             crate::flat_mut(&mut p.force),
@@ -347,6 +386,11 @@ mod tests {
     /// over several chunks (with a partial last one) and with zero velocity components.
     #[test]
     fn fused_damping_kick_matches_effect_then_kick() {
+        fused_matches(DampingForm::StepVelocity);
+        fused_matches(DampingForm::MidStep);
+    }
+
+    fn fused_matches(form: DampingForm) {
         let n = 2 * CHUNK + 37;
         let u = |i: usize, k: u64| unit(11, 4, i as u64, k) - 0.5;
         let centers: Vec<Vec3> = (0..n)
@@ -370,7 +414,7 @@ mod tests {
         };
         let mut b = a.clone();
         let (h, dt) = (0.5e-7, 1e-7);
-        let mut d = LocalDamping::new(0.4);
+        let mut d = LocalDamping::new(0.4, form);
         d.apply(Stage::PostForce, &mut a, dt);
         {
             let p = &mut a.particles;
@@ -387,7 +431,7 @@ mod tests {
                 *y += x * (h * w);
             }
         }
-        LocalDamping::new(0.4).damp_kick(&mut b, &inv_m, &inv_i, h, dt);
+        LocalDamping::new(0.4, form).damp_kick(&mut b, &inv_m, &inv_i, h, dt);
         assert!(a.damped > 0.0);
         assert_eq!(a.damped.to_bits(), b.damped.to_bits());
         let (pa, pb) = (&a.particles, &b.particles);

@@ -1,38 +1,46 @@
-//! The bonded contact law of Scholtès & Donzé (2013) as in Yade's JCFpm (seed 001, eqs 2–5).
+//! The bonded contact law of Scholtès & Donzé (2013) as in Yade's JCFpm (seed 001, eqs 2–5;
+//! Yade 2023.02a `Law2_ScGeom_JCFpmPhys_JointedCohesiveFrictionalPM::go`, `ScGeom`).
 //!
 //! For a pair x–y with centre distance D, unit normal n = (x_y − x_x)/D:
 //!
-//! * **normal** (eqs 2–3): `F_n = k_n·u_n`, `u_n = D_eq − D` (compression positive),
-//!   `k_n = 2Y·R_xR_y/(R_x + R_y)`;
+//! * **normal** (eqs 2–3): `F_n = k_n·(D_eq − D)` (compression positive),
+//!   `k_n = 2Y·R_xR_y/(R_x + R_y)`; D_eq is the centre distance when the interaction was
+//!   created (Yade's `initD`): at setup for a bond, at the first touching step for a contact;
 //! * **shear** (eq. 4): incremental, `F_s ← rot(F_s) + k_s·Δu_s`, `k_s = P·k_n`, where `rot`
 //!   is Yade's `ScGeom::rotate`: rotate by the change of normal (`F_s −= F_s × (n_old × n)`),
 //!   then by the mean spin about the normal (`F_s −= F_s × (½dt·n·(ω_x + ω_y))·n`), then
-//!   remove the remaining normal component. `Δu_s` is the tangential part of the relative
-//!   velocity at the contact point times dt, including both spheres' rotation:
-//!   `v_rel = (v_y + ω_y × (−l_y n)) − (v_x + ω_x × (l_x n))`;
+//!   remove the remaining normal component. `Δu_s` is the tangential part of a relative
+//!   velocity times dt, chosen by [`ShearIncrement`]: by default Yade's
+//!   `α(v_y − v_x) − (R_x ω_x + R_y ω_y) × n`, `α = (R_x + R_y)/D`; or the contact-point
+//!   velocity `(v_y − v_x) − (l_x ω_x + l_y ω_y) × n`;
 //! * **contact point**: Yade's ScGeom midpoint of the gap/overlap, at `l_x = (D + R_x − R_y)/2`
-//!   from x and `l_y = (D + R_y − R_x)/2` from y (`l_x + l_y = D`). Using these lever arms
-//!   (Yade's `avoidGranularRatcheting = false` branch) makes the law objective: a rigid
-//!   rotation of a bonded pair produces no shear increment even when `D ≠ R_x + R_y`;
-//! * **strength**: `A_int = π·min(R_x, R_y)²`; tensile break (mode I) when `−F_n ≥ t·A_int`;
-//!   shear break (mode II) when `|F_s| ≥ c·A_int + F_n·tan φ` (eq. 5);
-//! * **broken bonds and new contacts**: frictional, compression only, `u_n = R_x + R_y − D`,
-//!   `F_n = k_n·max(u_n, 0)`, Coulomb slip `|F_s| ≤ F_n·tan φ_res` (no breakage); when the
-//!   spheres separate the shear force is reset to zero (Yade erases the interaction).
-//!
-//! In the step in which a bond breaks it already acts as a frictional contact (in tension: no
-//! force; in shear: the shear force is clipped to the residual Coulomb limit), as in JCFpm.
+//!   from x and `l_y = (D + R_y − R_x)/2` from y (`l_x + l_y = D`): the torque lever arms;
+//! * **strength**: `A_int = π·min(R_x, R_y)²`; tensile break (mode I) when `t > 0` and
+//!   `−F_n > t·A_int`; shear break (mode II) when `|F_s| > c·A_int + F_n·tan φ` (eq. 5),
+//!   strict inequalities as in Yade, so `t = 0` means no tensile limit and a bond with
+//!   `c = 0` holds until its shear force exceeds the friction;
+//! * **after a tensile break** the interaction is erased (no force in that step); the same
+//!   pair, while the spheres overlap, is a new contact created at zero force, its D_eq the
+//!   distance of its first step (Yade erases it and its collider recreates it);
+//! * **after a shear break** the bond keeps its D_eq and the intact friction angle, its
+//!   shear force clipped to the limit it broke at, with no cohesion; it is erased when the
+//!   spheres move apart past D_eq (`D > D_eq`, Yade's `D < 0`);
+//! * **contacts** (never bonded, or the pairs of erased interactions): compression from
+//!   their D_eq, Coulomb slip `|F_s| ≤ F_n·tan φ_res`; erased as soon as `D > D_eq`, and
+//!   created again at zero force when the spheres touch (`D < R_x + R_y`). An erased
+//!   interaction is marked by `D_eq =` [`OPEN`]; it carries no force and no shear history.
 //!
 //! [`interact`] is the scalar reference implementation of this law, one interaction at a
 //! time. The solver evaluates bonds and contacts with the blocked, branch-free form of the
 //! same law in [`crate::bonds`], which a unit test holds to [`interact`] bit for bit in
-//! every regime (intact, tensile and shear breakage, sliding and separated contacts).
+//! every regime (intact, tensile and shear breakage, sliding, erased and recreated contacts).
 //!
 //! Sign convention of the evaluated values: `Eval::f` is the force **on x** (the first sphere),
 //! `−f` acts on y; `Eval::t = n × F_s`, so the torques are `l_x·t` on x and `l_y·t` on y
 //! (`Eval::la`, `Eval::lb`). `k_n` and the strength limits `t·A_int`, `c·A_int` are precomputed
 //! per interaction ([`Par`]) and passed in.
 
+pub use saxum_core::scene::ShearIncrement;
 use saxum_core::Vec3;
 
 /// State code of an interaction: intact bond.
@@ -48,6 +56,10 @@ pub const JUST_TENSILE: u8 = 5;
 /// Transient code set by the kernel: broke in shear this step.
 pub const JUST_SHEAR: u8 = 6;
 
+/// `D_eq` of an erased interaction (no force, no shear history) until its spheres touch
+/// again and it is created anew.
+pub const OPEN: f64 = f64::NEG_INFINITY;
+
 /// Persistent state of one interaction (bond or contact).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Inter {
@@ -55,7 +67,7 @@ pub struct Inter {
     pub a: u32,
     /// Second sphere (slot).
     pub b: u32,
-    /// Equilibrium distance D_eq (m); for contacts R_a + R_b.
+    /// Equilibrium distance D_eq (m): the centre distance at creation, [`OPEN`] while erased.
     pub d_eq: f64,
     /// Shear force on `a` (N), in the tangent plane of `nrm`.
     pub fs: Vec3,
@@ -63,6 +75,9 @@ pub struct Inter {
     pub nrm: Vec3,
     /// State code ([`INTACT`], [`BROKEN_TENSILE`], ...).
     pub state: u8,
+    /// Friction coefficient of the shear limit: `tan φ` of a bond (intact, or broken in shear
+    /// and not yet erased), `tan φ_res` of a contact.
+    pub tan: f64,
 }
 
 /// Result of one evaluation of [`interact`].
@@ -91,10 +106,12 @@ pub struct Law {
     pub tensile: f64,
     /// c (Pa).
     pub cohesion: f64,
-    /// tan φ of intact bonds.
+    /// tan φ of bonds.
     pub tan_phi: f64,
-    /// tan φ_res of broken bonds and contacts.
+    /// tan φ_res of contacts (new, or created anew after a bond was erased).
     pub tan_res: f64,
+    /// The shear increment formula.
+    pub shear: ShearIncrement,
 }
 
 impl Law {
@@ -316,6 +333,58 @@ pub fn distance(d: [f64; 3]) -> f64 {
     dot(d, d).sqrt()
 }
 
+/// Tensile break of an intact bond with normal force `f_n` and tensile limit `ft`: `t > 0` and
+/// `−F_n > t·A_int` (Yade tests `FnMax > 0 && |D| > FnMax/k_n`).
+#[inline(always)]
+pub(crate) fn tensile_break(f_n: f64, ft: f64) -> bool {
+    (ft > 0.0) & (-f_n > ft)
+}
+
+/// Shear break of an intact bond: `|F_s| > lim` (`s2 = |F_s|²`); a negative limit (tension
+/// beyond the cohesion) is exceeded by any shear force.
+#[inline(always)]
+pub(crate) fn shear_break(s2: f64, lim: f64) -> bool {
+    (s2 > lim * lim) | (lim < 0.0)
+}
+
+/// The factor α of the relative translation velocity and the branches `(c_a, c_b)` of the
+/// spins in the shear increment ([`ShearIncrement`]) of a pair at distance `dist` with radii
+/// `ra`, `rb` and lever arms `la`, `lb`.
+#[inline(always)]
+pub(crate) fn shear_arms(
+    ratchet: bool,
+    dist: f64,
+    ra: f64,
+    rb: f64,
+    la: f64,
+    lb: f64,
+) -> (f64, f64, f64) {
+    if ratchet {
+        ((ra + rb) / dist, ra, rb)
+    } else {
+        (1.0, la, lb)
+    }
+}
+
+/// The transition of an interaction that is not an intact bond, at distance `dist` (radius sum
+/// `rsum`): its new `D_eq` and friction coefficient. An erased one ([`OPEN`]) is created anew
+/// at `D_eq = D` when the spheres touch; a live one is erased when `D > D_eq` (then, when it
+/// comes back, it is a contact: `tan φ_res`).
+#[inline(always)]
+pub(crate) fn next_contact(d_eq: f64, tan: f64, dist: f64, rsum: f64, tan_res: f64) -> (f64, f64) {
+    let open = d_eq == OPEN;
+    let fresh = open & (dist < rsum);
+    let erase = !open & (dist > d_eq);
+    let d = if fresh {
+        dist
+    } else if erase {
+        OPEN
+    } else {
+        d_eq
+    };
+    (d, if erase { tan_res } else { tan })
+}
+
 /// Evaluates one interaction with constants `par` (= [`Law::par`] of its radii); `fa` is the
 /// data of its first sphere `it.a` (the rest is read from `k`).
 /// `ROT` includes the rotational terms (spin of the shear force, rotation in Δu_s).
@@ -336,18 +405,6 @@ pub fn interact<const ROT: bool>(
     let n = dvec.scale(dist.recip());
     let la = 0.5 * (dist + ra - rb);
     let lb = dist - la;
-    if it.state != INTACT && dist >= ra + rb {
-        // Separated broken bond or open contact: no force, shear history dropped.
-        it.fs = Vec3::zeros();
-        it.nrm = n.vec();
-        return Eval {
-            f: Vec3::zeros(),
-            t: Vec3::zeros(),
-            la,
-            lb,
-            broke: 0,
-        };
-    }
     // Rotate the stored shear force into the current tangent plane (Yade ScGeom::rotate).
     let mut fs = V3::of(&it.fs);
     let axis = V3::of(&it.nrm).cross(n);
@@ -368,11 +425,13 @@ pub fn interact<const ROT: bool>(
     }
     fs = fs.sub_scaled(n, fs.dot(n));
     it.nrm = n.vec();
-    // Relative velocity of y's contact point with respect to x's, tangential part.
-    let mut vrel = V3::of(&k.vel[b]).sub(V3::of(&fa.vel));
+    // Relative velocity of y with respect to x (ShearIncrement), tangential part.
+    let ratchet = law.shear == ShearIncrement::AvoidRatcheting;
+    let (alpha, ca, cb) = shear_arms(ratchet, dist, ra, rb, la, lb);
+    let mut vrel = V3::of(&k.vel[b]).sub(V3::of(&fa.vel)).scale(alpha);
     if ROT {
-        // ω_y × (−l_y n) − ω_x × (l_x n) = −(l_x ω_x + l_y ω_y) × n.
-        vrel = vrel.sub_cross(V3::from(lever_sum(la, wa.a(), lb, wb.a())), n);
+        // ω_y × (−c_y n) − ω_x × (c_x n) = −(c_x ω_x + c_y ω_y) × n.
+        vrel = vrel.sub_cross(V3::from(lever_sum(ca, wa.a(), cb, wb.a())), n);
     }
     let vt = vrel.sub_scaled(n, vrel.dot(n));
     let ks = law.ratio * kn;
@@ -380,21 +439,43 @@ pub fn interact<const ROT: bool>(
     let mut broke = 0;
     let fnrm = if it.state == INTACT {
         let f_n = kn * (it.d_eq - dist);
-        if -f_n >= par.ft {
+        if tensile_break(f_n, par.ft) {
             broke = 1;
-            break_bond(it, JUST_TENSILE, &mut fs, kn, ra + rb - dist, law)
+            it.state = JUST_TENSILE;
+            erase(it, &mut fs, law)
         } else {
-            let lim = par.fc + f_n * law.tan_phi;
-            if norm2(&fs) >= lim * lim || lim <= 0.0 {
+            let lim = par.fc + f_n * it.tan;
+            let s2 = norm2(&fs);
+            if shear_break(s2, lim) {
                 broke = 1;
-                break_bond(it, JUST_SHEAR, &mut fs, kn, ra + rb - dist, law)
+                it.state = JUST_SHEAR;
+                if f_n < 0.0 {
+                    erase(it, &mut fs, law)
+                } else {
+                    fs *= lim / s2.sqrt();
+                    f_n
+                }
             } else {
                 f_n
             }
         }
     } else {
-        let fnrm = frictional_normal(kn, ra + rb - dist);
-        clip(&mut fs, fnrm * law.tan_res);
+        let fe = kn * (it.d_eq - dist);
+        let fnrm = if fe > 0.0 { fe } else { 0.0 };
+        (it.d_eq, it.tan) = next_contact(it.d_eq, it.tan, dist, ra + rb, law.tan_res);
+        if fnrm > 0.0 {
+            let lim = fnrm * it.tan;
+            let s2 = norm2(&fs);
+            if s2 > lim * lim {
+                if lim > 0.0 {
+                    fs *= lim / s2.sqrt();
+                } else {
+                    fs = Vec3::zeros();
+                }
+            }
+        } else {
+            fs = Vec3::zeros();
+        }
         fnrm
     };
     it.fs = fs;
@@ -408,40 +489,15 @@ pub fn interact<const ROT: bool>(
     }
 }
 
-/// A bond breaking in this step: marks it and returns its frictional normal force, the shear
-/// force clipped to the residual Coulomb limit (zero when the spheres do not touch).
+/// A bond erased in this step: no force, no shear history, `D_eq =` [`OPEN`], contact
+/// friction when it is created anew; returns its normal force (0).
 #[cold]
 #[inline(never)]
-fn break_bond(it: &mut Inter, code: u8, fs: &mut Vec3, kn: f64, un: f64, law: &Law) -> f64 {
-    it.state = code;
-    let fnrm = frictional_normal(kn, un);
-    clip(fs, fnrm * law.tan_res);
-    if fnrm == 0.0 {
-        *fs = Vec3::zeros();
-    }
-    fnrm
-}
-
-#[inline(always)]
-fn frictional_normal(kn: f64, un: f64) -> f64 {
-    if un > 0.0 {
-        kn * un
-    } else {
-        0.0
-    }
-}
-
-/// Coulomb slip: scales `fs` down to `|fs| ≤ lim` (lim ≥ 0).
-#[inline(always)]
-fn clip(fs: &mut Vec3, lim: f64) {
-    let s2 = norm2(fs);
-    if s2 > lim * lim {
-        if lim > 0.0 {
-            *fs *= lim / s2.sqrt();
-        } else {
-            *fs = Vec3::zeros();
-        }
-    }
+fn erase(it: &mut Inter, fs: &mut Vec3, law: &Law) -> f64 {
+    it.d_eq = OPEN;
+    it.tan = law.tan_res;
+    *fs = Vec3::zeros();
+    0.0
 }
 
 /// Elastic energy of one interaction from its current geometry and shear force:
@@ -456,7 +512,7 @@ pub fn strain_energy(it: &Inter, pos: &[Vec3], radius: &[f64], law: &Law) -> f64
     let un = if it.state == INTACT {
         it.d_eq - dist
     } else {
-        (ra + rb - dist).max(0.0)
+        (it.d_eq - dist).max(0.0)
     };
     let f_n = kn * un;
     f_n * f_n / (2.0 * kn) + it.fs.norm_squared() / (2.0 * ks)

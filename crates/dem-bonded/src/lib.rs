@@ -10,7 +10,9 @@
 //!   `t·A_int`, `A_int = π·min(R_x, R_y)²` → mode I crack;
 //! * incremental shear force `F_s ← rot(F_s) + k_s·Δu_s`, `k_s = P·k_n` (eq. 4), Mohr–Coulomb
 //!   limit `c·A_int + F_n·tan φ` (eq. 5) → mode II crack ([`law`]);
-//! * broken bonds and new contacts are frictional and compression-only with φ_res;
+//! * after a break the interaction is erased as in Yade (a bond broken in shear in
+//!   compression keeps its reference and friction until its spheres move apart); contacts are
+//!   frictional and compression-only with φ_res, created at zero force on touching;
 //! * rigid frictionless (or Coulomb) walls and velocity grips of the shared
 //!   [`Boundary`](saxum_core::Boundary); optional rotation, Cundall local damping, viscous
 //!   damping and gravity as effects ([`effects`]);

@@ -25,13 +25,15 @@
 //!
 //! ## Double-counting rule for broken bonds
 //! A bond record is never removed: after breaking it stays in the bond range as a frictional,
-//! compression-only contact measured from touching (`u_n = R_x + R_y − D`). The new-contact
+//! compression-only interaction (erased and created anew as a contact as in [`crate::law`]). The new-contact
 //! list (a [`VerletList`] with `Cutoff::RadiusSum(1.0)` and a skin) therefore **excludes every
 //! pair that has a bond record**, intact or broken, so no pair is ever counted twice. Contact
 //! shear forces survive a list rebuild by merging the old and new sorted pair lists.
 //!
 //! ## Walls (sphere–plane)
-//! A wall is treated as a sphere of infinite radius in eq. 3: `k_n = 2Y·R·R_w/(R + R_w) → 2Y·R`.
+//! The normal stiffness of a sphere–wall contact is Yade's for box and wall contacts
+//! (`Ig2_Box_Sphere_ScGeom` and `Ig2_Wall_Sphere_ScGeom` give both radii of the geometry as the
+//! sphere radius R, so eq. 3 with a platen of the rock's modulus gives `k_n = Y·R`).
 //! Normal force `k_n·δ` with the overlap δ; frictionless unless `wall.friction > 0`, then an
 //! incremental tangential force (`k_s = P·k_n`) with Coulomb slip `|F_s| ≤ μ·F_n`, kept per
 //! particle–wall pair and dropped when the contact opens. The lever arm is `R − δ/2` (midpoint
@@ -64,14 +66,13 @@
 use crate::bonds::{fill_records, record, Bonds, Rec};
 use crate::effects::{DemState, Gravity, LocalDamping, Rotation, ViscousDamping};
 use crate::incidence::Csr;
-use crate::law::{strain_energy, Inter, Kin, Law, Par, CONTACT, INTACT, JUST_TENSILE};
+use crate::law::{strain_energy, Inter, Kin, Law, Par, CONTACT, INTACT, JUST_TENSILE, OPEN};
 use crate::setup::detect_bonds;
 use crate::DemError;
 use crate::{drift_seq, flat, flat_mut, kick_seq};
 use rayon::prelude::*;
 use saxum_core::integrate::pwave_dt;
 use saxum_core::neighbor::{Cutoff, VerletList};
-use saxum_core::particles::flags;
 use saxum_core::scene::{DemConfig, EffectConfig, Validator};
 use saxum_core::solver::Link;
 use saxum_core::specimen::Specimen;
@@ -84,8 +85,7 @@ use std::time::Instant;
 /// Minimum number of particles per rayon task.
 const MIN_LEN: usize = 512;
 
-/// Particles whose velocity is prescribed (not integrated), as in [`saxum_core::integrate`].
-const PRESCRIBED: u8 = flags::FIXED | flags::GRIP_LOW | flags::GRIP_HIGH;
+use crate::effects::PRESCRIBED;
 
 /// The bonded-particle DEM solver.
 pub struct DemSolver {
@@ -197,6 +197,7 @@ impl DemSolver {
         p.spatial_sort(2.0 * rmean);
 
         let bonds = detect_bonds(&p.pos, &p.radius, cfg.interaction)?;
+        let law_tan_phi = cfg.friction_deg.to_radians().tan();
         let inters: Vec<Inter> = bonds
             .pairs
             .iter()
@@ -211,6 +212,7 @@ impl DemSolver {
                     fs: Vec3::zeros(),
                     nrm: d / dist,
                     state: INTACT,
+                    tan: law_tan_phi,
                 }
             })
             .collect();
@@ -262,8 +264,9 @@ impl DemSolver {
             ratio: cfg.stiffness_ratio,
             tensile: cfg.tensile_strength,
             cohesion: cfg.cohesion,
-            tan_phi: cfg.friction_deg.to_radians().tan(),
+            tan_phi: law_tan_phi,
             tan_res: cfg.residual_friction().to_radians().tan(),
+            shear: cfg.shear_increment,
         };
         let par: Vec<Par> = inters
             .iter()
@@ -282,7 +285,7 @@ impl DemSolver {
             density,
             safety: cfg.timestep_safety,
             seed,
-            bonds: Bonds::new(&inters, &par, &law, n),
+            bonds: Bonds::new(&inters, &par, n),
             conts: Bonds::empty(n),
             intact: nbonds,
             bond_csr,
@@ -591,8 +594,8 @@ impl DemSolver {
                     }
                     continue;
                 }
-                // Wall = sphere of infinite radius in eq. 3: k_n = 2Y·R.
-                let kn = 2.0 * law.young * r;
+                // Yade's box and wall contacts: k_n = Y·R (see the module docs).
+                let kn = law.young * r;
                 let fnw = kn * delta;
                 let mut f = nw * fnw;
                 energy += fnw * delta * 0.5;
@@ -850,14 +853,16 @@ impl DemSolver {
                 if oi < old.len() && (old[oi].a, old[oi].b) == key {
                     list.push(old[oi]);
                 } else {
+                    // Created (D_eq set) at its first touching step (crate::law).
                     let d = p.pos[j as usize] - p.pos[i];
                     list.push(Inter {
                         a: i as u32,
                         b: j,
-                        d_eq: p.radius[i] + p.radius[j as usize],
+                        d_eq: OPEN,
                         fs: Vec3::zeros(),
                         nrm: d / d.norm(),
                         state: CONTACT,
+                        tan: self.law.tan_res,
                     });
                 }
             }
@@ -870,7 +875,7 @@ impl DemSolver {
         // The per-particle lists of the contacts (pushed in ascending `a`).
         let n = p.len();
         self.cont_csr = Csr::of(n, list.iter().map(|it| (it.a, it.b)));
-        self.conts = Bonds::contacts(&list, &cpar, &law, n);
+        self.conts = Bonds::contacts(&list, &cpar, n);
         self.wall_stale = true;
     }
 
@@ -960,14 +965,14 @@ fn build_effects(
         }
         match e {
             EffectConfig::Rotation => v.push(Box::new(Rotation)),
-            EffectConfig::LocalDamping { lambda } => {
+            EffectConfig::LocalDamping { lambda, form } => {
                 if !(0.0..1.0).contains(lambda) {
                     return Err(DemError::Config {
                         field: format!("effects[{k}].lambda"),
                         message: format!("must be in [0, 1), got {lambda}"),
                     });
                 }
-                local = Some(LocalDamping::new(*lambda))
+                local = Some(LocalDamping::new(*lambda, *form))
             }
             EffectConfig::ViscousDamping { ratio } => {
                 if !(ratio.is_finite() && *ratio >= 0.0) {

@@ -145,7 +145,7 @@ fn run_with(threads: usize, mut b: Boundary) -> RunResult {
             false,
             &[
                 EffectConfig::Rotation,
-                EffectConfig::LocalDamping { lambda: 0.4 },
+                EffectConfig::LocalDamping { lambda: 0.4, form: Default::default() },
             ],
             3.0,
             0.5,

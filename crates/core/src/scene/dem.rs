@@ -12,6 +12,24 @@ pub enum Interaction {
     Coordination(f64),
 }
 
+/// The relative velocity whose tangential part times dt is the shear increment Δu_s of a
+/// pair x–y (centre distance D, normal n from x to y).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum ShearIncrement {
+    /// Yade's default (`ScGeom::getIncidentVel` with `avoidGranularRatcheting = true`,
+    /// after McNamara et al. 2008): `α(v_y − v_x) − (R_x ω_x + R_y ω_y) × n` with
+    /// `α = (R_x + R_y)/D`. The branches are the sphere radii, so a closed cycle of
+    /// rotations and normal translations leaves no shear force (no ratcheting); the
+    /// translational part of a bond longer than touching is stiffened by α.
+    #[default]
+    AvoidRatcheting,
+    /// The velocity of the contact point (Yade's `avoidGranularRatcheting = false`):
+    /// `(v_y − v_x) − (l_x ω_x + l_y ω_y) × n`, lever arms `l_x = (D + R_x − R_y)/2`,
+    /// `l_y = D − l_x` to the midpoint of the gap or overlap. Objective: a rigid rotation of
+    /// a bonded pair gives no shear increment even when `D ≠ R_x + R_y`.
+    ContactPoint,
+}
+
 /// Micro-parameters of the bonded law (SI units).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -32,6 +50,9 @@ pub struct DemConfig {
     pub residual_friction_deg: Option<f64>,
     /// Bond creation rule.
     pub interaction: Interaction,
+    /// The shear increment formula (default: Yade's [`ShearIncrement::AvoidRatcheting`]).
+    #[serde(default)]
+    pub shear_increment: ShearIncrement,
     /// Safety factor s of the P-wave time step dt = s·R_min·sqrt(ρ/Y).
     #[serde(default = "default_safety")]
     pub timestep_safety: f64,

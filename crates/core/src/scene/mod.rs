@@ -15,7 +15,7 @@ mod gpd;
 mod loading;
 mod validate;
 
-pub use dem::{DemConfig, Interaction};
+pub use dem::{DemConfig, Interaction, ShearIncrement};
 pub use gpd::{
     CriterionConfig, DamageConfig, GpdBoundaryConfig, GpdConfig, KernelKind, Softening,
     WeibullConfig,
@@ -83,6 +83,20 @@ impl MethodConfig {
     }
 }
 
+/// The velocity whose sign Cundall's local damping opposes, per component k, with the
+/// undamped acceleration `a_k = F_k/m` at the force's time t and the velocity `v_k(t − dt/2)`
+/// that the kick with `a_k` starts from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum DampingForm {
+    /// Yade's `NewtonIntegrator::cundallDamp2nd`: `a_k ← a_k·(1 − λ·sign(a_k·(v_k + ½dt·a_k)))`,
+    /// the sign of the velocity predicted at time t (second order in dt).
+    #[default]
+    StepVelocity,
+    /// The first-order form `F_k ← F_k − λ·|F_k|·sign(v_k(t − dt/2))` with the mid-step
+    /// velocity (Yade's `cundallDamp1st`).
+    MidStep,
+}
+
 /// Optional effects. Each solver accepts the ones that apply to its method and rejects the
 /// others with an error naming the effect.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -91,10 +105,13 @@ pub enum EffectConfig {
     /// Rotational degrees of freedom of DEM spheres (allocates ω, torque, inertia).
     Rotation,
     /// Cundall's non-viscous local damping F ← F − λ·sign(v)·|F| per component (DEM; λ = 0.4 in
-    /// seed 001).
+    /// seed 001), with the velocity chosen by `form`.
     LocalDamping {
         /// Damping coefficient λ in [0, 1).
         lambda: f64,
+        /// Which velocity gives the sign (default: Yade's [`DampingForm::StepVelocity`]).
+        #[serde(default)]
+        form: DampingForm,
     },
     /// Mass-proportional viscous damping F ← F − c·m·v, with c = 2·ratio·ω_ref (both methods),
     /// where ω_ref is the solver's estimate of the lowest specimen mode.
@@ -369,7 +386,7 @@ impl Scene {
         for (k, e) in self.effects.iter().enumerate() {
             let p = format!("effects[{k}]");
             match e {
-                EffectConfig::LocalDamping { lambda } => {
+                EffectConfig::LocalDamping { lambda, .. } => {
                     v.check(&format!("{p}.lambda"), (0.0..1.0).contains(lambda), || {
                         format!("must be in [0, 1), got {lambda}")
                     })

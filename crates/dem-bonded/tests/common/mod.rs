@@ -35,6 +35,7 @@ pub fn table2(interaction: Interaction) -> DemConfig {
         interaction,
         timestep_safety: 0.5,
         skin: 0.3,
+        shear_increment: Default::default(),
     }
 }
 
