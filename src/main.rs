@@ -54,6 +54,20 @@ enum Cmd {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// Write the specimen of a scene (as a run would build it) as an `x y z r` file (one sphere
+    /// per line, metres): the packing for another code, e.g. Yade (`validation/yade/`).
+    Export {
+        /// Scene file.
+        scene: PathBuf,
+        /// Output file (written atomically).
+        out: PathBuf,
+        /// Override a scene value (repeatable).
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+        /// rayon threads (default: all cores). The packing does not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Rebuild the figures and the markdown report of a finished run folder.
     Report {
         /// Run folder.
@@ -133,6 +147,12 @@ fn main() -> ExitCode {
             sets,
             threads: t,
         } => in_pool(t, || info(&scene, &sets)),
+        Cmd::Export {
+            scene,
+            out,
+            sets,
+            threads: t,
+        } => in_pool(t, || export(&scene, &out, &sets)),
         Cmd::Report { dir } => saxum_analysis::report::report(&dir)
             .map(|r| {
                 for w in &r.warnings {
@@ -213,6 +233,23 @@ fn fit(inputs: &[PathBuf]) -> Result<(), String> {
     nl("Hoek-Brown (b = 0)", &r.hoek_brown);
     li("linear unified", &r.linear_unified);
     li("Mohr-Coulomb (b = 0)", &r.mohr_coulomb);
+    Ok(())
+}
+
+fn export(path: &Path, out: &Path, sets: &[String]) -> Result<(), String> {
+    let loaded = scene::load_with(path, sets).map_err(|e| e.to_string())?;
+    let s = &loaded.scene;
+    let sp = saxum_core::specimen::generate(&s.specimen, s.seed, &loaded.base_dir)
+        .map_err(|e| format!("{}: specimen: {e}", path.display()))?;
+    saxum_core::specimen::write_xyzr(out, &sp).map_err(|e| format!("{}: {e}", out.display()))?;
+    println!(
+        "wrote {} ({} spheres, radii {:.4e} .. {:.4e} m, porosity {:.4})",
+        out.display(),
+        sp.len(),
+        sp.rmin(),
+        sp.rmax(),
+        sp.porosity()
+    );
     Ok(())
 }
 

@@ -444,4 +444,33 @@ mod tests {
             assert!(x.iter().zip(y).all(|(x, y)| x == y));
         }
     }
+
+    /// Issue 19, point 5: the sign of Cundall's damping. A particle moving slowly along +x
+    /// (v = 1e-6 m/s) under a force that reverses it within the half step (½dt·F/m = −1e-3
+    /// m/s): Yade's form (`StepVelocity`) damps against the predicted velocity (negative):
+    /// `F − λ|F|·sign(v + ½dt·F/m)` = F + λ|F| (|F| reduced by λ); the mid-step form
+    /// damps against v > 0 and gives F − λ|F| (|F| increased by λ).
+    #[test]
+    fn damping_sign_follows_the_predicted_velocity() {
+        let mut p = ParticleSet::from_spheres(&[Vec3::zeros()], &[1e-3], 2500.0);
+        let dt = 1e-6;
+        let m = p.mass[0];
+        let f = -1e-3 * m / (0.5 * dt);
+        p.force[0] = Vec3::new(f, 0.0, 0.0);
+        p.vel[0] = Vec3::new(1e-6, 0.0, 0.0);
+        let st = DemState {
+            particles: p,
+            damped: 0.0,
+            omega_ref: 1.0,
+        };
+        for (form, want) in [
+            (DampingForm::StepVelocity, f + 0.4 * f.abs()),
+            (DampingForm::MidStep, f - 0.4 * f.abs()),
+        ] {
+            let mut s = st.clone();
+            LocalDamping::new(0.4, form).apply(Stage::PostForce, &mut s, dt);
+            let got = s.particles.force[0].x;
+            assert!((got - want).abs() <= 1e-12 * want.abs(), "{form:?}: {got} vs {want}");
+        }
+    }
 }

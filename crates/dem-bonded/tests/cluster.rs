@@ -3,14 +3,26 @@
 
 mod common;
 use common::*;
-use saxum_core::scene::{EffectConfig, Interaction};
+use saxum_core::scene::{EffectConfig, Interaction, ShearIncrement};
 use saxum_core::{Boundary, Solver, Vec3};
 use saxum_dem::DemSolver;
 
 fn cluster(n: usize, strong: bool, effects: &[EffectConfig], vmax: f64, safety: f64) -> DemSolver {
+    cluster_with(n, strong, effects, vmax, safety, ShearIncrement::AvoidRatcheting)
+}
+
+fn cluster_with(
+    n: usize,
+    strong: bool,
+    effects: &[EffectConfig],
+    vmax: f64,
+    safety: f64,
+    shear: ShearIncrement,
+) -> DemSolver {
     let sp = jittered_lattice(n, n, n, 0.02, 0.08);
     let mut cfg = table2(Interaction::Coordination(8.0));
     cfg.timestep_safety = safety;
+    cfg.shear_increment = shear;
     if strong {
         cfg.tensile_strength = 1e13;
         cfg.cohesion = 1e13;
@@ -64,11 +76,15 @@ fn initial_state_is_stress_free_exactly() {
 /// where the stiffest particle has ω·dt ≈ 0.5) but does not drift. Two checks: at s = 0.5 the
 /// drift of the energy averaged over the first and the last 2,000 of 10⁴ steps; at s = 0.02
 /// the largest relative error over all 10⁴ steps. Both ≤ 1e-4, with and without rotation.
+/// With the contact-point shear increment, whose shear spring is the potential of the forces
+/// it applies; Yade's default increment scales the relative translation by
+/// α = (R_a + R_b)/D but not the forces, so it is not conservative for bonds with
+/// D ≠ R_a + R_b (see `avoid_ratcheting_is_not_conservative_for_gapped_bonds`).
 #[test]
 fn energy_conserved_without_damping() {
     for effects in [vec![], vec![EffectConfig::Rotation]] {
         for safety in [0.5, 0.02] {
-            let mut s = cluster(5, true, &effects, 0.05, safety);
+            let mut s = cluster_with(5, true, &effects, 0.05, safety, ShearIncrement::ContactPoint);
             let dt = s.stable_dt();
             let mut b = Boundary::default();
             let e0 = s.energies();
@@ -101,6 +117,34 @@ fn energy_conserved_without_damping() {
             assert!(s.cracks().is_empty());
         }
     }
+}
+
+/// Yade's default shear increment (α = (R_a + R_b)/D on the relative translation, forces
+/// unscaled) does work that the shear springs do not store when bonds are longer than
+/// touching: the same undamped cluster as `energy_conserved_without_damping` drifts by
+/// well over its 1e-4 bound, which the contact-point increment holds. This documents the
+/// price of the default (it is Yade's).
+#[test]
+fn avoid_ratcheting_is_not_conservative_for_gapped_bonds() {
+    let mut s = cluster(5, true, &[], 0.05, 0.5);
+    let dt = s.stable_dt();
+    let mut b = Boundary::default();
+    let e0 = s.energies();
+    let total0 = e0.kinetic + e0.strain;
+    let (mut first, mut last) = (0.0, 0.0);
+    for k in 0..10_000 {
+        s.step(dt, &mut b);
+        let e = s.energies();
+        let d = ((e.kinetic + e.strain) - total0) / total0;
+        if k < 2000 {
+            first += d / 2000.0;
+        } else if k >= 8000 {
+            last += d / 2000.0;
+        }
+    }
+    let drift: f64 = last - first;
+    println!("avoid-ratcheting windowed drift {drift:.3e}");
+    assert!(drift.abs() > 1e-4, "drift {drift}");
 }
 
 #[test]
