@@ -148,8 +148,9 @@ wa, wb = walls[axis][0], walls[axis][1]
 
 def axial():
     L = face(wb, axis, 1) - face(wa, axis, -1)
-    fa = O.forces.f(wa)[axis]
-    fb = -O.forces.f(wb)[axis]
+    # The spheres push the low platen towards -axis and the high one towards +axis.
+    fa = -O.forces.f(wa)[axis]
+    fb = O.forces.f(wb)[axis]
     if sigma3 > 0.0:
         area = 1.0
         for k in lat:
