@@ -174,7 +174,7 @@ def main():
     sigma3 = 0.0
     if "Triaxial" in text or any("Triaxial" in s for s in args.set):
         import re
-        m = re.search(r"confining:\s*([-+0-9.eE]+)", text)
+        m = re.search(r"confining:\s*([-+0-9.eE]+)", " ".join(args.set) + " " + text)
         sigma3 = float(m.group(1)) if m else 0.0
     ycfg = dict(packing=packing, out=os.path.join(out, "yade"),
                 young=par["young"], stiffness_ratio=par["stiffness_ratio"],

@@ -75,7 +75,7 @@ if sigma3 > 0.0:
             c = ctr.copy()
             c[k] = (lo[k] - thick) if s < 0 else (hi[k] + thick)
             e = 1.5 * ext.copy() + 2 * thick
-            e[k] = thick
+            e[k] = 2 * thick
             wids.append(O.bodies.append(utils.box(tuple(c), tuple(0.5 * e), fixed=True,
                                                   material=platen)))
     (tsc.wall_left_id, tsc.wall_right_id, tsc.wall_bottom_id, tsc.wall_top_id,
@@ -181,9 +181,12 @@ def start_loading():
 def record():
     if state["phase"] == 0:
         # Isotropic stage: wait for sigma3 on every wall pair and a small unbalanced force.
-        s = [tsc.stress(tsc.wall_left_id)[0], tsc.stress(tsc.wall_bottom_id)[1],
-             tsc.stress(tsc.wall_back_id)[2]]
-        if min(abs(x) for x in s) > 0.99 * sigma3 and utils.unbalancedForce() < 0.01:
+        s = [tsc.stress(0)[0], tsc.stress(2)[1], tsc.stress(4)[2]]  # left, bottom, back
+        unb = utils.unbalancedForce()
+        if O.iter % (50 * every) == 0:
+            print("consolidation", O.iter, s, unb, flush=True)
+        if min(abs(x) for x in s) > 0.99 * sigma3 and max(abs(x) for x in s) < 1.01 * sigma3 \
+                and unb < 0.01:
             start_loading()
         return
     L, sig = axial()
@@ -194,6 +197,8 @@ def record():
                eps_lat1=el[0], eps_lat2=el[1], tensile=law.nbTensCracks,
                shear=law.nbShearCracks, unbalanced=utils.unbalancedForce())
     rows.append(row)
+    if len(rows) % 50 == 0:
+        print("loading", O.iter, eps, sig, law.nbTensCracks, flush=True)
     if sig > state["peak"]:
         state["peak"] = sig
         state["peak_row"] = row
