@@ -123,6 +123,9 @@ def main():
     ap.add_argument("--post-peak", type=float, default=0.8,
                     help="stop when the stress falls below this fraction of the peak")
     ap.add_argument("--max-strain", type=float, default=0.03)
+    ap.add_argument("--young-factor", type=float, default=1.0,
+                    help="multiply Y in both codes (1 + 1e-9 k: a realisation of the same test, "
+                         "for the chaotic scatter of the failure; see ensemble.py)")
     ap.add_argument("--analyse-only", action="store_true",
                     help="re-analyse the runs already in OUT_DIR")
     args = ap.parse_args()
@@ -146,7 +149,8 @@ def main():
             (["--set", s] for s in args.set), []), check=True)
     text = open(args.scene).read()
     par = read_ron_dem(text)
-    sets = list(args.set) + [
+    par["young"] *= args.young_factor
+    sets = list(args.set) + ["method.young=%r" % par["young"]] * (args.young_factor != 1.0) + [
         'specimen=Import(path: "%s")' % packing,
         "stop.post_peak_fraction=%r" % args.post_peak,
         "stop.max_strain=%r" % args.max_strain,
@@ -208,6 +212,7 @@ def main():
                particle_steps_per_s=ysum["particle_steps_per_s"], bonds=ysum["bonds"],
                total_s=yd_total)
     res = dict(scene=args.scene, packing=packing, spheres=ssum["particles"], gamma=gamma,
+               young_factor=args.young_factor,
                gamma_bracket=[g_lo, g_hi], dt=ssum["dt"], sigma3=sigma3, saxum=a_s, yade=a_y)
     json.dump(res, open(os.path.join(out, "result.json"), "w"), indent=1)
     rel = lambda k: 100.0 * (a_s[k] - a_y[k]) / a_y[k] if a_y[k] else float("nan")
