@@ -28,7 +28,10 @@ fn bench(c: &mut Criterion) {
     for n in sizes {
         let effects = [
             EffectConfig::Rotation,
-            EffectConfig::LocalDamping { lambda: 0.4, form: Default::default() },
+            EffectConfig::LocalDamping {
+                lambda: 0.4,
+                form: Default::default(),
+            },
         ];
         let mut s = common_dem::solver(n, &effects);
         let dt = s.stable_dt();

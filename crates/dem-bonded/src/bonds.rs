@@ -34,8 +34,8 @@
 
 use crate::law::{
     add_scaled, cross, dot, lever_sum, next_contact, shear_arms, shear_break, sub_cross,
-    sub_scaled, tensile_break, Inter, Kin, Law, Par, ShearIncrement, BROKEN_SHEAR,
-    BROKEN_TENSILE, JUST_SHEAR, JUST_TENSILE, OPEN,
+    sub_scaled, tensile_break, Inter, Kin, Law, Par, ShearIncrement, BROKEN_SHEAR, BROKEN_TENSILE,
+    JUST_SHEAR, JUST_TENSILE, OPEN,
 };
 use lanes::G;
 use rayon::prelude::*;
@@ -422,7 +422,9 @@ fn eval_block<const ROT: bool, const AR: bool>(
             let (d_new, t_new) = next_contact(blk.d_eq[l], blk.tanp[l], dist, ra + rb, tan_res);
             blk.d_eq[l] = if intact { blk.d_eq[l] } else { d_new };
             blk.tanp[l] = if intact { blk.tanp[l] } else { t_new };
-            // Without compression a frictional lane carries no shear force.
+            // Without compression a frictional lane carries no shear force (a NaN force
+            // counts as none, as in the scalar law).
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
             let slack = !intact & !(fnrm > 0.0);
             let f = if slack { [0.0; 3] } else { f };
             let s2 = dot(f, f);
@@ -968,7 +970,12 @@ mod tests {
             // Reference distance, state, friction and current distance of each regime.
             let gap = 1.0 + 0.02 * (u(j, 5) - 0.5);
             let (d_eq, state, tan, dist) = match kind {
-                0 => (rsum * gap, INTACT, law.tan_phi, rsum * gap * (1.0 + 1e-5 * (u(j, 6) - 0.5))),
+                0 => (
+                    rsum * gap,
+                    INTACT,
+                    law.tan_phi,
+                    rsum * gap * (1.0 + 1e-5 * (u(j, 6) - 0.5)),
+                ),
                 1 => (rsum * 0.97, INTACT, law.tan_phi, rsum * 0.97 * 1.002),
                 2 => (rsum * gap, INTACT, law.tan_phi, rsum * gap * (1.0 - 1e-4)),
                 3 => (rsum * gap, INTACT, law.tan_phi, rsum * gap * (1.0 + 2e-5)),
@@ -1054,11 +1061,18 @@ mod tests {
                 let got = bonds.get(j);
                 let kind = j % KINDS;
                 assert_eq!(got.state, it.state, "bond {j} (kind {kind}) state");
-                assert_eq!(got.d_eq.to_bits(), it.d_eq.to_bits(), "bond {j} (kind {kind}) d_eq");
+                assert_eq!(
+                    got.d_eq.to_bits(),
+                    it.d_eq.to_bits(),
+                    "bond {j} (kind {kind}) d_eq"
+                );
                 assert_eq!(got.tan, it.tan, "bond {j} (kind {kind}) friction");
                 let same = |x: Vec3, y: Vec3, what: &str| {
                     for c in 0..3 {
-                        assert!(x[c] == y[c], "bond {j} (kind {kind}) {what}: {x:?} vs {y:?}");
+                        assert!(
+                            x[c] == y[c],
+                            "bond {j} (kind {kind}) {what}: {x:?} vs {y:?}"
+                        );
                     }
                 };
                 same(got.fs, it.fs, "shear force");
@@ -1091,7 +1105,10 @@ mod tests {
         // pairs (4, 8) carry force; pairs moved apart (5), created in this step (6) and
         // separated (7) carry none.
         let s = seen[0];
-        assert!(s[0] > 0 && s[1] > 0 && s[2] > 0 && s[3] > 0 && s[4] > 0 && s[8] > 0, "{s:?}");
+        assert!(
+            s[0] > 0 && s[1] > 0 && s[2] > 0 && s[3] > 0 && s[4] > 0 && s[8] > 0,
+            "{s:?}"
+        );
         assert_eq!((s[5], s[6], s[7]), (0, 0, 0), "{s:?}");
     }
 
@@ -1154,7 +1171,10 @@ mod tests {
 
     #[test]
     fn blocked_kernel_matches_scalar_law() {
-        for shear in [ShearIncrement::AvoidRatcheting, ShearIncrement::ContactPoint] {
+        for shear in [
+            ShearIncrement::AvoidRatcheting,
+            ShearIncrement::ContactPoint,
+        ] {
             check::<false>(shear);
             check::<true>(shear);
         }

@@ -24,8 +24,8 @@
 //! account does not depend on the number of threads.
 
 use rayon::prelude::*;
-pub use saxum_core::scene::DampingForm;
 use saxum_core::particles::flags;
+pub use saxum_core::scene::DampingForm;
 use saxum_core::{Effect, Needs, ParticleSet, Stage, StageMask, Vec3};
 
 /// Particles whose velocity is prescribed (not integrated): their `1/m` and `1/I` are 0.
@@ -470,7 +470,10 @@ mod tests {
             let mut s = st.clone();
             LocalDamping::new(0.4, form).apply(Stage::PostForce, &mut s, dt);
             let got = s.particles.force[0].x;
-            assert!((got - want).abs() <= 1e-12 * want.abs(), "{form:?}: {got} vs {want}");
+            assert!(
+                (got - want).abs() <= 1e-12 * want.abs(),
+                "{form:?}: {got} vs {want}"
+            );
         }
     }
 }

@@ -8,7 +8,14 @@ use saxum_core::{Boundary, Solver, Vec3};
 use saxum_dem::DemSolver;
 
 fn cluster(n: usize, strong: bool, effects: &[EffectConfig], vmax: f64, safety: f64) -> DemSolver {
-    cluster_with(n, strong, effects, vmax, safety, ShearIncrement::AvoidRatcheting)
+    cluster_with(
+        n,
+        strong,
+        effects,
+        vmax,
+        safety,
+        ShearIncrement::AvoidRatcheting,
+    )
 }
 
 fn cluster_with(
@@ -84,7 +91,14 @@ fn initial_state_is_stress_free_exactly() {
 fn energy_conserved_without_damping() {
     for effects in [vec![], vec![EffectConfig::Rotation]] {
         for safety in [0.5, 0.02] {
-            let mut s = cluster_with(5, true, &effects, 0.05, safety, ShearIncrement::ContactPoint);
+            let mut s = cluster_with(
+                5,
+                true,
+                &effects,
+                0.05,
+                safety,
+                ShearIncrement::ContactPoint,
+            );
             let dt = s.stable_dt();
             let mut b = Boundary::default();
             let e0 = s.energies();
@@ -189,7 +203,10 @@ fn run_with(threads: usize, mut b: Boundary) -> RunResult {
             false,
             &[
                 EffectConfig::Rotation,
-                EffectConfig::LocalDamping { lambda: 0.4, form: Default::default() },
+                EffectConfig::LocalDamping {
+                    lambda: 0.4,
+                    form: Default::default(),
+                },
             ],
             3.0,
             0.5,

@@ -45,7 +45,10 @@ fn uniaxial_smoke_peaks_and_cracks_mostly_tensile() {
     let cfg = table2(Interaction::Coordination(10.0));
     let effects = [
         EffectConfig::Rotation,
-        EffectConfig::LocalDamping { lambda: 0.4, form: Default::default() },
+        EffectConfig::LocalDamping {
+            lambda: 0.4,
+            form: Default::default(),
+        },
     ];
     let mut s = DemSolver::new(&sp, 3000.0, &cfg, &effects, 1).unwrap();
     println!(

@@ -147,7 +147,10 @@ fn shear_break_at_cohesion_plus_friction() {
     let fnc = s.normal_force(0);
     assert!((fnc - fn_held).abs() < 1e-9 * fn_held, "{fnc} vs {fn_held}");
     let lim_break = 100e6 * area + fnc * 1f64.to_radians().tan();
-    assert!((fs - lim_break).abs() <= 1e-9 * lim_break, "{fs} vs {lim_break}");
+    assert!(
+        (fs - lim_break).abs() <= 1e-9 * lim_break,
+        "{fs} vs {lim_break}"
+    );
     let it = s.interactions()[0];
     assert_eq!(it.d_eq, d_eq);
     assert_eq!(it.tan, 1f64.to_radians().tan());
@@ -393,7 +396,11 @@ fn bond_broken_in_shear_keeps_its_reference_until_it_opens() {
     s.compute_forces(1e-6, &mut b);
     // Not touching (gap 0.1R) but still compressed relative to D_eq: kn·u_n, tan φ = tan 1°.
     let want = kn * un;
-    assert!((s.normal_force(0) - want).abs() <= 1e-6 * want, "{}", s.normal_force(0));
+    assert!(
+        (s.normal_force(0) - want).abs() <= 1e-6 * want,
+        "{}",
+        s.normal_force(0)
+    );
     assert_eq!(s.interactions()[0].tan, 1f64.to_radians().tan());
     assert!(s.shear_force(0).norm() <= want * 1f64.to_radians().tan() * (1.0 + 1e-12));
     // Moved apart past D_eq: erased, then (spheres apart) nothing; touching: a new contact
@@ -424,7 +431,11 @@ fn shear_increment_of_a_gapped_bond_is_yades() {
         cfg.shear_increment = shear;
         let d = 2.4 * R;
         let sp = specimen(vec![Vec3::zeros(), Vec3::new(d, 0.0, 0.0)], vec![R, R]);
-        let eff = if rot { vec![EffectConfig::Rotation] } else { vec![] };
+        let eff = if rot {
+            vec![EffectConfig::Rotation]
+        } else {
+            vec![]
+        };
         let mut s = DemSolver::new(&sp, 3000.0, &cfg, &eff, 1).unwrap();
         let ks = 0.5 * s.law().kn(R, R);
         let (k0, k1) = slots(&s);
@@ -442,7 +453,11 @@ fn shear_increment_of_a_gapped_bond_is_yades() {
         let spin = if rot { -w * arm } else { 0.0 };
         let want = ks * (alpha * v + spin) * dt;
         let fs = s.shear_force(0);
-        assert!((fs.y - want).abs() <= 1e-12 * want.abs(), "{shear:?} rot {rot}: {} vs {want}", fs.y);
+        assert!(
+            (fs.y - want).abs() <= 1e-12 * want.abs(),
+            "{shear:?} rot {rot}: {} vs {want}",
+            fs.y
+        );
         assert!(fs.x.abs() + fs.z.abs() <= 1e-12 * want.abs());
     }
 }
@@ -455,7 +470,10 @@ fn zero_strengths_are_no_limits_not_zero_limits() {
     let mut cfg = table2(Interaction::Range(1.01));
     cfg.tensile_strength = 0.0;
     cfg.cohesion = 0.0;
-    let sp = specimen(vec![Vec3::zeros(), Vec3::new(2.0 * R, 0.0, 0.0)], vec![R, R]);
+    let sp = specimen(
+        vec![Vec3::zeros(), Vec3::new(2.0 * R, 0.0, 0.0)],
+        vec![R, R],
+    );
     let mut s = DemSolver::new(&sp, 3000.0, &cfg, &[], 1).unwrap();
     let mut b = Boundary::default();
     for _ in 0..3 {
@@ -482,7 +500,10 @@ fn zero_strengths_are_no_limits_not_zero_limits() {
     assert_eq!(s.cracks()[0].mode, CrackMode::Shear);
     // Under tension with t = 0 and c = 0 the Mohr–Coulomb limit is negative: a bond pulled
     // apart breaks in shear (Yade), never in tension.
-    let sp = specimen(vec![Vec3::zeros(), Vec3::new(2.0 * R, 0.0, 0.0)], vec![R, R]);
+    let sp = specimen(
+        vec![Vec3::zeros(), Vec3::new(2.0 * R, 0.0, 0.0)],
+        vec![R, R],
+    );
     let mut s = DemSolver::new(&sp, 3000.0, &cfg, &[], 1).unwrap();
     let (_, k1) = slots(&s);
     s.particles_mut().pos[k1] = Vec3::new(2.0 * R * (1.0 + 1e-3), 0.0, 0.0);
@@ -499,7 +520,11 @@ fn platen_contact_stiffness_is_young_times_radius() {
     let mut s = DemSolver::new(&sp, 3000.0, &table2(Interaction::Range(1.0)), &[], 1).unwrap();
     let delta = 1e-4 * R;
     let mut b = Boundary {
-        walls: vec![saxum_core::boundary::Wall::new(1, saxum_core::boundary::Side::Low, delta)],
+        walls: vec![saxum_core::boundary::Wall::new(
+            1,
+            saxum_core::boundary::Side::Low,
+            delta,
+        )],
         grips: vec![],
     };
     s.compute_forces(1e-9, &mut b);

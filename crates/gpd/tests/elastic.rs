@@ -638,7 +638,10 @@ fn dem_only_effects_are_rejected_by_name() {
         &spec,
         2000.0,
         &cfg,
-        &[EffectConfig::LocalDamping { lambda: 0.4, form: Default::default() }],
+        &[EffectConfig::LocalDamping {
+            lambda: 0.4,
+            form: Default::default(),
+        }],
         1,
     )
     .err()
