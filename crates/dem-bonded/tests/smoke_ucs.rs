@@ -26,8 +26,7 @@ fn uniaxial_smoke_peaks_and_cracks_mostly_tensile() {
         }
     }
     // Compacted-like contacts: shrink radii so no pair overlaps by more than 0.2% of its
-    // distance (a broken bond is measured from touching, so large initial overlaps would
-    // turn into large repulsive forces when bonds break).
+    // distance (as the project's packer leaves them).
     let n = sp.radii.len();
     for i in 0..n {
         for j in 0..n {

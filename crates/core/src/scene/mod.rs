@@ -104,8 +104,8 @@ pub enum DampingForm {
 pub enum EffectConfig {
     /// Rotational degrees of freedom of DEM spheres (allocates ω, torque, inertia).
     Rotation,
-    /// Cundall's non-viscous local damping F ← F − λ·sign(v)·|F| per component (DEM; λ = 0.4 in
-    /// seed 001), with the velocity chosen by `form`.
+    /// Cundall's non-viscous local damping F ← F − λ·sign(ṽ)·|F| per component (DEM; λ = 0.4
+    /// in seed 001), with the velocity ṽ chosen by `form`.
     LocalDamping {
         /// Damping coefficient λ in [0, 1).
         lambda: f64,
