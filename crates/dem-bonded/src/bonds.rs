@@ -33,9 +33,9 @@
 //! a unit test).
 
 use crate::law::{
-    add_scaled, cross, dot, lever_sum, next_contact, shear_arms, shear_break, sub_cross,
-    sub_scaled, tensile_break, Inter, Kin, Law, Par, ShearIncrement, BROKEN_SHEAR, BROKEN_TENSILE,
-    JUST_SHEAR, JUST_TENSILE, OPEN,
+    add_scaled, cross, dot, lever_sum, next_contact, shear_alpha, shear_arms, shear_break,
+    sub_cross, sub_scaled, tensile_break, Inter, Kin, Law, Par, ShearIncrement, BROKEN_SHEAR,
+    BROKEN_TENSILE, JUST_SHEAR, JUST_TENSILE, OPEN,
 };
 use lanes::G;
 use rayon::prelude::*;
@@ -360,6 +360,8 @@ fn eval_block<const ROT: bool, const AR: bool>(
     // to back and their latencies overlap; then the rest of the law.
     let mut gd = [0.0; W];
     let mut gn = [[0.0; W]; 3];
+    // The shear-increment factor α (a division) issues with the square roots too.
+    let mut galpha = [1.0; W];
     for o in (0..W).step_by(G) {
         let q = lanes::pairs(rec, vel, &blk.a, &blk.b, o);
         for i in 0..G {
@@ -367,6 +369,9 @@ fn eval_block<const ROT: bool, const AR: bool>(
             gd[o + i] = dist;
             for c in 0..3 {
                 gn[c][o + i] = n[c];
+            }
+            if AR {
+                galpha[o + i] = shear_alpha(dist, q.ra[i], q.rb[i]);
             }
         }
     }
@@ -405,7 +410,8 @@ fn eval_block<const ROT: bool, const AR: bool>(
             // Remove the normal component.
             f = sub_scaled(f, n, dot(f, n));
             // Tangential relative velocity (ShearIncrement): α(v_b − v_a) − (c_a ω_a + c_b ω_b) × n.
-            let (alpha, ca, cb) = shear_arms(AR, dist, ra, rb, la, lb);
+            let (_, ca, cb) = shear_arms(AR, dist, ra, rb, la, lb);
+            let alpha = galpha[l];
             let mut u = [q.u[0][i] * alpha, q.u[1][i] * alpha, q.u[2][i] * alpha];
             if ROT {
                 let e = [wa[0][i], wa[1][i], wa[2][i]];

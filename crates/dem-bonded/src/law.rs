@@ -347,6 +347,12 @@ pub(crate) fn shear_break(s2: f64, lim: f64) -> bool {
     (s2 > lim * lim) | (lim < 0.0)
 }
 
+/// Yade's factor `α = (R_a + R_b)/D` of the relative translation velocity.
+#[inline(always)]
+pub(crate) fn shear_alpha(dist: f64, ra: f64, rb: f64) -> f64 {
+    (ra + rb) / dist
+}
+
 /// The factor α of the relative translation velocity and the branches `(c_a, c_b)` of the
 /// spins in the shear increment ([`ShearIncrement`]) of a pair at distance `dist` with radii
 /// `ra`, `rb` and lever arms `la`, `lb`.
@@ -360,7 +366,7 @@ pub(crate) fn shear_arms(
     lb: f64,
 ) -> (f64, f64, f64) {
     if ratchet {
-        ((ra + rb) / dist, ra, rb)
+        (shear_alpha(dist, ra, rb), ra, rb)
     } else {
         (1.0, la, lb)
     }
