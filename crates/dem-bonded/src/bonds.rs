@@ -33,7 +33,7 @@
 //! a unit test).
 
 use crate::law::{
-    add_scaled, cross, dot, lever_sum, next_contact, shear_alpha, shear_arms, shear_break,
+    add_scaled, cross, dot, lever_sum, next_contact, shear_alpha, shear_branches, shear_break,
     sub_cross, sub_scaled, tensile_break, Inter, Kin, Law, Par, ShearIncrement, BROKEN_SHEAR,
     BROKEN_TENSILE, JUST_SHEAR, JUST_TENSILE, OPEN,
 };
@@ -410,7 +410,7 @@ fn eval_block<const ROT: bool, const AR: bool>(
             // Remove the normal component.
             f = sub_scaled(f, n, dot(f, n));
             // Tangential relative velocity (ShearIncrement): α(v_b − v_a) − (c_a ω_a + c_b ω_b) × n.
-            let (_, ca, cb) = shear_arms(AR, dist, ra, rb, la, lb);
+            let (ca, cb) = shear_branches(AR, ra, rb, la, lb);
             let alpha = galpha[l];
             let mut u = [q.u[0][i] * alpha, q.u[1][i] * alpha, q.u[2][i] * alpha];
             if ROT {

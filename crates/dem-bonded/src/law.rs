@@ -353,22 +353,14 @@ pub(crate) fn shear_alpha(dist: f64, ra: f64, rb: f64) -> f64 {
     (ra + rb) / dist
 }
 
-/// The factor α of the relative translation velocity and the branches `(c_a, c_b)` of the
-/// spins in the shear increment ([`ShearIncrement`]) of a pair at distance `dist` with radii
-/// `ra`, `rb` and lever arms `la`, `lb`.
+/// The branches `(c_a, c_b)` of the spins in the shear increment ([`ShearIncrement`]): the
+/// radii `ra`, `rb` (Yade's default, `ratchet`) or the lever arms `la`, `lb`.
 #[inline(always)]
-pub(crate) fn shear_arms(
-    ratchet: bool,
-    dist: f64,
-    ra: f64,
-    rb: f64,
-    la: f64,
-    lb: f64,
-) -> (f64, f64, f64) {
+pub(crate) fn shear_branches(ratchet: bool, ra: f64, rb: f64, la: f64, lb: f64) -> (f64, f64) {
     if ratchet {
-        (shear_alpha(dist, ra, rb), ra, rb)
+        (ra, rb)
     } else {
-        (1.0, la, lb)
+        (la, lb)
     }
 }
 
@@ -433,7 +425,12 @@ pub fn interact<const ROT: bool>(
     it.nrm = n.vec();
     // Relative velocity of y with respect to x (ShearIncrement), tangential part.
     let ratchet = law.shear == ShearIncrement::AvoidRatcheting;
-    let (alpha, ca, cb) = shear_arms(ratchet, dist, ra, rb, la, lb);
+    let alpha = if ratchet {
+        shear_alpha(dist, ra, rb)
+    } else {
+        1.0
+    };
+    let (ca, cb) = shear_branches(ratchet, ra, rb, la, lb);
     let mut vrel = V3::of(&k.vel[b]).sub(V3::of(&fa.vel)).scale(alpha);
     if ROT {
         // ω_y × (−c_y n) − ω_x × (c_x n) = −(c_x ω_x + c_y ω_y) × n.
