@@ -31,6 +31,19 @@ use saxum_core::{Effect, Needs, ParticleSet, Stage, StageMask, Vec3};
 /// Particles whose velocity is prescribed (not integrated): their `1/m` and `1/I` are 0.
 pub(crate) const PRESCRIBED: u8 = flags::FIXED | flags::GRIP_LOW | flags::GRIP_HIGH;
 
+/// Fills `out` with `1/x_i` repeated for the three components of each particle (`x`: masses
+/// or moments of inertia), 0 for prescribed particles: the factors of the kicks.
+pub(crate) fn inverse_per_component(x: &[f64], particle_flags: &[u8], out: &mut Vec<f64>) {
+    out.clear();
+    out.extend((0..3 * x.len()).map(|j| {
+        if particle_flags[j / 3] & PRESCRIBED == 0 {
+            1.0 / x[j / 3]
+        } else {
+            0.0
+        }
+    }));
+}
+
 /// Particle chunk of the fixed-order reductions.
 pub const CHUNK: usize = 1024;
 
@@ -221,18 +234,8 @@ impl Effect<DemState> for LocalDamping {
         let (lambda, lead) = (self.lambda, self.lead(dt));
         let p = &mut s.particles;
         // 1/m per component, 0 for prescribed particles (as the solver's kicks use).
-        let inv_of = |x: &[f64], inv: &mut Vec<f64>| {
-            inv.clear();
-            inv.extend((0..3 * x.len()).map(|j| {
-                if p.flags[j / 3] & PRESCRIBED == 0 {
-                    1.0 / x[j / 3]
-                } else {
-                    0.0
-                }
-            }));
-        };
         let mut inv = std::mem::take(&mut self.inv);
-        inv_of(&p.mass, &mut inv);
+        inverse_per_component(&p.mass, &p.flags, &mut inv);
         let vel = crate::flat(&p.vel);
         let e = chunked(&mut self.partial, &mut p.force, |base, fc| {
             let r = 3 * base..3 * (base + fc.len());
@@ -240,7 +243,7 @@ impl Effect<DemState> for LocalDamping {
         });
         let mut er = 0.0;
         if p.has_rotation() {
-            inv_of(&p.inertia, &mut inv);
+            inverse_per_component(&p.inertia, &p.flags, &mut inv);
             let w = crate::flat(&p.angvel);
             er = chunked(&mut self.partial, &mut p.torque, |base, tc| {
                 let r = 3 * base..3 * (base + tc.len());

@@ -85,7 +85,7 @@ use std::time::Instant;
 /// Minimum number of particles per rayon task.
 const MIN_LEN: usize = 512;
 
-use crate::effects::PRESCRIBED;
+use crate::effects::inverse_per_component;
 
 /// The bonded-particle DEM solver.
 pub struct DemSolver {
@@ -714,18 +714,12 @@ impl DemSolver {
             return;
         }
         let p = &self.state.particles;
-        let free = |i: usize| p.flags[i] & PRESCRIBED == 0;
-        let rep = |x: &[f64]| -> Vec<f64> {
-            (0..3 * x.len())
-                .map(|j| if free(j / 3) { 1.0 / x[j / 3] } else { 0.0 })
-                .collect()
-        };
-        self.inv_m = rep(&p.mass);
-        self.inv_i = if p.has_rotation() {
-            rep(&p.inertia)
+        inverse_per_component(&p.mass, &p.flags, &mut self.inv_m);
+        if p.has_rotation() {
+            inverse_per_component(&p.inertia, &p.flags, &mut self.inv_i);
         } else {
-            Vec::new()
-        };
+            self.inv_i.clear();
+        }
         self.inv_stale = false;
     }
 
