@@ -2,6 +2,11 @@
 
 use super::*;
 use crate::mock::ElasticBox;
+use saxum_core::particles::flags;
+use saxum_core::record::CurveRow;
+use saxum_core::scene::{Axis, LoadingConfig, Rate, ServoConfig};
+use saxum_core::{Boundary, ParticleSet, Side, Vec3};
+use std::f64::consts::PI;
 
 const DT: f64 = 1e-6;
 const E: f64 = 10e9;
