@@ -177,7 +177,7 @@ fn main() -> ExitCode {
 }
 
 /// One failure point per run folder: σ1, σ2, σ3 (MPa) of the peak row of phase 1.
-fn run_points(dirs: &[PathBuf]) -> Result<Vec<saxum_gpd::fit::TrueTriaxialPoint>, String> {
+fn run_points(dirs: &[PathBuf]) -> Result<Vec<saxum_analysis::fit::TrueTriaxialPoint>, String> {
     let mut pts = Vec::new();
     for d in dirs {
         let p = d.join("curve.csv");
@@ -190,7 +190,7 @@ fn run_points(dirs: &[PathBuf]) -> Result<Vec<saxum_gpd::fit::TrueTriaxialPoint>
             .max_by(|a, b| a.sig[0].total_cmp(&b.sig[0]))
             .ok_or_else(|| format!("{}: no axial-loading rows", p.display()))?;
         let mpa = 1e-6;
-        pts.push(saxum_gpd::fit::TrueTriaxialPoint {
+        pts.push(saxum_analysis::fit::TrueTriaxialPoint {
             s1: peak.sig[0] * mpa,
             s2: peak.sig[1].max(peak.sig[2]) * mpa,
             s3: peak.sig[1].min(peak.sig[2]) * mpa,
@@ -201,7 +201,8 @@ fn run_points(dirs: &[PathBuf]) -> Result<Vec<saxum_gpd::fit::TrueTriaxialPoint>
 
 fn fit(inputs: &[PathBuf]) -> Result<(), String> {
     let data = if inputs.len() == 1 && inputs[0].is_file() {
-        saxum_gpd::fit::read_csv(&inputs[0]).map_err(|e| format!("{}: {e}", inputs[0].display()))?
+        saxum_analysis::fit::read_csv(&inputs[0])
+            .map_err(|e| format!("{}: {e}", inputs[0].display()))?
     } else {
         run_points(inputs)?
     };
@@ -211,16 +212,16 @@ fn fit(inputs: &[PathBuf]) -> Result<(), String> {
             data.len()
         ));
     }
-    let r = saxum_gpd::fit::fit_all(&data);
+    let r = saxum_analysis::fit::fit_all(&data);
     println!("{} failure points (MPa, compression positive)", data.len());
     println!("criterion              b      sigma_c (MPa)  m / phi, c       RMS (MPa)");
-    let nl = |name: &str, f: &saxum_gpd::fit::NonlinearFit| {
+    let nl = |name: &str, f: &saxum_analysis::fit::NonlinearFit| {
         println!(
             "{name:<22} {:<6.3} {:<14.1} m = {:<12.3} {:.1}",
             f.b, f.sigma_c, f.m, f.rms
         )
     };
-    let li = |name: &str, f: &saxum_gpd::fit::LinearFit| {
+    let li = |name: &str, f: &saxum_analysis::fit::LinearFit| {
         // Mohr-Coulomb cohesion from sigma_c and phi: c = sigma_c (1 - sin phi) / (2 cos phi).
         let phi = f.friction_deg.to_radians();
         let c = f.sigma_c * (1.0 - phi.sin()) / (2.0 * phi.cos());

@@ -221,7 +221,7 @@ fn outputs_are_in_id_order_and_independent_of_thread_count() {
 
 #[test]
 fn fit_reports_the_unified_envelope_of_dunham_dolomite() {
-    let csv = root().join("crates/gpd/tests/data/dunham-dolomite-true-triaxial.csv");
+    let csv = root().join("crates/analysis/tests/data/dunham-dolomite-true-triaxial.csv");
     let out = saxum().arg("fit").arg(&csv).output().unwrap();
     assert!(
         out.status.success(),

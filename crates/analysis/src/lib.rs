@@ -12,10 +12,13 @@
 //!   fits (total least squares), number of bands and a failure-mode classifier;
 //! * [`vtu`] — VTK XML UnstructuredGrid / PVD writer (ASCII or inline base64) and a reader;
 //! * [`plot`] — PNG and SVG figures (plotters, embedded DejaVu Sans font);
+//! * [`fit`] — least-squares fits of the strength criteria (nonlinear and linear unified,
+//!   Hoek–Brown, Mohr–Coulomb) to true-triaxial failure data (`saxum fit`);
 //! * [`report`] — `saxum report RUNDIR`: reads a run folder, writes `figures/`, `report.md`
 //!   and `analysis.json`.
 
 pub mod curve;
+pub mod fit;
 pub mod localization;
 pub mod plot;
 pub mod report;

@@ -16,6 +16,8 @@
 //! * [`specimen`] — packings, lattices and `x y z r` import;
 //! * [`scene`] — the RON scene-file types and their validation with file:line:field errors;
 //! * [`stress`] — sign conventions and principal stresses;
+//! * [`strength`] — rock strength criteria as pure formulas (Mohr–Coulomb, linear and
+//!   nonlinear unified), shared by the GPD solver and the criterion fits;
 //! * [`timers`] — per-stage wall-clock timers reported at the end of a run;
 //! * [`record`] — `curve.csv` rows and the crack log;
 //! * [`io`] — atomic file output (temp file + rename).
@@ -39,6 +41,7 @@ pub mod rng;
 pub mod scene;
 pub mod solver;
 pub mod specimen;
+pub mod strength;
 pub mod stress;
 pub mod timers;
 

@@ -4,22 +4,21 @@
 //!
 //! * **Mohr–Coulomb** with a tension cut-off: σ1 = σc + kσ3, k = (1 + sin φ)/(1 − sin φ),
 //!   σc = 2c cos φ/(1 − sin φ); tension failure when σ3 ≤ −σt.
-//! * **Linear unified strength theory** (Yu 1991; REFERENCE §4):
-//!   F1 = σ1 − k(bσ2 + σ3)/(1 + b), F2 = (σ1 + bσ2)/(1 + b) − kσ3, failure when
-//!   max(F1, F2) = σc. max(F1, F2) equals Yu's piecewise rule (F1 when
-//!   σ2 ≤ (σ1 + kσ3)/(1 + k), else F2): see [`yu_piecewise`]. b = 0 is Mohr–Coulomb, b = 1
-//!   the twin-shear criterion.
+//! * **Linear unified strength theory** (Yu 1991; REFERENCE §4) with a tension cut-off σt.
 //! * **Nonlinear unified (Hoek–Brown type)** (Yu, Zan, Zhao & Yoshimine 2002)
-//!   **[reconstructed form]**: with X = (bσ2 + σ3)/(1 + b),
-//!   branch 1: σ1 = X + sqrt(mσcX + sσc²); branch 2:
-//!   σ1 = (1 + b)(σ3 + sqrt(mσcσ3 + sσc²)) − bσ2; the strength is the smaller σ1.
-//!   b = 0 is Hoek–Brown, b = 1 the nonlinear twin-shear criterion. Negative arguments of the
-//!   square roots (deep tension) are clamped at 0; tension is governed by the cut-off σt.
+//!   **[reconstructed form]** with a tension cut-off σt.
+//!
+//! The formulas, with their equations and sources, are the method-agnostic ones of
+//! [`saxum_core::strength`] (re-exported here); this module adds the tension cut-off, the
+//! per-particle scaling and the construction from the scene config.
 //!
 //! Heterogeneity enters as a per-particle strength factor `scale` that multiplies σc (and
 //! c, σt) — REFERENCE §3 Weibull draws.
 
 use saxum_core::scene::CriterionConfig;
+pub use saxum_core::strength::{
+    k_of_friction, linear_unified_strength, nonlinear_unified_strength, unified_f, yu_piecewise,
+};
 
 /// A strength criterion on principal stresses (compression positive, σ1 ≥ σ2 ≥ σ3).
 pub trait StrengthCriterion: Send + Sync {
@@ -39,31 +38,6 @@ pub trait StrengthCriterion: Send + Sync {
     #[inline]
     fn tensile_failure(&self, s: [f64; 3], scale: f64) -> bool {
         -s[2] >= self.tensile_strength() * scale
-    }
-}
-
-/// k = (1 + sin φ)/(1 − sin φ) for φ in degrees.
-pub fn k_of_friction(friction_deg: f64) -> f64 {
-    let s = friction_deg.to_radians().sin();
-    (1.0 + s) / (1.0 - s)
-}
-
-/// (F1, F2) of the linear unified criterion for sorted principal stresses `s` = [σ1, σ2, σ3].
-#[inline]
-pub fn unified_f(s: [f64; 3], k: f64, b: f64) -> (f64, f64) {
-    let f1 = s[0] - k * (b * s[1] + s[2]) / (1.0 + b);
-    let f2 = (s[0] + b * s[1]) / (1.0 + b) - k * s[2];
-    (f1, f2)
-}
-
-/// Yu's piecewise form of the linear unified criterion: F1 when σ2 ≤ (σ1 + kσ3)/(1 + k),
-/// else F2.
-pub fn yu_piecewise(s: [f64; 3], k: f64, b: f64) -> f64 {
-    let (f1, f2) = unified_f(s, k, b);
-    if s[1] <= (s[0] + k * s[2]) / (1.0 + k) {
-        f1
-    } else {
-        f2
     }
 }
 
@@ -122,11 +96,7 @@ impl StrengthCriterion for LinearUnified {
     }
     #[inline]
     fn strength(&self, s2: f64, s3: f64, scale: f64) -> f64 {
-        let (k, b, sc) = (self.k, self.b, self.sigma_c * scale);
-        // Solve F1 = σc and F2 = σc for σ1; max(F1, F2) reaches σc at the smaller σ1.
-        let a = sc + k * (b * s2 + s3) / (1.0 + b);
-        let c = (1.0 + b) * (sc + k * s3) - b * s2;
-        a.min(c)
+        linear_unified_strength(s2, s3, self.sigma_c * scale, self.k, self.b)
     }
     fn tensile_strength(&self) -> f64 {
         self.tensile
@@ -146,16 +116,6 @@ pub struct NonlinearUnified {
     pub b: f64,
     /// Tensile cut-off σt (Pa).
     pub tensile: f64,
-}
-
-/// σ1 at failure of the nonlinear unified criterion (any consistent unit).
-#[inline]
-pub fn nonlinear_unified_strength(s2: f64, s3: f64, sigma_c: f64, m: f64, s: f64, b: f64) -> f64 {
-    let x = (b * s2 + s3) / (1.0 + b);
-    let sc2 = s * sigma_c * sigma_c;
-    let a = x + (m * sigma_c * x + sc2).max(0.0).sqrt();
-    let c = (1.0 + b) * (s3 + (m * sigma_c * s3 + sc2).max(0.0).sqrt()) - b * s2;
-    a.min(c)
 }
 
 impl StrengthCriterion for NonlinearUnified {

@@ -9,9 +9,9 @@
 //!   hypo-elasticity, walls, grips, cracks ([`GpdSolver`]);
 //! * [`effects`] — artificial viscosity, artificial stress, kernel-gradient correction
 //!   (pair-loop options), gravity and viscous damping (stage effects);
-//! * [`criterion`] — Mohr–Coulomb, linear and nonlinear unified strength criteria;
-//! * [`damage`] — RFPA-type damage law with residual strength **\[reconstructed\]**;
-//! * [`fit`] — least-squares fits of the criteria to true-triaxial data.
+//! * [`criterion`] — Mohr–Coulomb, linear and nonlinear unified strength criteria (the
+//!   formulas of [`saxum_core::strength`] with tension cut-off and per-particle scaling);
+//! * [`damage`] — RFPA-type damage law with residual strength **\[reconstructed\]**.
 //!
 //! Internally stress is tension positive (σ = −pI + S); criteria work compression positive.
 //!
@@ -31,7 +31,6 @@
 pub mod criterion;
 pub mod damage;
 pub mod effects;
-pub mod fit;
 pub mod kernel;
 pub mod solver;
 

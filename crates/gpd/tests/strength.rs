@@ -1,12 +1,10 @@
-//! Strength criteria, damage law, Weibull draws, thread-count independence and the
-//! Dunham dolomite fit.
+//! Strength criteria, damage law, Weibull draws and thread-count independence.
 mod common;
 use common::*;
 use saxum_core::scene::{CriterionConfig, EffectConfig, WeibullConfig};
 use saxum_core::{Boundary, Side, Solver, Vec3, Wall};
 use saxum_gpd::criterion::*;
 use saxum_gpd::damage::*;
-use saxum_gpd::fit;
 use saxum_gpd::GpdSolver;
 
 fn lcg(s: &mut u64) -> f64 {
@@ -345,38 +343,4 @@ fn results_are_bit_identical_for_one_and_two_threads() {
     assert_eq!(a.1, b.1);
     assert_eq!(a.2, b.2);
     assert_eq!(a.3, b.3);
-}
-
-#[test]
-fn fit_dunham_dolomite() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/dunham-dolomite-true-triaxial.csv");
-    let data = fit::read_csv(&path).unwrap();
-    assert_eq!(data.len(), 52);
-    let r = fit::fit_all(&data);
-    let (nu, hb, lu, mc) = (
-        r.nonlinear_unified,
-        r.hoek_brown,
-        r.linear_unified,
-        r.mohr_coulomb,
-    );
-    println!(
-        "nonlinear unified: b = {:.2}, sigma_c = {:.1} MPa, m = {:.2}, RMS = {:.1} MPa",
-        nu.b, nu.sigma_c, nu.m, nu.rms
-    );
-    println!(
-        "Hoek-Brown (b=0):  sigma_c = {:.1} MPa, m = {:.2}, RMS = {:.1} MPa",
-        hb.sigma_c, hb.m, hb.rms
-    );
-    println!(
-        "linear unified:    b = {:.2}, sigma_c = {:.1} MPa, phi = {:.1} deg, RMS = {:.1} MPa",
-        lu.b, lu.sigma_c, lu.friction_deg, lu.rms
-    );
-    println!(
-        "Mohr-Coulomb:      sigma_c = {:.1} MPa, phi = {:.1} deg, RMS = {:.1} MPa",
-        mc.sigma_c, mc.friction_deg, mc.rms
-    );
-    assert!(nu.rms <= hb.rms + 1e-9 && lu.rms <= mc.rms + 1e-9);
-    assert!(nu.b > 0.0, "σ2 matters for Dunham dolomite");
-    assert!(nu.rms < 0.6 * hb.rms);
 }

@@ -1,14 +1,14 @@
 //! Least-squares fits of strength criteria to true-triaxial data (REFERENCE §4; Dunham
 //! dolomite, Mogi 1971).
 //!
-//! The misfit is on σ1: RMS = sqrt(mean (σ1_pred(σ2, σ3) − σ1_obs)²), σ1_pred from
-//! [`crate::criterion`]. The nonlinear unified criterion (s = 1) is fitted by a grid search on
-//! b ∈ [0, 1] (step 0.01) with Nelder–Mead on (σc, m) at each b, then a final Nelder–Mead
-//! polish of (σc, m) at the best b; Hoek–Brown is the same at b = 0. The linear forms are
-//! linear least squares in (σc, k) at each b (b = 0: Mohr–Coulomb). Units are those of the
-//! data (MPa for the CSV).
+//! The misfit is on σ1: RMS = sqrt(mean (σ1_pred(σ2, σ3) − σ1_obs)²), σ1_pred from the
+//! criteria of [`saxum_core::strength`]. The nonlinear unified criterion (s = 1) is fitted by
+//! a grid search on b ∈ [0, 1] (step 0.01) with Nelder–Mead on (σc, m) at each b, then a final
+//! Nelder–Mead polish of (σc, m) at the best b; Hoek–Brown is the same at b = 0. The linear
+//! forms are linear least squares in (σc, k) at each b (b = 0: Mohr–Coulomb). Units are those
+//! of the data (MPa for the CSV).
 
-use crate::criterion::nonlinear_unified_strength;
+use saxum_core::strength::nonlinear_unified_strength;
 
 /// One test at failure: σ3, σ2, σ1 (compression positive).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,0 +1,66 @@
+//! Rock strength criteria as pure formulas of the principal stresses and the criterion
+//! parameters, independent of the particle method: the GPD solver evaluates them per particle
+//! (`saxum_gpd::criterion`), the analysis crate fits them to failure data
+//! (`saxum_analysis::fit`).
+//!
+//! Rock-mechanics convention: compression positive, σ1 ≥ σ2 ≥ σ3; any consistent stress unit
+//! (Pa in the solver, MPa for fitted laboratory data).
+//!
+//! * **Mohr–Coulomb**: σ1 = σc + kσ3, k = (1 + sin φ)/(1 − sin φ) ([`k_of_friction`]).
+//! * **Linear unified strength theory** (Yu 1991; REFERENCE §4):
+//!   F1 = σ1 − k(bσ2 + σ3)/(1 + b), F2 = (σ1 + bσ2)/(1 + b) − kσ3, failure when
+//!   max(F1, F2) = σc ([`unified_f`]). max(F1, F2) equals Yu's piecewise rule (F1 when
+//!   σ2 ≤ (σ1 + kσ3)/(1 + k), else F2): see [`yu_piecewise`]. Solved for σ1, the strength is
+//!   the smaller of σc + k(bσ2 + σ3)/(1 + b) and (1 + b)(σc + kσ3) − bσ2
+//!   ([`linear_unified_strength`]). b = 0 is Mohr–Coulomb, b = 1 the twin-shear criterion.
+//! * **Nonlinear unified (Hoek–Brown type)** (Yu, Zan, Zhao & Yoshimine 2002)
+//!   **[reconstructed form]**: with X = (bσ2 + σ3)/(1 + b),
+//!   branch 1: σ1 = X + sqrt(mσcX + sσc²); branch 2:
+//!   σ1 = (1 + b)(σ3 + sqrt(mσcσ3 + sσc²)) − bσ2; the strength is the smaller σ1
+//!   ([`nonlinear_unified_strength`]). b = 0 is Hoek–Brown, b = 1 the nonlinear twin-shear
+//!   criterion. Negative arguments of the square roots (deep tension) are clamped at 0; a
+//!   tension cut-off, where a model has one, governs tension.
+
+/// k = (1 + sin φ)/(1 − sin φ) for φ in degrees.
+pub fn k_of_friction(friction_deg: f64) -> f64 {
+    let s = friction_deg.to_radians().sin();
+    (1.0 + s) / (1.0 - s)
+}
+
+/// (F1, F2) of the linear unified criterion for sorted principal stresses `s` = [σ1, σ2, σ3].
+#[inline]
+pub fn unified_f(s: [f64; 3], k: f64, b: f64) -> (f64, f64) {
+    let f1 = s[0] - k * (b * s[1] + s[2]) / (1.0 + b);
+    let f2 = (s[0] + b * s[1]) / (1.0 + b) - k * s[2];
+    (f1, f2)
+}
+
+/// Yu's piecewise form of the linear unified criterion: F1 when σ2 ≤ (σ1 + kσ3)/(1 + k),
+/// else F2.
+pub fn yu_piecewise(s: [f64; 3], k: f64, b: f64) -> f64 {
+    let (f1, f2) = unified_f(s, k, b);
+    if s[1] <= (s[0] + k * s[2]) / (1.0 + k) {
+        f1
+    } else {
+        f2
+    }
+}
+
+/// σ1 at failure of the linear unified criterion for σ2, σ3 (any consistent unit): F1 = σc
+/// and F2 = σc solved for σ1; max(F1, F2) reaches σc at the smaller σ1.
+#[inline]
+pub fn linear_unified_strength(s2: f64, s3: f64, sigma_c: f64, k: f64, b: f64) -> f64 {
+    let a = sigma_c + k * (b * s2 + s3) / (1.0 + b);
+    let c = (1.0 + b) * (sigma_c + k * s3) - b * s2;
+    a.min(c)
+}
+
+/// σ1 at failure of the nonlinear unified criterion (any consistent unit).
+#[inline]
+pub fn nonlinear_unified_strength(s2: f64, s3: f64, sigma_c: f64, m: f64, s: f64, b: f64) -> f64 {
+    let x = (b * s2 + s3) / (1.0 + b);
+    let sc2 = s * sigma_c * sigma_c;
+    let a = x + (m * sigma_c * x + sc2).max(0.0).sqrt();
+    let c = (1.0 + b) * (s3 + (m * sigma_c * s3 + sc2).max(0.0).sqrt()) - b * s2;
+    a.min(c)
+}
