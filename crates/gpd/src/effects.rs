@@ -19,7 +19,7 @@
 //!   F −= c m v, c = 2·ratio·ω_ref with ω_ref = π sqrt(E/ρ)/L_max, the first longitudinal mode of
 //!   a free bar as long as the largest specimen extent).
 
-use crate::solver::GpdState;
+use crate::state::GpdState;
 use saxum_core::{Effect, Stage, StageMask, Vec3};
 
 /// Pair-loop options chosen from the scene's effects.

@@ -5,6 +5,8 @@
 //! statistical heterogeneity. This crate implements it behind [`saxum_core::Solver`]:
 //!
 //! * [`kernel`] — cubic B-spline and Wendland C2 kernels, support 2h, h = h_over_dx·dx;
+//! * [`state`] — per-particle material constants and state, the state that effects act on
+//!   ([`GpdState`]);
 //! * [`solver`] — continuity, momentum (σ/ρ² symmetric form), velocity gradient, Jaumann
 //!   hypo-elasticity, walls, grips, cracks ([`GpdSolver`]);
 //! * [`effects`] — artificial viscosity, artificial stress, kernel-gradient correction
@@ -34,8 +36,10 @@ pub mod effects;
 pub mod fit;
 pub mod kernel;
 pub mod solver;
+pub mod state;
 
-pub use solver::{GpdSolver, GpdState};
+pub use solver::GpdSolver;
+pub use state::GpdState;
 
 /// Errors of solver construction.
 #[derive(Debug, Clone, PartialEq)]

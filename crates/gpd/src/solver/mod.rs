@@ -1,0 +1,377 @@
+//! The GPD solver: a total-stress SPH solid (updated Lagrangian) with hypo-elasticity,
+//! strength criterion, RFPA damage and Weibull heterogeneity (REFERENCE §3–4).
+//!
+//! Per step (inside the fixed stage order of [`saxum_core::solver`]), with x(t+dt) and
+//! v(t+dt/2) after the drift:
+//! 0. (mirror walls) the image pairs of the particles near walls in contact (`images.rs`);
+//! 1. pair pass (`pairs.rs`): the listed (directed) pairs within the support 2h, compacted to
+//!    the front of each particle's row (the Verlet skin pairs drop out here), with ∇_iW_ij
+//!    (and the W-ratio f_ijⁿ when the artificial stress is on), reused by the following
+//!    passes. With the gradient cache (`gradient_refresh` ε > 0) this pass is skipped until
+//!    some particle has moved more than ε·dx/2 since it last ran or the neighbour list was
+//!    rebuilt;
+//! 2. (kernel correction) B_i (`correction.rs`);
+//! 3. particle pass (`material.rs`): velocity gradient L_i = Σ_j V_j (v_j − v_i) ⊗ ∇̃_iW_ij,
+//!    continuity dρ_i/dt = Σ_j m_j v_ij·∇̃_iW_ij; strain rate ε̇ = ½(L + Lᵀ), spin
+//!    Ω = ½(L − Lᵀ); Jaumann update dS/dt = 2G(ε̇ − ⅓tr ε̇ I) + SΩᵀ + ΩS; p = K(ρ/ρ0 − 1);
+//!    damage; nominal σ = −pI + S (tension positive);
+//! 4. (artificial stress) R_i (`art_stress.rs`);
+//! 5. momentum (`momentum.rs`): dv_i/dt = Σ_j m_j (C_i + C_j − Π_ij I + f_ijⁿ(R_i + R_j))·∇W_ij
+//!    with C_i = σ_i/ρ_i² (or σ_i/ρ_i² B_i with kernel correction), formed once per particle
+//!    at the end of the particle pass; the forces of the image pairs (`images.rs`) are added;
+//! 6. walls and grips (the wall loads, `walls.rs`); after the step, the crack log
+//!    (`cracks.rs`).
+//!
+//! The files of this module hold, besides the passes: the state types (`crate::state`,
+//! re-exported here), construction and the Weibull heterogeneity (`setup.rs`), mirror walls
+//! \[reconstructed\] (`images.rs`: frictionless rigid walls as planes of symmetry, modelled
+//! with mirror images), wall loads, rough platens \[reconstructed\], the penalty wall and
+//! grips (`walls.rs`), the crack rule \[reconstructed\] and log (`cracks.rs`), and the
+//! written-out 3×3 products of the pair loops (`tensor.rs`).
+//!
+//! Every pass is a gather over each particle's row of pairs (rows sorted), run in parallel
+//! over particles (image forces: over image pairs) with rayon and without atomics;
+//! reductions (wall forces, energies) run serially in slot order, so results are
+//! bit-identical for any thread count. Arrays are sized at setup and at neighbour-list
+//! rebuilds; the image-pair lists are rebuilt serially each step in reused buffers (they
+//! grow only when more images are needed).
+
+mod art_stress;
+mod correction;
+mod cracks;
+mod images;
+mod material;
+mod momentum;
+mod pairs;
+mod setup;
+mod tensor;
+mod walls;
+
+pub use crate::state::{GpdState, MatState, Props};
+pub use setup::gamma_1p;
+
+use crate::criterion::StrengthCriterion;
+use crate::damage::DamageLaw;
+use crate::effects::PairOptions;
+use crate::kernel::Kernel;
+use images::ImageBuf;
+use pairs::Slot;
+use saxum_core::neighbor::VerletList;
+use saxum_core::solver::Link;
+use saxum_core::{
+    integrate, Boundary, CrackEvent, EffectSet, Energies, Mat3, ParticleSet, Solver, SolverStats,
+    Stage, StageTimers, Vec3,
+};
+
+/// Where the wall contact face of a particle lies (from
+/// [`GpdBoundaryConfig`](saxum_core::scene::GpdBoundaryConfig)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum WallFace {
+    Mirror,
+    HalfCell,
+}
+
+/// The GPD solver.
+pub struct GpdSolver {
+    st: GpdState,
+    effects: EffectSet<GpdState>,
+    effect_names: Vec<&'static str>,
+    kernel: Kernel,
+    opts: PairOptions,
+    crit: Option<Box<dyn StrengthCriterion>>,
+    law: DamageLaw,
+    poisson: f64,
+    courant: f64,
+    wall_factor: f64,
+    wall_face: WallFace,
+    /// Mirror walls: (axis, position, velocity along the axis) of each wall slot, its contact
+    /// state, and the image pairs (j, wall slot) of each particle (rows `gstart`), with their
+    /// kernel gradients and the forces the images exert.
+    gwall: Vec<(usize, f64, f64)>,
+    gon: Vec<bool>,
+    gstart: Vec<u32>,
+    gpair: Vec<(u32, u32, u32)>,
+    ggrad: Vec<Vec3>,
+    /// Per-chunk buffers of the parallel image-pair search.
+    gbuf: Vec<ImageBuf>,
+    /// Neighbour-list rebuilds so far.
+    list_epoch: u64,
+    /// When the image candidates were built: list epoch, wall contact flags, wall positions.
+    gkey: Option<(u64, Vec<bool>, Vec<f64>)>,
+    gforce: Vec<Vec3>,
+    list: VerletList,
+    /// Pairs within the support this step: one row per particle (its listed neighbours plus
+    /// one spare slot, rows at `sstart`), the active pairs first, the count in the row's
+    /// last slot.
+    slots: Vec<Slot>,
+    /// f_ijⁿ = (W(r_ij)/W(dx))ⁿ of the artificial stress per slot (empty without it).
+    sf: Vec<f64>,
+    sstart: Vec<u32>,
+    /// σ_i/ρ_i² B_i (σ_i/ρ_i² without kernel correction), per slot, for the momentum sum.
+    cmat: Vec<Mat3>,
+    /// `m_i/V_i` per particle, refreshed with the volumes (the density of the viscosity
+    /// term, computed once per particle rather than once per pair).
+    dens: Vec<f64>,
+    bmat: Option<Vec<Mat3>>,
+    rart: Option<Vec<Mat3>>,
+    w_dx: f64,
+    /// Kernel-gradient cache: half the tolerated change of a pair separation, squared
+    /// ((ε·dx/2)², 0 = refresh every step), the positions when the gradients were last
+    /// computed, the list epoch then (None = stale), and the number of refreshes.
+    grad_tol2: f64,
+    grad_ref: Vec<Vec3>,
+    grad_epoch: Option<u64>,
+    grad_refreshes: u64,
+    cracks: Vec<CrackEvent>,
+    bonds_initial: usize,
+    wall_contacts: usize,
+    time: f64,
+    steps: u64,
+    timers: StageTimers,
+}
+
+impl GpdSolver {
+    /// The GPD state (particles, per-particle properties and material state).
+    pub fn state(&self) -> &GpdState {
+        &self.st
+    }
+
+    /// Mutable GPD state (initial velocities or stresses for verification cases).
+    pub fn state_mut(&mut self) -> &mut GpdState {
+        &mut self.st
+    }
+
+    /// The kernel in use.
+    pub fn kernel(&self) -> &Kernel {
+        &self.kernel
+    }
+
+    /// Smallest distance between listed neighbours over dx (a clumping measure).
+    pub fn min_pair_distance_over_dx(&self) -> f64 {
+        let p = &self.st.particles;
+        let mut m = f64::INFINITY;
+        for i in 0..p.len() {
+            for &j in self.list.neighbours(i) {
+                m = m.min((p.pos[i] - p.pos[j as usize]).norm());
+            }
+        }
+        m / self.st.dx
+    }
+
+    /// Number of connected fragments: components of the graph of pairs closer than
+    /// `factor`·dx (current configuration).
+    pub fn fragments(&self, factor: f64) -> usize {
+        let p = &self.st.particles;
+        let n = p.len();
+        let mut parent: Vec<usize> = (0..n).collect();
+        fn find(p: &mut [usize], mut x: usize) -> usize {
+            while p[x] != x {
+                p[x] = p[p[x]];
+                x = p[x];
+            }
+            x
+        }
+        let lim = (factor * self.st.dx).powi(2);
+        for i in 0..n {
+            for &j in self.list.neighbours(i) {
+                let j = j as usize;
+                if (p.pos[i] - p.pos[j]).norm_squared() < lim {
+                    let (a, b) = (find(&mut parent, i), find(&mut parent, j));
+                    if a != b {
+                        parent[a.max(b)] = a.min(b);
+                    }
+                }
+            }
+        }
+        (0..n).filter(|&i| find(&mut parent, i) == i).count()
+    }
+
+    /// Number of times the pair gradients were computed (every step without a cache).
+    pub fn gradient_refreshes(&self) -> u64 {
+        self.grad_refreshes
+    }
+
+    /// The force passes of one step (pair pass when stale, kernel correction, particle
+    /// pass, artificial stress, image forces, momentum), each in the variant for the listed
+    /// pair options and damage.
+    fn forces(&mut self, dt: f64) {
+        let t0 = std::time::Instant::now();
+        if self.gradients_stale() {
+            self.pair_pass();
+            self.grad_refreshes += 1;
+            if self.grad_tol2 > 0.0 {
+                self.grad_ref.clear();
+                self.grad_ref.extend_from_slice(&self.st.particles.pos);
+                self.grad_epoch = Some(self.list_epoch);
+            }
+        }
+        let t1 = std::time::Instant::now();
+        self.timers.add("sph pairs", t1 - t0);
+        let dmg_on = self.crit.is_some();
+        let kc = self.opts.correction;
+        if kc {
+            if dmg_on {
+                self.correction_pass::<true>();
+            } else {
+                self.correction_pass::<false>();
+            }
+        }
+        match (kc, dmg_on) {
+            (false, false) => self.material_pass::<false, false>(dt),
+            (false, true) => self.material_pass::<false, true>(dt),
+            (true, false) => self.material_pass::<true, false>(dt),
+            (true, true) => self.material_pass::<true, true>(dt),
+        }
+        self.art_stress_pass();
+        let t2 = std::time::Instant::now();
+        self.timers.add("sph material", t2 - t1);
+        let av = self.opts.viscosity.is_some();
+        match (kc, av) {
+            (false, false) => self.image_force_pass::<false, false>(),
+            (false, true) => self.image_force_pass::<false, true>(),
+            (true, false) => self.image_force_pass::<true, false>(),
+            (true, true) => self.image_force_pass::<true, true>(),
+        }
+        let as_ = self.opts.art_stress.is_some();
+        macro_rules! mom {
+            ($($av:literal $as:literal $d:literal),*) => {
+                match (av, as_, dmg_on) {
+                    $(($av, $as, $d) => self.momentum_pass::<$av, $as, $d>(),)*
+                }
+            };
+        }
+        mom!(false false false, false false true, false true false, false true true,
+             true false false, true false true, true true false, true true true);
+        self.timers.add("sph momentum", t2.elapsed());
+    }
+}
+
+impl Solver for GpdSolver {
+    fn method(&self) -> &'static str {
+        "gpd"
+    }
+    fn particles(&self) -> &ParticleSet {
+        &self.st.particles
+    }
+    fn particles_mut(&mut self) -> &mut ParticleSet {
+        &mut self.st.particles
+    }
+    fn stable_dt(&self) -> f64 {
+        let h = self.kernel.h;
+        let p = &self.st.particles;
+        let m = (0..p.len())
+            .map(|i| h / (self.st.props[i].cp + p.vel[i].norm()))
+            .fold(f64::INFINITY, f64::min);
+        self.courant * m
+    }
+    fn time(&self) -> f64 {
+        self.time
+    }
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+    fn step(&mut self, dt: f64, boundary: &mut Boundary) {
+        let t0 = std::time::Instant::now();
+        integrate::kick(&mut self.st.particles, 0.5 * dt);
+        {
+            let p = &mut self.st.particles;
+            for g in &boundary.grips {
+                for i in 0..p.len() {
+                    if p.flags[i] & g.flag != 0 {
+                        p.vel[i] = g.vel;
+                    }
+                }
+            }
+        }
+        self.hold_rough_ends(boundary);
+        integrate::drift(&mut self.st.particles, dt);
+        self.effects.run(Stage::PreForce, &mut self.st, dt);
+        let t1 = std::time::Instant::now();
+        self.timers.add("integrate", t1 - t0);
+        self.rebuild_if_needed(false);
+        self.build_images(boundary);
+        let t2 = std::time::Instant::now();
+        self.timers.add("neighbours", t2 - t1);
+        self.forces(dt);
+        let t3 = std::time::Instant::now();
+        self.walls_and_grips(boundary);
+        self.effects.run(Stage::Force, &mut self.st, dt);
+        self.effects.run(Stage::PostForce, &mut self.st, dt);
+        integrate::kick(&mut self.st.particles, 0.5 * dt);
+        self.hold_rough_ends(boundary);
+        self.time += dt;
+        self.steps += 1;
+        self.effects.run(Stage::PostStep, &mut self.st, dt);
+        if self.crit.is_some() {
+            self.log_cracks();
+        }
+        self.timers.add("boundary+effects", t3.elapsed());
+    }
+    fn stress(&self, out: &mut Vec<Mat3>) {
+        out.clear();
+        out.extend(
+            self.st
+                .sig_rho2
+                .iter()
+                .zip(&self.st.mat)
+                .map(|(s, m)| s * (m.rho * m.rho)),
+        );
+    }
+    fn damage(&self, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(self.st.mat.iter().map(|m| m.d));
+    }
+    fn volumes(&self, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend_from_slice(&self.st.vol);
+    }
+    fn cracks(&self) -> &[CrackEvent] {
+        &self.cracks
+    }
+    fn links(&self, out: &mut Vec<Link>) {
+        out.clear();
+        let p = &self.st.particles;
+        out.extend(self.cracks.iter().map(|c| Link {
+            a: p.slot_of(c.ids[0]) as u32,
+            b: p.slot_of(c.ids[1]) as u32,
+            broken: true,
+        }));
+    }
+    fn energies(&self) -> Energies {
+        let mut strain = 0.0;
+        for (i, m) in self.st.mat.iter().enumerate() {
+            let pr = &self.st.props[i];
+            let om1 = 1.0 - m.d;
+            let pn = if self.law.unilateral && m.p > 0.0 {
+                m.p
+            } else {
+                om1 * m.p
+            };
+            let e =
+                pn * m.p / (2.0 * pr.bulk) + om1 * m.s.component_mul(&m.s).sum() / (4.0 * pr.shear);
+            strain += e * self.st.vol[i];
+        }
+        Energies {
+            kinetic: self.st.particles.kinetic_energy(),
+            strain,
+            damped: self.st.damped,
+        }
+    }
+    fn stats(&self) -> SolverStats {
+        let n = self.st.particles.len();
+        SolverStats {
+            particles: n,
+            bonds_initial: self.bonds_initial,
+            bonds_intact: self.bonds_initial.saturating_sub(self.cracks.len()),
+            contacts: self.wall_contacts,
+            neighbour_pairs: self.list.len() / 2,
+            coordination: 2.0 * self.bonds_initial as f64 / n.max(1) as f64,
+        }
+    }
+    fn timers(&self) -> &StageTimers {
+        &self.timers
+    }
+    fn effect_names(&self) -> Vec<&'static str> {
+        self.effect_names.clone()
+    }
+}

@@ -1,0 +1,93 @@
+//! Momentum: F_i = m_i Σ_j m_j (C_i + C_j − Π_ij I + f_ijⁿ(R_i + R_j))·∇W_ij plus the image
+//! forces, with C_i = σ_i/ρ_i² (σ_i/ρ_i² B_i with kernel correction, work-conjugate to the
+//! corrected L). One monomorphic variant per combination of artificial viscosity (Π_ij),
+//! artificial stress (R) and damage (an opening broken pair drops out, a closed one carries
+//! no artificial stress); the plain elastic variant forms C_i·Σ_j m_j ∇W_ij +
+//! Σ_j C_j (m_j ∇W_ij) in scalar accumulators (fewer operations per pair).
+
+use super::tensor::mat_vec;
+use super::GpdSolver;
+use rayon::prelude::*;
+use saxum_core::Vec3;
+
+impl GpdSolver {
+    pub(super) fn momentum_pass<const AV: bool, const AS: bool, const DMG: bool>(&mut self) {
+        let p = &mut self.st.particles;
+        let (pos, pos0, vel, mass) = (&p.pos, &p.pos0, &p.vel, &p.mass);
+        let (dmg, props, dens) = (&self.st.dmg, &self.st.props, &self.dens);
+        let (slots, sstart, cmat) = (&self.slots, &self.sstart, &self.cmat);
+        let sf = &self.sf;
+        let (gstart, gforce) = (&self.gstart, &self.gforce);
+        let ra = self.rart.as_deref();
+        let cd = self.law.crack_damage;
+        let (alpha, beta) = self.opts.viscosity.unwrap_or((0.0, 0.0));
+        let h = self.kernel.h;
+        p.force.par_iter_mut().enumerate().for_each(|(i, f)| {
+            let ci = cmat[i];
+            let mut acc = Vec3::zeros();
+            if !(AV || AS || DMG) {
+                // Plain elastic pairs: Σ_j m_j (C_i + C_j) g_ij = C_i Σ_j m_j g_ij +
+                // Σ_j C_j (m_j g_ij), fewer operations per pair, accumulated in scalars.
+                let (mut sx, mut sy, mut sz) = (0.0, 0.0, 0.0);
+                let (mut ax, mut ay, mut az) = (0.0, 0.0, 0.0);
+                for sl in Self::active(slots, sstart, i) {
+                    let j = sl.j as usize;
+                    let m = mass[j];
+                    let (gx, gy, gz) = (sl.g.x * m, sl.g.y * m, sl.g.z * m);
+                    sx += gx;
+                    sy += gy;
+                    sz += gz;
+                    let c = &cmat[j];
+                    ax += c[(0, 0)] * gx + c[(0, 1)] * gy + c[(0, 2)] * gz;
+                    ay += c[(1, 0)] * gx + c[(1, 1)] * gy + c[(1, 2)] * gz;
+                    az += c[(2, 0)] * gx + c[(2, 1)] * gy + c[(2, 2)] * gz;
+                }
+                acc = Vec3::new(ax, ay, az) + ci * Vec3::new(sx, sy, sz);
+            }
+            let row0 = sstart[i] as usize;
+            for (k, sl) in Self::active(slots, sstart, i)
+                .iter()
+                .enumerate()
+                .filter(|_| AV || AS || DMG)
+            {
+                let j = sl.j as usize;
+                let mut brk = false;
+                if DMG && dmg[i] >= cd && dmg[j] >= cd {
+                    if (pos[i] - pos[j]).norm_squared() >= (pos0[i] - pos0[j]).norm_squared() {
+                        continue;
+                    }
+                    brk = true;
+                }
+                let g = sl.g;
+                // σ_i/ρ_i² B_i + σ_j/ρ_j² B_j (work-conjugate to the corrected L), or
+                // σ_i/ρ_i² + σ_j/ρ_j² without correction.
+                let mut t = ci + cmat[j];
+                if AV {
+                    let xij = pos[i] - pos[j];
+                    let vij = vel[i] - vel[j];
+                    let vx = vij.dot(&xij);
+                    if vx < 0.0 {
+                        let mu = h * vx / (xij.norm_squared() + 0.01 * h * h);
+                        let cbar = 0.5 * (props[i].cp + props[j].cp);
+                        let rbar = 0.5 * (dens[i] + dens[j]);
+                        let pi = (-alpha * cbar * mu + beta * mu * mu) / rbar;
+                        // t −= Π·I (the diagonal only).
+                        for d in 0..3 {
+                            t[(d, d)] -= pi;
+                        }
+                    }
+                }
+                if AS && !brk {
+                    let ra = ra.unwrap();
+                    t += (ra[i] + ra[j]) * sf[row0 + k];
+                }
+                let a = mat_vec(&t, &g);
+                acc += a * mass[j];
+            }
+            *f = acc * mass[i];
+            for gf in &gforce[gstart[i] as usize..gstart[i + 1] as usize] {
+                *f += gf;
+            }
+        });
+    }
+}
