@@ -32,8 +32,9 @@
 //!
 //! [`interact`] is the scalar reference implementation of this law, one interaction at a
 //! time. The solver evaluates bonds and contacts with the blocked, branch-free form of the
-//! same law in [`crate::bonds`], which a unit test holds to [`interact`] bit for bit in
-//! every regime (intact, tensile and shear breakage, sliding, erased and recreated contacts).
+//! same law (the `bonds` module, built on the helpers of this one; this module depends on
+//! none of the others), which a unit test holds to [`interact`] bit for bit in every regime
+//! (intact, tensile and shear breakage, sliding, erased and recreated contacts).
 //!
 //! Sign convention of the evaluated values: `Eval::f` is the force **on x** (the first sphere),
 //! `−f` acts on y; `Eval::t = n × F_s`, so the torques are `l_x·t` on x and `l_y·t` on y
@@ -162,6 +163,16 @@ pub struct First {
     pub radius: f64,
 }
 
+/// What the blocked kernel reads of one particle, packed in one cache line: position (3), a
+/// zero, angular velocity (3, zero without rotation), radius (index [`RAD`]). Gathering one
+/// record per lane costs a single load where separate arrays cost seven. The zero makes the
+/// first half of the difference of two records the centre vector `x_b − x_a` (and 0), the
+/// second half holds the spin and the radius, which the kernel needs per sphere.
+pub type Rec = [f64; 8];
+
+/// Index of the radius in a [`Rec`].
+pub const RAD: usize = 7;
+
 /// Read-only particle data the kernel needs.
 pub struct Kin<'a> {
     /// Positions.
@@ -173,8 +184,8 @@ pub struct Kin<'a> {
     /// Radii.
     pub radius: &'a [f64],
     /// The same positions, radii and angular velocities packed per particle for the blocked
-    /// kernel ([`crate::bonds::Rec`]); the scalar reference law does not read it.
-    pub rec: &'a [crate::bonds::Rec],
+    /// kernel ([`Rec`]); the scalar reference law does not read it.
+    pub rec: &'a [Rec],
 }
 
 /// The vector arithmetic of the law, shared by [`interact`] and the blocked kernel so that
@@ -235,9 +246,9 @@ pub(crate) fn lever_sum(la: f64, a: [f64; 3], lb: f64, b: [f64; 3]) -> [f64; 3] 
     ]
 }
 
-/// Plain three-component vector for the kernel: scalar code kept in registers (the
-/// nalgebra temporaries of the shear update went through the stack with mismatched load and
-/// store widths, stalling store forwarding, as measured with `perf annotate`).
+/// Plain three-component vector for the scalar law: its temporaries stay in registers
+/// (nalgebra's temporaries of the shear update go through the stack with mismatched load and
+/// store widths and stall store forwarding: `perf annotate`, docs/validation.md).
 #[derive(Clone, Copy)]
 struct V3 {
     x: f64,
