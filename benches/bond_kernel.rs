@@ -3,8 +3,9 @@
 // criterion_group!/criterion_main! generate undocumented items.
 #![allow(missing_docs)]
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use saxum_core::scene::EffectConfig;
+use saxum_core::effect::entry as ef;
 use saxum_core::Solver;
+use saxum_dem::effects::Rotation;
 use std::time::Duration;
 
 #[path = "common_dem.rs"]
@@ -14,7 +15,7 @@ fn bench(c: &mut Criterion) {
     // Steps run on a worker of the pool, as in `saxum run` (no hand-off from the main thread
     // per parallel loop); criterion itself stays on the main thread.
     let pool = common_dem::pool();
-    let mut s = common_dem::solver(10_000, &[EffectConfig::Rotation]);
+    let mut s = common_dem::solver(10_000, &[ef(Rotation)]);
     let dt = s.stable_dt();
     let nb = s.interaction_count();
     eprintln!(

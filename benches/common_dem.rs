@@ -3,9 +3,10 @@
 // Shared bench specimen: a jittered cubic lattice (the packing generator had not landed when
 // these benches were written), radii uniform in [0.25a, 0.5a] (Rmax/Rmin = 2), Table 2
 // parameters with unbreakable bonds, mean coordination N = 10.
-use saxum_core::scene::{DemConfig, EffectConfig, Interaction};
+use saxum_core::effect::Entry;
 use saxum_core::specimen::Specimen;
 use saxum_core::{Solver, Vec3};
+use saxum_dem::config::{DemConfig, Interaction};
 use saxum_dem::DemSolver;
 
 /// The thread pool the benches run in (`RAYON_NUM_THREADS` threads, default one per core).
@@ -31,7 +32,7 @@ pub fn run_in(
     })
 }
 
-pub fn solver(n_target: usize, effects: &[EffectConfig]) -> DemSolver {
+pub fn solver(n_target: usize, effects: &[Entry]) -> DemSolver {
     let nx = ((n_target as f64 / 2.0).cbrt()).round() as usize;
     let (ny, nz) = (2 * nx, nx);
     let a = 1.0 / nx as f64;

@@ -5,8 +5,9 @@
 // criterion_group!/criterion_main! generate undocumented items.
 #![allow(missing_docs)]
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use saxum_core::scene::EffectConfig;
+use saxum_core::effect::entry as ef;
 use saxum_core::{Boundary, Solver};
+use saxum_dem::effects::{LocalDamping, Rotation};
 use std::time::Duration;
 
 #[path = "common_dem.rs"]
@@ -27,11 +28,11 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     for n in sizes {
         let effects = [
-            EffectConfig::Rotation,
-            EffectConfig::LocalDamping {
+            ef(Rotation),
+            ef(LocalDamping {
                 lambda: 0.4,
                 form: Default::default(),
-            },
+            }),
         ];
         let mut s = common_dem::solver(n, &effects);
         let dt = s.stable_dt();

@@ -7,9 +7,11 @@
 // criterion_group!/criterion_main! generate undocumented items.
 #![allow(missing_docs)]
 use criterion::{criterion_group, criterion_main, Criterion};
-use saxum_core::scene::{EffectConfig, GpdConfig, KernelKind};
+use saxum_core::effect::entry as ef;
 use saxum_core::specimen::Specimen;
 use saxum_core::{Boundary, Solver, Vec3};
+use saxum_gpd::config::{GpdConfig, KernelKind};
+use saxum_gpd::effects::{ArtificialViscosity, KernelCorrection};
 use saxum_gpd::GpdSolver;
 
 fn lattice(n: usize, dx: f64) -> Specimen {
@@ -55,11 +57,11 @@ fn bench(c: &mut Criterion) {
         .unwrap();
     let kc_av = || {
         vec![
-            EffectConfig::KernelCorrection,
-            EffectConfig::ArtificialViscosity {
+            ef(KernelCorrection),
+            ef(ArtificialViscosity {
                 alpha: 1.0,
                 beta: 1.0,
-            },
+            }),
         ]
     };
     for (name, fx, grad) in [

@@ -3,9 +3,11 @@
 // criterion_group!/criterion_main! generate undocumented items.
 #![allow(missing_docs)]
 use criterion::{criterion_group, criterion_main, Criterion};
-use saxum_core::scene::{CriterionConfig, EffectConfig, GpdConfig, KernelKind, WeibullConfig};
+use saxum_core::effect::entry as ef;
 use saxum_core::specimen::Specimen;
 use saxum_core::{Boundary, Side, Solver, Vec3, Wall};
+use saxum_gpd::config::{CriterionConfig, GpdConfig, KernelKind, WeibullConfig};
+use saxum_gpd::effects::{ArtificialViscosity, KernelCorrection};
 use saxum_gpd::GpdSolver;
 
 fn bench(c: &mut Criterion) {
@@ -52,11 +54,11 @@ fn bench(c: &mut Criterion) {
         gradient_refresh: 0.0,
     };
     let fx = [
-        EffectConfig::KernelCorrection,
-        EffectConfig::ArtificialViscosity {
+        ef(KernelCorrection),
+        ef(ArtificialViscosity {
             alpha: 1.0,
             beta: 1.0,
-        },
+        }),
     ];
     let mut s = GpdSolver::new(&spec, 2500.0, &cfg, &fx, 1).unwrap();
     let l = n as f64 * dx;

@@ -12,7 +12,9 @@
 //! and writes the run folder (resolved scene, `curve.csv`, `cracks.csv`, `summary.json`,
 //! VTU snapshots, figures and report).
 
+pub mod effects;
 pub mod run;
+pub mod scene;
 
 pub use saxum_analysis as analysis;
 pub use saxum_core as core;
@@ -20,35 +22,21 @@ pub use saxum_dem as dem;
 pub use saxum_gpd as gpd;
 pub use saxum_loading as loading;
 
-use saxum_core::scene::{MethodConfig, Scene};
+use saxum_core::scene::{EffectEntry, MethodSpec};
 use saxum_core::specimen::Specimen;
 use saxum_core::Solver;
+use scene::Scene;
 
 /// Builds the solver a scene asks for, on a generated specimen.
 pub fn build_solver(scene: &Scene, specimen: &Specimen) -> Result<Box<dyn Solver>, String> {
-    let rho = scene.material.density;
-    match &scene.method {
-        MethodConfig::Dem(c) => {
-            saxum_dem::DemSolver::new(specimen, rho, c, &scene.effects, scene.seed)
-                .map(|s| Box::new(s) as Box<dyn Solver>)
-                .map_err(|e| format!("dem setup: {e}"))
-        }
-        MethodConfig::Gpd(c) => {
-            saxum_gpd::GpdSolver::new(specimen, rho, c, &scene.effects, scene.seed)
-                .map(|s| Box::new(s) as Box<dyn Solver>)
-                .map_err(|e| format!("gpd setup: {e}"))
-        }
-    }
+    let effects: Vec<&dyn saxum_core::EffectParams> =
+        scene.effects.iter().map(|e| e.params()).collect();
+    scene
+        .method
+        .build(specimen, scene.material.density, &effects, scene.seed)
 }
 
 /// A P-wave-like modulus of the scene's material (Pa), for servo gain bounds.
 pub fn modulus_hint(scene: &Scene) -> f64 {
-    match &scene.method {
-        MethodConfig::Dem(c) => c.young,
-        MethodConfig::Gpd(c) => {
-            let k = c.young / (3.0 * (1.0 - 2.0 * c.poisson));
-            let g = c.young / (2.0 * (1.0 + c.poisson));
-            k + 4.0 * g / 3.0
-        }
-    }
+    scene.method.modulus()
 }

@@ -2,7 +2,8 @@
 
 use clap::{Parser, Subcommand};
 use saxum::run::{prepare, run_scene, RunOptions};
-use saxum_core::scene;
+use saxum::scene;
+use saxum_core::scene::MethodSpec;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -266,7 +267,14 @@ fn info(path: &Path, sets: &[String]) -> Result<(), String> {
     println!("scene           {} ({})", s.name, path.display());
     println!("method          {}", sim.solver.method());
     println!("loading         {}", sim.controller.describe());
-    println!("effects         {:?}", sim.solver.effect_names());
+    let fx = sim.solver.active_effects();
+    if fx.is_empty() {
+        println!("effects         none");
+    }
+    for (k, e) in fx.iter().enumerate() {
+        let head = if k == 0 { "effects" } else { "" };
+        println!("{head:<16}{} ({})", e.name, e.placement);
+    }
     println!("particles       {}", sp.len());
     println!(
         "radii           {:.4e} .. {:.4e} m (ratio {:.3})",

@@ -10,11 +10,11 @@
 //! `cracks.csv` are rewritten whole at checkpoints, so a killed run leaves complete files of
 //! the last checkpoint.
 
+use crate::scene::LoadedScene;
 use crate::{build_solver, modulus_hint};
 use saxum_core::crack::CrackCounts;
 use saxum_core::io::write_atomic;
 use saxum_core::record::{cracks_csv, curve_csv, CurveRow};
-use saxum_core::scene::LoadedScene;
 use saxum_core::specimen::{self, Specimen};
 use saxum_core::{Boundary, Solver};
 use saxum_loading::Controller;
@@ -336,9 +336,9 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
         loading: sim.controller.describe(),
         effects: sim
             .solver
-            .effect_names()
+            .active_effects()
             .iter()
-            .map(|s| s.to_string())
+            .map(|e| e.name.to_string())
             .collect(),
         seed: scene.seed,
         particles: n,
@@ -437,7 +437,7 @@ pub struct Snapshots {
 }
 
 impl Snapshots {
-    fn new(dir: &Path, scene: &saxum_core::scene::Scene, s: &dyn Solver) -> Result<Self, String> {
+    fn new(dir: &Path, scene: &crate::scene::Scene, s: &dyn Solver) -> Result<Self, String> {
         Ok(Snapshots {
             every: scene.output.snapshot_every,
             strain_every: scene.output.strain_every,

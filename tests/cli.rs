@@ -1,8 +1,8 @@
 //! End-to-end tests of the `saxum` command line and the run folder.
 
 use saxum::run::{run_scene, RunOptions};
+use saxum::scene;
 use saxum_core::record::{read_cracks, read_curve};
-use saxum_core::scene;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -2,8 +2,8 @@
 //! against an independent measurement, and the true-triaxial scene under both methods.
 
 use saxum::run::{advance, prepare, record_row, Simulation};
+use saxum::scene;
 use saxum_core::record::CurveRow;
-use saxum_core::scene;
 use saxum_core::{Mat3, Vec3};
 use std::path::PathBuf;
 use std::process::Command;

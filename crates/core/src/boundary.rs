@@ -1,13 +1,13 @@
 //! Boundary conditions shared by both solvers: rigid planar walls and gripped particle groups.
 //!
 //! The loading crate owns the *control* (wall velocities, servo, stress paths); each solver
-//! owns the *contact* with the walls in the way its method needs (DEM: a sphere–plane spring
-//! with the particle's normal stiffness; GPD: a penalty on the kernel support) and reports the
+//! owns the *contact* with the walls in the way its method needs (a sphere–plane spring, mirror
+//! images, a penalty on the kernel support, ...) and reports the
 //! force the particles exert on each wall. Walls are infinite planes normal to a coordinate
 //! axis; a wall on the `Low` side pushes particles towards `+axis`, a `High` wall towards
 //! `−axis`.
 
-use crate::Vec3;
+use crate::{ParticleSet, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// Which face of the specimen a wall closes.
@@ -42,9 +42,10 @@ pub struct Wall {
     /// Number of particles touching the wall in the last step, set by the solver.
     pub contacts: usize,
     /// Mean penetration of the particles into the wall in the last step (m), set by solvers
-    /// whose wall contact is a numerical spring that is not part of the material (DEM: the
-    /// stiffness-weighted mean overlap Σk·δ/Σk); 0 where the wall treatment models material
-    /// (GPD's penalty stands for the half cell between the particle and the wall). The loading
+    /// whose wall contact is a numerical spring that is not part of the material (the
+    /// stiffness-weighted mean overlap Σk·δ/Σk of sphere–plane springs); 0 where the wall
+    /// treatment models material (a penalty standing for the half cell between the particle
+    /// and the wall). The loading
     /// controller measures the specimen between its faces, `pos ∓ penetration`, so strains
     /// exclude the contact-spring compliance.
     #[serde(default)]
@@ -141,6 +142,50 @@ impl Boundary {
         }
         for g in &mut self.grips {
             g.displacement += g.vel * dt;
+        }
+    }
+
+    /// Gives every grip member its grip's prescribed velocity (and no spin when rotation is
+    /// allocated); a particle in several grips takes the last one's. Runs after the first half
+    /// kick, before the drift.
+    pub fn impose_grips(&self, p: &mut ParticleSet) {
+        let gmask = self.grips.iter().fold(0u8, |m, g| m | g.flag);
+        if gmask == 0 {
+            return;
+        }
+        let rot = p.has_rotation();
+        for i in 0..p.len() {
+            if p.flags[i] & gmask != 0 {
+                for g in &self.grips {
+                    if p.flags[i] & g.flag != 0 {
+                        p.vel[i] = g.vel;
+                    }
+                }
+                if rot {
+                    p.angvel[i] = Vec3::zeros();
+                }
+            }
+        }
+    }
+
+    /// Sets each grip's `force` to the sum of the forces on its members (ascending slot
+    /// order, one pass over the particles): the load the specimen puts on the grip.
+    pub fn measure_grips(&mut self, p: &ParticleSet) {
+        if self.grips.is_empty() {
+            return;
+        }
+        let gmask = self.grips.iter().fold(0u8, |m, g| m | g.flag);
+        for g in self.grips.iter_mut() {
+            g.force = Vec3::zeros();
+        }
+        for (i, &fl) in p.flags.iter().enumerate() {
+            if fl & gmask != 0 {
+                for g in self.grips.iter_mut() {
+                    if fl & g.flag != 0 {
+                        g.force += p.force[i];
+                    }
+                }
+            }
         }
     }
 

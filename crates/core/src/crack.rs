@@ -1,8 +1,8 @@
-//! Crack events: the record that both methods emit when a bond breaks (DEM) or a particle
-//! pair is fully damaged (GPD).
+//! Crack events: the record that both methods emit when a bond breaks or a particle
+//! pair is fully damaged.
 //!
-//! Mode I (tensile) and mode II (shear) follow seed 001: a DEM bond breaks in tension when
-//! `F_n ≥ t·A_int` and in shear when `|F_s| ≥ c·A_int + F_n tan φ`. GPD damage events are
+//! Mode I (tensile) and mode II (shear) follow seed 001: a bond breaks in tension when
+//! `F_n ≥ t·A_int` and in shear when `|F_s| ≥ c·A_int + F_n tan φ`. Continuum damage events are
 //! tagged by the branch of the damage law that fired (tensile or shear/compressive).
 
 use serde::{Deserialize, Serialize};
@@ -29,7 +29,7 @@ pub struct CrackEvent {
     pub mode: CrackMode,
     /// Unit normal of the crack plane (the bond direction).
     pub normal: [f64; 3],
-    /// Crack area (m²): A_int of the bond, or the pair's share of a particle face for GPD.
+    /// Crack area (m²): A_int of the bond, or the pair's share of a particle face.
     pub area: f64,
     /// Original ids of the two particles.
     pub ids: [u32; 2],

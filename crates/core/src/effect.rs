@@ -1,16 +1,31 @@
 //! Effect composition: a scene lists the physics it calls for, and only those cost anything.
 //!
-//! An [`Effect`] declares the [`Stage`]s it runs in ([`StageMask`]) and the optional state it
-//! needs ([`Needs`]: rotation, per-particle stress, ...). A solver builds one [`EffectSet`]
-//! from the scene at setup: effects are stored once, each stage keeps the list of effects
-//! registered for it, and state is allocated only when some listed effect (or the method
-//! itself) needs it. An effect the scene does not list is never constructed, so it allocates
-//! nothing and adds no work — not even a branch per particle.
+//! An effect is declared once, in one file, by two parts:
+//! * its **scene entry** ([`EffectParams`]): the parameters as written in the scene (a serde
+//!   type), their validation, and what kind of effect it is ([`EffectKind`]);
+//! * its **run-time part**: an [`Effect`] that declares the [`Stage`]s it runs in
+//!   ([`StageMask`]) and the optional state it needs ([`Needs`]), or a term that a method
+//!   compiles into one of its passes (its scene entry says so with [`EffectKind::Method`] and
+//!   the method reports it with [`Placement::PairTerm`]).
 //!
-//! The **order of stages is fixed in code** by the solver's `step` (see the solver docs); the
-//! order of effects within one stage is the order of the scene list. Dispatch is once per
-//! effect per stage per step; each effect loops over particles or pairs itself in monomorphic
-//! code (a virtual call per pair was 2–5× slower in the field's benchmarks).
+//! Effects that act on the common body state (masses, velocities, forces: gravity, viscous
+//! damping, body forces) are written once against [`BodyState`] and run under every method
+//! ([`EffectKind::Body`]); a method accepts them by implementing [`BodyState`] for its state.
+//! Effects that only make sense for one method live in that method's crate, and the method
+//! accepts the types it registers (it downcasts [`EffectKind::Method`]).
+//!
+//! A solver builds one [`EffectSet`] from the scene at setup: effects are stored once, each
+//! stage keeps the list of effects registered for it, and state is allocated only when some
+//! listed effect (or the method itself) needs it. An effect the scene does not list is never
+//! constructed, so it allocates nothing and adds no work, not even a branch per particle.
+//!
+//! The **order of stages** is owned by [`crate::step`]; the order of effects within one stage
+//! is the order of the scene list. Dispatch is once per effect per stage per step; each effect
+//! loops over particles or pairs itself in monomorphic code.
+
+use crate::scene::Validator;
+use crate::ParticleSet;
+use std::any::Any;
 
 /// Points of a time step at which effects can run, in execution order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -134,6 +149,17 @@ impl<S: ?Sized> EffectSet<S> {
         self.effects.iter().map(|e| e.name()).collect()
     }
 
+    /// The effects with their stages, in scene order.
+    pub fn active(&self) -> Vec<ActiveEffect> {
+        self.effects
+            .iter()
+            .map(|e| ActiveEffect {
+                name: e.name(),
+                placement: Placement::of(e.stages(), e.needs()),
+            })
+            .collect()
+    }
+
     /// True when no effect runs at `stage`.
     pub fn is_empty_at(&self, stage: Stage) -> bool {
         self.by_stage[stage as usize].is_empty()
@@ -156,6 +182,139 @@ impl<S: ?Sized> EffectSet<S> {
             self.effects[k].apply(stage, state, dt);
         }
     }
+}
+
+/// The state every method exposes to the effects written once for all methods: the particles
+/// (positions, velocities, forces, masses, flags; rotation when allocated), the reference
+/// frequency of the lowest specimen mode, and the energy account of damping.
+pub trait BodyState {
+    /// The particles.
+    fn particles_mut(&mut self) -> &mut ParticleSet;
+    /// The particles, read only.
+    fn particles(&self) -> &ParticleSet;
+    /// Reference angular frequency of the lowest specimen mode (rad/s), `π·sqrt(E/ρ)/L_max`.
+    fn omega_ref(&self) -> f64;
+    /// Density of the solid (kg/m³): a particle's volume is its mass over this density.
+    fn density(&self) -> f64;
+    /// Adds energy removed by a dissipative effect (J).
+    fn add_damped(&mut self, energy: f64);
+}
+
+/// An effect written once for every method, on the common body state.
+pub type BodyEffect = Box<dyn Effect<dyn BodyState>>;
+
+/// What kind of effect a scene entry is, to the method that runs it.
+pub enum EffectKind<'a> {
+    /// Written once against [`BodyState`]; every method runs it (built here).
+    Body(BodyEffect),
+    /// Owned by a method: the method that registered this type downcasts it; the others
+    /// reject it.
+    Method(&'a dyn Any),
+}
+
+/// The scene entry of an effect: its parameters as written in the scene.
+pub trait EffectParams: Any + std::fmt::Debug + Send + Sync {
+    /// The name as written in scenes (`Gravity`).
+    fn name(&self) -> &'static str;
+    /// Checks the parameters; `path` is the entry's field path (`effects[2]`).
+    fn validate(&self, _v: &mut Validator, _path: &str) {}
+    /// What kind of effect this is (a body effect is built by this call).
+    fn kind(&self) -> EffectKind<'_>;
+}
+
+/// Where an active effect runs in the step, for reports (`saxum info`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Placement {
+    /// At these stages, through the effect set.
+    Stages(StageMask),
+    /// At these stages, its loop fused with the named solver loop (same arithmetic).
+    Fused(StageMask, &'static str),
+    /// A term compiled into the named passes of the method (pair loops).
+    PairTerm(&'static str),
+    /// No stage: it only allocates state (e.g. rotational degrees of freedom).
+    State(Needs),
+}
+
+impl Placement {
+    /// The placement of an effect that runs at `stages` (none: it only allocates `needs`).
+    pub fn of(stages: StageMask, needs: Needs) -> Placement {
+        if stages == StageMask::NONE {
+            Placement::State(needs)
+        } else {
+            Placement::Stages(stages)
+        }
+    }
+}
+
+impl std::fmt::Display for Placement {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let stages = |m: &StageMask| {
+            Stage::ALL
+                .iter()
+                .filter(|s| m.contains(**s))
+                .map(|s| format!("{s:?}"))
+                .collect::<Vec<_>>()
+                .join("+")
+        };
+        match self {
+            Placement::Stages(m) => write!(f, "stage {}", stages(m)),
+            Placement::Fused(m, with) => write!(f, "stage {} (fused with {with})", stages(m)),
+            Placement::PairTerm(passes) => write!(f, "pair term ({passes})"),
+            Placement::State(n) => {
+                if n.contains(Needs::ROTATION) {
+                    f.write_str("state: rotational degrees of freedom")
+                } else {
+                    f.write_str("state")
+                }
+            }
+        }
+    }
+}
+
+/// An active effect of a solver: its name and where it runs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ActiveEffect {
+    /// The name as written in the scene.
+    pub name: &'static str,
+    /// Where it runs.
+    pub placement: Placement,
+}
+
+/// A [`BodyEffect`] run on a method's state `S` (which implements [`BodyState`]).
+pub struct OnBody(pub BodyEffect);
+
+impl<S: BodyState + 'static> Effect<S> for OnBody {
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+    fn stages(&self) -> StageMask {
+        self.0.stages()
+    }
+    fn needs(&self) -> Needs {
+        self.0.needs()
+    }
+    fn apply(&mut self, stage: Stage, state: &mut S, dt: f64) {
+        self.0.apply(stage, state as &mut dyn BodyState, dt)
+    }
+}
+
+/// A shared scene entry, for programs, tests and benches that build a solver directly.
+pub type Entry = std::sync::Arc<dyn EffectParams>;
+
+/// An empty effect list.
+pub const NONE: &[Entry] = &[];
+
+/// `e` as an [`Entry`] of a solver's effect list.
+pub fn entry<T: EffectParams>(e: T) -> Entry {
+    std::sync::Arc::new(e)
+}
+
+/// Rejects an effect listed twice (the first duplicate's name).
+pub fn duplicate(list: &[&dyn EffectParams]) -> Option<&'static str> {
+    list.iter()
+        .enumerate()
+        .find(|(k, e)| list[..*k].iter().any(|o| o.name() == e.name()))
+        .map(|(_, e)| e.name())
 }
 
 #[cfg(test)]

@@ -8,7 +8,7 @@
 //!   [`kdtree`] (kiddo) for one-off radius and nearest queries;
 //! * [`integrate`] — explicit kick–drift–kick (leapfrog / velocity-Verlet) time integration of
 //!   translation and rotation, and critical time-step estimates;
-//! * [`solver`] — the [`Solver`](solver::Solver) trait that the bonded DEM and GPD implement;
+//! * [`solver`] — the [`Solver`](solver::Solver) trait that every particle method implements;
 //! * [`effect`] — effect composition: stages, stage masks and the state each effect needs;
 //! * [`boundary`] — rigid planar walls and gripped particle groups that the loading crate drives
 //!   and each solver contacts in its own way;
@@ -17,7 +17,7 @@
 //! * [`scene`] — the RON scene-file types and their validation with file:line:field errors;
 //! * [`stress`] — sign conventions and principal stresses;
 //! * [`strength`] — rock strength criteria as pure formulas (Mohr–Coulomb, linear and
-//!   nonlinear unified), shared by the GPD solver and the criterion fits;
+//!   nonlinear unified), shared by the continuum method and the criterion fits;
 //! * [`timers`] — per-stage wall-clock timers reported at the end of a run;
 //! * [`record`] — `curve.csv` rows and the crack log;
 //! * [`io`] — atomic file output (temp file + rename).
@@ -31,6 +31,7 @@
 pub mod boundary;
 pub mod crack;
 pub mod effect;
+pub mod effects;
 pub mod integrate;
 pub mod io;
 pub mod kdtree;
@@ -41,6 +42,7 @@ pub mod rng;
 pub mod scene;
 pub mod solver;
 pub mod specimen;
+pub mod step;
 pub mod strength;
 pub mod stress;
 pub mod timers;
@@ -52,7 +54,10 @@ pub type Mat3 = nalgebra::Matrix3<f64>;
 
 pub use boundary::{Boundary, Grip, Side, Wall};
 pub use crack::{CrackEvent, CrackMode};
-pub use effect::{Effect, EffectSet, Needs, Stage, StageMask};
+pub use effect::{
+    ActiveEffect, BodyState, Effect, EffectKind, EffectParams, EffectSet, Needs, Placement, Stage,
+    StageMask,
+};
 pub use particles::ParticleSet;
 pub use solver::{Energies, Solver, SolverStats};
 pub use timers::StageTimers;

@@ -1,7 +1,7 @@
 //! Repeated pair detection: a cell grid with a Verlet skin.
 //!
 //! Pairs `(i, j)` are listed when `|x_i − x_j| < cutoff(i, j) + skin`, where the cutoff is
-//! either `scale·(r_i + r_j)` (DEM contacts: `scale = 1` is geometric touching) or a fixed
+//! either `scale·(r_i + r_j)` (sphere contacts: `scale = 1` is geometric touching) or a fixed
 //! length (SPH kernel support `2h`). The list stays valid until some particle has moved more
 //! than half the skin since the last build (then no pair can have closed the gap unseen), which
 //! [`VerletList::update`] checks at the cost of one pass over the positions.

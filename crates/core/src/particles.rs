@@ -23,7 +23,7 @@ pub mod flags {
     pub const GRIP_LOW: u8 = 2;
     /// Member of the high grip (direct tension), driven with the high grip velocity.
     pub const GRIP_HIGH: u8 = 4;
-    /// Boundary/ghost particle (GPD boundary layers): not part of the specimen statistics.
+    /// Boundary/ghost particle (boundary layers of a continuum method): not part of the specimen statistics.
     pub const BOUNDARY: u8 = 8;
 }
 
@@ -40,7 +40,7 @@ pub struct ParticleSet {
     pub vel: Vec<Vec3>,
     /// Force accumulated in the current step (N).
     pub force: Vec<Vec3>,
-    /// Radius (m). For lattice (GPD) particles: half the lattice spacing.
+    /// Radius (m). For lattice particles: half the lattice spacing.
     pub radius: Vec<f64>,
     /// Mass (kg).
     pub mass: Vec<f64>,

@@ -1,19 +1,8 @@
 //! The `Solver` trait: what both particle methods implement, so the same specimen, the same
 //! boundary conditions and the same analysis run under either.
 //!
-//! ## The data flow of one step (fixed in code)
-//! 1. `kick` half a step: v += F/m·dt/2 (and ω) with last step's forces;
-//! 2. `drift`: x += v·dt; grip particles take their prescribed velocity;
-//! 3. effects at [`Stage::PreForce`](crate::Stage::PreForce);
-//! 4. neighbour list update (rebuilt only past half the Verlet skin);
-//! 5. the method's own forces (DEM: bonds and contacts; GPD: continuity, stress update,
-//!    momentum), then wall and grip contacts, measured into the [`Boundary`];
-//! 6. effects at `Force`, then at `PostForce` (e.g. local damping);
-//! 7. `kick` the second half step with the new forces;
-//! 8. effects at `PostStep`; crack events of the step are appended to the crack log.
-//!
-//! Walls are moved by the driver (`Boundary::advance`) between steps, after the loading
-//! controller has set their velocities from the measurements of the previous step.
+//! The order of the stages of one step is owned by [`crate::step`]; a solver's
+//! [`Solver::step`] calls [`crate::step::step`] with its [`Stages`](crate::step::Stages).
 //!
 //! Stress returned by [`Solver::stress`] is the internal, **tension-positive** Cauchy stress
 //! (Pa); convert with [`crate::stress::to_rock`] for output.
@@ -37,7 +26,7 @@ pub struct Energies {
 pub struct SolverStats {
     /// Number of particles.
     pub particles: usize,
-    /// Bonds (DEM) or bonded kernel pairs (GPD) at setup.
+    /// Bonds or bonded kernel pairs at setup.
     pub bonds_initial: usize,
     /// Bonds or pairs still intact.
     pub bonds_intact: usize,
@@ -62,7 +51,7 @@ pub struct Link {
 
 /// A particle method that advances a specimen in time against a [`Boundary`].
 pub trait Solver: Send {
-    /// Method name as written in scenes (`"dem"`, `"gpd"`).
+    /// Method name (lower case, as in reports).
     fn method(&self) -> &'static str;
     /// The particles (internal slot order).
     fn particles(&self) -> &ParticleSet;
@@ -78,7 +67,7 @@ pub trait Solver: Send {
     fn step(&mut self, dt: f64, boundary: &mut Boundary);
     /// Per-particle Cauchy stress (Pa, tension positive), slot order.
     fn stress(&self, out: &mut Vec<Mat3>);
-    /// Per-particle damage in [0, 1] (DEM: broken share of the initial bonds), slot order.
+    /// Per-particle damage in [0, 1] (for a bonded method: the broken share of the initial bonds), slot order.
     fn damage(&self, out: &mut Vec<f64>);
     /// Per-particle volume used to average stress (m³), slot order.
     fn volumes(&self, out: &mut Vec<f64>) {
@@ -108,6 +97,6 @@ pub trait Solver: Send {
     fn stats(&self) -> SolverStats;
     /// Per-stage timers.
     fn timers(&self) -> &StageTimers;
-    /// Names of the active effects.
-    fn effect_names(&self) -> Vec<&'static str>;
+    /// The active effects in scene order, each with where it runs in the step.
+    fn active_effects(&self) -> Vec<crate::ActiveEffect>;
 }

@@ -1,7 +1,6 @@
 //! Rock strength criteria as pure formulas of the principal stresses and the criterion
-//! parameters, independent of the particle method: the GPD solver evaluates them per particle
-//! (`saxum_gpd::criterion`), the analysis crate fits them to failure data
-//! (`saxum_analysis::fit`).
+//! parameters, independent of the particle method: a continuum method evaluates them per
+//! particle, the analysis crate fits them to failure data (`saxum_analysis::fit`).
 //!
 //! Rock-mechanics convention: compression positive, σ1 ≥ σ2 ≥ σ3; any consistent stress unit
 //! (Pa in the solver, MPa for fitted laboratory data).

@@ -1,4 +1,4 @@
-//! Optional physics of the bonded DEM as [`saxum_core::Effect`]s over [`DemState`].
+//! The bonded DEM's own effects, and the effect list of a DEM scene.
 //!
 //! * [`Rotation`] — rotational degrees of freedom (allocates ω, torque, inertia 2/5·m·R²);
 //!   it runs in no stage, it only declares [`Needs::ROTATION`]. Without it spheres do not
@@ -8,25 +8,30 @@
 //!   default ([`DampingForm::StepVelocity`], Yade's `NewtonIntegrator::cundallDamp2nd`) ṽ is
 //!   the velocity predicted at the force's time, `ṽ_k = v_k + ½dt·F_k/m` from the mid-step
 //!   velocity v (the one the second kick starts from; ω and T/I for the spins); with
-//!   [`DampingForm::MidStep`] ṽ = v. Energy removed per step: `Σ λ·|F_k|·|ṽ_k|·dt`.
-//! * [`ViscousDamping`] — mass-proportional viscous damping `F ← F − c·m·v` (and
-//!   `T ← T − c·I·ω`), `c = 2·ratio·ω_ref`; ω_ref is the solver's estimate of the lowest
-//!   longitudinal mode of the specimen, `π·sqrt(Y/ρ)/L_max` (a bar of the longest specimen
-//!   extent with wave speed sqrt(Y/ρ)); energy removed per step `Σ c·m·|v|²·dt`.
-//! * [`Gravity`] — body force `F += m·g`. Its work is not part of the energy account.
+//!   [`DampingForm::MidStep`] ṽ = v. Energy removed per step: `Σ λ·|F_k|·|ṽ_k|·dt`. Stage
+//!   `PostForce`, after the other `PostForce` effects: the solver runs it fused with the
+//!   second half kick ([`LocalDamper::damp_kick`]: damping and kick chunk by chunk while the
+//!   chunk is in cache), bitwise the same as the effect followed by the kick; `saxum info`
+//!   lists it as fused.
 //!
-//! Stages: damping at `PostForce` (after all forces, before the second kick), gravity at
-//! `Force`. The solver applies [`LocalDamping`] fused with the second half kick
-//! ([`LocalDamping::damp_kick`]: damping and kick chunk by chunk while the chunk is in cache,
-//! instead of two sweeps over the arrays), after
-//! the other `PostForce` effects; the result is bitwise that of the effect followed by the
-//! kick. Energy sums run over fixed-size particle chunks summed sequentially, so the
-//! account does not depend on the number of threads.
+//! The body effects written once for every method ([`saxum_core::effects`]: gravity, viscous
+//! damping, ...) run on [`DemState`] through [`BodyState`]. [`accepts`] and [`build`] are the
+//! registration: the DEM runs the types listed in [`own`] and every body effect.
+//! Energy sums run over fixed-size particle chunks summed sequentially, so the account does
+//! not depend on the number of threads.
 
+use crate::DemError;
 use rayon::prelude::*;
+use saxum_core::effect::{OnBody, Placement};
+use saxum_core::effects::{chunked, CHUNK};
 use saxum_core::particles::flags;
-pub use saxum_core::scene::DampingForm;
-use saxum_core::{Effect, Needs, ParticleSet, Stage, StageMask, Vec3};
+use saxum_core::scene::Validator;
+use saxum_core::{
+    ActiveEffect, BodyState, Effect, EffectKind, EffectParams, EffectSet, Needs, ParticleSet,
+    Stage, StageMask,
+};
+use serde::{Deserialize, Serialize};
+use std::any::Any;
 
 /// Particles whose velocity is prescribed (not integrated): their `1/m` and `1/I` are 0.
 pub(crate) const PRESCRIBED: u8 = flags::FIXED | flags::GRIP_LOW | flags::GRIP_HIGH;
@@ -44,9 +49,6 @@ pub(crate) fn inverse_per_component(x: &[f64], particle_flags: &[u8], out: &mut 
     }));
 }
 
-/// Particle chunk of the fixed-order reductions.
-pub const CHUNK: usize = 1024;
-
 /// The solver state that effects act on.
 #[derive(Debug, Clone, Default)]
 pub struct DemState {
@@ -56,11 +58,54 @@ pub struct DemState {
     pub damped: f64,
     /// Reference angular frequency of the lowest specimen mode (rad/s), for viscous damping.
     pub omega_ref: f64,
+    /// Density of the spheres (kg/m³).
+    pub density: f64,
 }
 
-/// Rotational degrees of freedom.
-#[derive(Debug, Clone, Copy, Default)]
+impl BodyState for DemState {
+    fn particles_mut(&mut self) -> &mut ParticleSet {
+        &mut self.particles
+    }
+    fn particles(&self) -> &ParticleSet {
+        &self.particles
+    }
+    fn omega_ref(&self) -> f64 {
+        self.omega_ref
+    }
+    fn density(&self) -> f64 {
+        self.density
+    }
+    fn add_damped(&mut self, energy: f64) {
+        self.damped += energy;
+    }
+}
+
+/// The velocity whose sign Cundall's local damping opposes, per component k, with the
+/// undamped acceleration `a_k = F_k/m` at the force's time t and the velocity `v_k(t − dt/2)`
+/// that the kick with `a_k` starts from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum DampingForm {
+    /// Yade's `NewtonIntegrator::cundallDamp2nd`: `a_k ← a_k·(1 − λ·sign(a_k·(v_k + ½dt·a_k)))`,
+    /// the sign of the velocity predicted at time t (second order in dt).
+    #[default]
+    StepVelocity,
+    /// The first-order form `F_k ← F_k − λ·|F_k|·sign(v_k(t − dt/2))` with the mid-step
+    /// velocity (Yade's `cundallDamp1st`).
+    MidStep,
+}
+
+/// `Rotation`: rotational degrees of freedom of the spheres.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Rotation;
+
+impl EffectParams for Rotation {
+    fn name(&self) -> &'static str {
+        "Rotation"
+    }
+    fn kind(&self) -> EffectKind<'_> {
+        EffectKind::Method(self)
+    }
+}
 
 impl Effect<DemState> for Rotation {
     fn name(&self) -> &'static str {
@@ -75,9 +120,36 @@ impl Effect<DemState> for Rotation {
     fn apply(&mut self, _stage: Stage, _state: &mut DemState, _dt: f64) {}
 }
 
-/// Cundall local damping with coefficient λ.
-#[derive(Debug, Clone, Default)]
+/// `LocalDamping(lambda: 0.4)`: Cundall's local damping with coefficient λ (seed 001: 0.4),
+/// the sign taken from the velocity chosen by `form`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LocalDamping {
+    /// Damping coefficient λ in [0, 1).
+    pub lambda: f64,
+    /// Which velocity gives the sign (default: Yade's [`DampingForm::StepVelocity`]).
+    #[serde(default)]
+    pub form: DampingForm,
+}
+
+impl EffectParams for LocalDamping {
+    fn name(&self) -> &'static str {
+        "LocalDamping"
+    }
+    fn validate(&self, v: &mut Validator, path: &str) {
+        let l = self.lambda;
+        v.check(&format!("{path}.lambda"), (0.0..1.0).contains(&l), || {
+            format!("must be in [0, 1), got {l}")
+        });
+    }
+    fn kind(&self) -> EffectKind<'_> {
+        EffectKind::Method(self)
+    }
+}
+
+/// The run-time Cundall damper (reused buffers).
+#[derive(Debug, Clone, Default)]
+pub struct LocalDamper {
     /// λ in [0, 1).
     pub lambda: f64,
     /// Which velocity gives the sign.
@@ -86,10 +158,10 @@ pub struct LocalDamping {
     inv: Vec<f64>,
 }
 
-impl LocalDamping {
+impl LocalDamper {
     /// Local damping with coefficient `lambda` in the given form.
     pub fn new(lambda: f64, form: DampingForm) -> Self {
-        LocalDamping {
+        LocalDamper {
             lambda,
             form,
             partial: Vec::new(),
@@ -206,24 +278,7 @@ fn cundall_kick(f: &mut [f64], v: &mut [f64], w: &[f64], lambda: f64, lead: f64,
     total(acc)
 }
 
-/// Runs `body` over fixed chunks of `out` in parallel and sums the returned energies in chunk
-/// order.
-fn chunked<F>(partial: &mut Vec<f64>, out: &mut [Vec3], body: F) -> f64
-where
-    F: Fn(usize, &mut [Vec3]) -> f64 + Sync,
-{
-    let nchunk = out.len().div_ceil(CHUNK);
-    if partial.len() != nchunk {
-        partial.resize(nchunk, 0.0);
-    }
-    out.par_chunks_mut(CHUNK)
-        .zip(partial.par_iter_mut())
-        .enumerate()
-        .for_each(|(c, (chunk, e))| *e = body(c * CHUNK, chunk));
-    partial.iter().sum()
-}
-
-impl Effect<DemState> for LocalDamping {
+impl Effect<DemState> for LocalDamper {
     fn name(&self) -> &'static str {
         "LocalDamping"
     }
@@ -255,7 +310,7 @@ impl Effect<DemState> for LocalDamping {
     }
 }
 
-impl LocalDamping {
+impl LocalDamper {
     /// The damping followed by the second half kick `v += F/m·h`, `ω += T/I·h`, both on one
     /// fixed chunk before the next (`inv_m`, `inv_i`: 1/m, 1/I per component, zero for prescribed
     /// particles; `inv_i` unused without rotation); adds the dissipated energy to
@@ -297,92 +352,89 @@ impl LocalDamping {
     }
 }
 
-/// Mass-proportional viscous damping at a fraction of critical of the reference mode.
-#[derive(Debug, Clone, Default)]
-pub struct ViscousDamping {
-    /// Fraction of critical damping.
-    pub ratio: f64,
-    partial: Vec<f64>,
+/// The effects of a DEM scene, built once at setup.
+pub struct Built {
+    /// The effects that run through the stage lists.
+    pub set: EffectSet<DemState>,
+    /// Local damping, run fused with the second half kick.
+    pub local: Option<LocalDamper>,
+    /// Every active effect with where it runs, in scene order.
+    pub active: Vec<ActiveEffect>,
 }
 
-impl ViscousDamping {
-    /// Viscous damping at `ratio` of critical.
-    pub fn new(ratio: f64) -> Self {
-        ViscousDamping {
-            ratio,
-            partial: Vec::new(),
+/// The DEM's own effects (the types this method registers).
+enum Own {
+    Rotation,
+    LocalDamping(LocalDamping),
+}
+
+/// Recognises the DEM's own effect types: one line per effect.
+fn own(params: &dyn Any) -> Option<Own> {
+    if params.is::<Rotation>() {
+        Some(Own::Rotation)
+    } else {
+        params
+            .downcast_ref::<LocalDamping>()
+            .map(|l| Own::LocalDamping(*l))
+    }
+}
+
+/// True when the DEM runs this effect: one of its own types or a body effect.
+pub fn accepts(e: &dyn EffectParams) -> bool {
+    match e.kind() {
+        EffectKind::Body(_) => true,
+        EffectKind::Method(any) => own(any).is_some(),
+    }
+}
+
+/// Builds the effects of a scene list (scene order; `effects[k]` in errors).
+pub fn build(list: &[&dyn EffectParams]) -> Result<Built, DemError> {
+    if let Some(name) = saxum_core::effect::duplicate(list) {
+        return Err(DemError::DuplicateEffect(name));
+    }
+    let mut staged: Vec<Box<dyn Effect<DemState>>> = Vec::new();
+    let mut local = None;
+    let mut active = Vec::new();
+    for (k, e) in list.iter().enumerate() {
+        let mut v = Validator::default();
+        e.validate(&mut v, &format!("effects[{k}]"));
+        if let Some((field, message)) = v.errors.into_iter().next() {
+            return Err(DemError::Config { field, message });
         }
-    }
-}
-
-impl Effect<DemState> for ViscousDamping {
-    fn name(&self) -> &'static str {
-        "ViscousDamping"
-    }
-    fn stages(&self) -> StageMask {
-        StageMask::of(Stage::PostForce)
-    }
-    fn apply(&mut self, _stage: Stage, s: &mut DemState, dt: f64) {
-        let c = 2.0 * self.ratio * s.omega_ref;
-        let p = &mut s.particles;
-        let (vel, mass) = (&p.vel, &p.mass);
-        let e = chunked(&mut self.partial, &mut p.force, |base, fc| {
-            let mut e = 0.0;
-            for (k, f) in fc.iter_mut().enumerate() {
-                let i = base + k;
-                let d = vel[i] * (c * mass[i]);
-                *f -= d;
-                e += d.dot(&vel[i]);
-            }
-            e
-        });
-        let mut er = 0.0;
-        if p.has_rotation() {
-            let (w, inertia) = (&p.angvel, &p.inertia);
-            er = chunked(&mut self.partial, &mut p.torque, |base, tc| {
-                let mut e = 0.0;
-                for (k, t) in tc.iter_mut().enumerate() {
-                    let i = base + k;
-                    let d = w[i] * (c * inertia[i]);
-                    *t -= d;
-                    e += d.dot(&w[i]);
+        let fx: Box<dyn Effect<DemState>> = match e.kind() {
+            EffectKind::Body(b) => Box::new(OnBody(b)),
+            EffectKind::Method(any) => match own(any) {
+                Some(Own::Rotation) => Box::new(Rotation),
+                Some(Own::LocalDamping(l)) => {
+                    let d = LocalDamper::new(l.lambda, l.form);
+                    active.push(ActiveEffect {
+                        name: e.name(),
+                        placement: Placement::Fused(d.stages(), "the second half kick"),
+                    });
+                    local = Some(d);
+                    continue;
                 }
-                e
-            });
-        }
-        s.damped += (e + er) * dt;
+                None => return Err(DemError::UnsupportedEffect(e.name())),
+            },
+        };
+        active.push(ActiveEffect {
+            name: e.name(),
+            placement: Placement::of(fx.stages(), fx.needs()),
+        });
+        staged.push(fx);
     }
-}
-
-/// Uniform gravity.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Gravity {
-    /// Acceleration (m/s²).
-    pub g: Vec3,
-}
-
-impl Effect<DemState> for Gravity {
-    fn name(&self) -> &'static str {
-        "Gravity"
-    }
-    fn stages(&self) -> StageMask {
-        StageMask::of(Stage::Force)
-    }
-    fn apply(&mut self, _stage: Stage, s: &mut DemState, _dt: f64) {
-        let g = self.g;
-        let p = &mut s.particles;
-        let mass = &p.mass;
-        p.force
-            .par_iter_mut()
-            .zip(mass.par_iter())
-            .for_each(|(f, m)| *f += g * *m);
-    }
+    Ok(Built {
+        set: EffectSet::new(staged),
+        local,
+        active,
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use saxum_core::rng::unit;
+    use saxum_core::Vec3;
 
     /// The fused damping + half kick gives, bit for bit, the damping effect followed by the
     /// kick `v += F·(h/m)`: forces, torques, velocities, spins and the dissipated energy;
@@ -414,10 +466,11 @@ mod tests {
             particles: p,
             damped: 0.0,
             omega_ref: 1.0,
+            density: 2500.0,
         };
         let mut b = a.clone();
         let (h, dt) = (0.5e-7, 1e-7);
-        let mut d = LocalDamping::new(0.4, form);
+        let mut d = LocalDamper::new(0.4, form);
         d.apply(Stage::PostForce, &mut a, dt);
         {
             let p = &mut a.particles;
@@ -434,7 +487,7 @@ mod tests {
                 *y += x * (h * w);
             }
         }
-        LocalDamping::new(0.4, form).damp_kick(&mut b, &inv_m, &inv_i, h, dt);
+        LocalDamper::new(0.4, form).damp_kick(&mut b, &inv_m, &inv_i, h, dt);
         assert!(a.damped > 0.0);
         assert_eq!(a.damped.to_bits(), b.damped.to_bits());
         let (pa, pb) = (&a.particles, &b.particles);
@@ -465,13 +518,14 @@ mod tests {
             particles: p,
             damped: 0.0,
             omega_ref: 1.0,
+            density: 2500.0,
         };
         for (form, want) in [
             (DampingForm::StepVelocity, f + 0.4 * f.abs()),
             (DampingForm::MidStep, f - 0.4 * f.abs()),
         ] {
             let mut s = st.clone();
-            LocalDamping::new(0.4, form).apply(Stage::PostForce, &mut s, dt);
+            LocalDamper::new(0.4, form).apply(Stage::PostForce, &mut s, dt);
             let got = s.particles.force[0].x;
             assert!(
                 (got - want).abs() <= 1e-12 * want.abs(),

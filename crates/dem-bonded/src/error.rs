@@ -43,7 +43,7 @@ pub enum DemError {
         message: String,
     },
     /// The scene lists an effect this method does not implement.
-    #[error("effect {0} is not supported by the bonded DEM (it applies to the gpd method only)")]
+    #[error("effect {0} does not apply to the dem method")]
     UnsupportedEffect(&'static str),
     /// The same effect is listed twice.
     #[error("effect {0} is listed twice")]

@@ -6,8 +6,8 @@
 //! each side with its own lever arm). The lists are in CSR form ([`Csr`]), one merged list
 //! per particle, its interactions as `a` then as `b`, each entry an interaction index with
 //! its side in the top bit, so that a particle's sum is one loop without branches on the side
-//! (one mispredicted loop exit per particle instead of two: step −4 to −5% on Zen 3 against
-//! separate `a` and `b` loops).
+//! (one mispredicted loop exit per particle instead of two separate `a` and `b` loops; the
+//! measured gain is in docs/validation.md).
 //!
 //! A result row ([`crate::bonds::Row`], one cache line) holds `f` and `l_a` in its first four
 //! values and `t` and `l_b` in the last four, so one entry is added with two 4-wide vector

@@ -41,7 +41,7 @@
 //! (`Eval::la`, `Eval::lb`). `k_n` and the strength limits `t·A_int`, `c·A_int` are precomputed
 //! per interaction ([`Par`]) and passed in.
 
-pub use saxum_core::scene::ShearIncrement;
+pub use crate::config::ShearIncrement;
 use saxum_core::Vec3;
 
 /// State code of an interaction: intact bond.

@@ -14,8 +14,9 @@
 //!   compression keeps its reference and friction until its spheres move apart); contacts are
 //!   frictional and compression-only with φ_res, created at zero force on touching;
 //! * rigid frictionless (or Coulomb) walls and velocity grips of the shared
-//!   [`Boundary`](saxum_core::Boundary); optional rotation, Cundall local damping, viscous
-//!   damping and gravity as effects ([`effects`]);
+//!   [`Boundary`](saxum_core::Boundary); its own effects rotation and Cundall local
+//!   damping ([`effects`]), and every body effect of [`saxum_core::effects`];
+//! * its scene parameters ([`config`]), the `Dem((...))` method of a scene;
 //! * kick–drift–kick integration ([`saxum_core::integrate`]), Yade's P-wave time step.
 //!
 //! Forces are computed per interaction in parallel and gathered per particle through its
@@ -23,6 +24,7 @@
 //! bit-for-bit independent of the rayon thread count ([`solver`]).
 
 pub mod bonds;
+pub mod config;
 pub mod effects;
 pub mod error;
 pub mod incidence;
@@ -30,6 +32,7 @@ pub mod law;
 pub mod setup;
 pub mod solver;
 
+pub use config::{DemConfig, Interaction, ShearIncrement};
 pub use effects::DemState;
 pub use error::DemError;
 pub use law::{Eval, Inter, Law, Par};
@@ -59,30 +62,5 @@ pub(crate) fn kick_seq(y: &mut [f64], x: &[f64], w: &[f64], h: f64) {
 pub(crate) fn drift_seq(x: &mut [f64], v: &[f64], dt: f64) {
     for (x, v) in x.iter_mut().zip(v) {
         *x += v * dt;
-    }
-}
-
-#[cfg(test)]
-mod scene_files {
-    use std::path::PathBuf;
-
-    fn configs() -> PathBuf {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs")
-    }
-
-    /// Every andesite scene written for the DEM parses and validates.
-    #[test]
-    fn andesite_scenes_load() {
-        for f in [
-            "andesite-ucs-dem.ron",
-            "andesite-ucs-dem-smoke.ron",
-            "andesite-tension-dem.ron",
-            "andesite-triaxial-dem-0.1mpa.ron",
-            "andesite-triaxial-dem-2mpa.ron",
-        ] {
-            let path = configs().join(f);
-            let s = saxum_core::scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
-            assert_eq!(s.scene.method.name(), "dem", "{f}");
-        }
     }
 }

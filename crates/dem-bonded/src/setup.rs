@@ -10,10 +10,10 @@
 //! reached N can exceed the target by the tie count; both are reported. If the range is too
 //! small the search range doubles, up to γ = 3 (the scene validation bound).
 
+use crate::config::Interaction;
 use crate::DemError;
 use rayon::prelude::*;
 use saxum_core::kdtree::PointIndex;
-use saxum_core::scene::Interaction;
 use saxum_core::Vec3;
 
 /// Largest interaction range searched when solving for a coordination.

@@ -3,11 +3,13 @@
 
 mod common;
 use common::*;
-use saxum_core::scene::{EffectConfig, Interaction, ShearIncrement};
+use saxum_core::effect::{entry as ef, Entry};
 use saxum_core::{Boundary, Solver, Vec3};
+use saxum_dem::config::{Interaction, ShearIncrement};
+use saxum_dem::effects::{LocalDamping, Rotation};
 use saxum_dem::DemSolver;
 
-fn cluster(n: usize, strong: bool, effects: &[EffectConfig], vmax: f64, safety: f64) -> DemSolver {
+fn cluster(n: usize, strong: bool, effects: &[Entry], vmax: f64, safety: f64) -> DemSolver {
     cluster_with(
         n,
         strong,
@@ -21,7 +23,7 @@ fn cluster(n: usize, strong: bool, effects: &[EffectConfig], vmax: f64, safety: 
 fn cluster_with(
     n: usize,
     strong: bool,
-    effects: &[EffectConfig],
+    effects: &[Entry],
     vmax: f64,
     safety: f64,
     shear: ShearIncrement,
@@ -61,7 +63,7 @@ fn cluster_with(
 /// rest carries no force at all, exactly (seed 001: stress-free initial state, D_eq = D).
 #[test]
 fn initial_state_is_stress_free_exactly() {
-    for effects in [vec![], vec![EffectConfig::Rotation]] {
+    for effects in [vec![], vec![ef(Rotation)]] {
         let mut s = cluster(6, false, &effects, 0.0, 0.5);
         let mut b = Boundary::default();
         let dt = s.stable_dt();
@@ -89,7 +91,7 @@ fn initial_state_is_stress_free_exactly() {
 /// D ≠ R_a + R_b (see `avoid_ratcheting_is_not_conservative_for_gapped_bonds`).
 #[test]
 fn energy_conserved_without_damping() {
-    for effects in [vec![], vec![EffectConfig::Rotation]] {
+    for effects in [vec![], vec![ef(Rotation)]] {
         for safety in [0.5, 0.02] {
             let mut s = cluster_with(
                 5,
@@ -140,7 +142,7 @@ fn energy_conserved_without_damping() {
 /// price of the default (it is Yade's).
 #[test]
 fn avoid_ratcheting_is_not_conservative_for_gapped_bonds() {
-    let mut s = cluster(5, true, &[], 0.05, 0.5);
+    let mut s = cluster(5, true, saxum_core::effect::NONE, 0.05, 0.5);
     let dt = s.stable_dt();
     let mut b = Boundary::default();
     let e0 = s.energies();
@@ -163,7 +165,7 @@ fn avoid_ratcheting_is_not_conservative_for_gapped_bonds() {
 
 #[test]
 fn momentum_conserved_in_free_cluster() {
-    let mut s = cluster(5, true, &[EffectConfig::Rotation], 0.05, 0.5);
+    let mut s = cluster(5, true, &[ef(Rotation)], 0.05, 0.5);
     let dt = s.stable_dt();
     let mut b = Boundary::default();
     let p = s.particles();
@@ -202,11 +204,11 @@ fn run_with(threads: usize, mut b: Boundary) -> RunResult {
             11,
             false,
             &[
-                EffectConfig::Rotation,
-                EffectConfig::LocalDamping {
+                ef(Rotation),
+                ef(LocalDamping {
                     lambda: 0.4,
                     form: Default::default(),
-                },
+                }),
             ],
             3.0,
             0.5,
@@ -274,7 +276,7 @@ fn fused_and_separate_integration_passes_agree() {
 /// as on a solver whose particles were just handed out for editing.
 #[test]
 fn forces_after_a_step_read_the_current_velocities() {
-    let effects = [EffectConfig::Rotation];
+    let effects = [ef(Rotation)];
     let mut s1 = cluster(5, true, &effects, 0.05, 0.5);
     let mut s2 = cluster(5, true, &effects, 0.05, 0.5);
     let dt = s1.stable_dt();

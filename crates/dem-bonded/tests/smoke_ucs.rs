@@ -6,8 +6,10 @@
 mod common;
 use common::*;
 use saxum_core::crack::CrackCounts;
-use saxum_core::scene::{EffectConfig, Interaction};
+use saxum_core::effect::entry as ef;
 use saxum_core::{Boundary, Side, Solver, Vec3, Wall};
+use saxum_dem::config::Interaction;
+use saxum_dem::effects::{LocalDamping, Rotation};
 use saxum_dem::DemSolver;
 
 #[test]
@@ -43,11 +45,11 @@ fn uniaxial_smoke_peaks_and_cracks_mostly_tensile() {
     sp.bbox_max = Vec3::new((nx as f64 - 0.5) * a, yhi, (nz as f64 - 0.5) * a);
     let cfg = table2(Interaction::Coordination(10.0));
     let effects = [
-        EffectConfig::Rotation,
-        EffectConfig::LocalDamping {
+        ef(Rotation),
+        ef(LocalDamping {
             lambda: 0.4,
             form: Default::default(),
-        },
+        }),
     ];
     let mut s = DemSolver::new(&sp, 3000.0, &cfg, &effects, 1).unwrap();
     println!(

@@ -3,8 +3,12 @@
 
 mod common;
 use common::*;
-use saxum_core::scene::{EffectConfig, Interaction, ShearIncrement};
+use saxum_core::effect::entry as ef;
+use saxum_core::effects::{Gravity, ViscousDamping};
+use saxum_core::EffectParams;
 use saxum_core::{Boundary, CrackMode, Solver, Vec3};
+use saxum_dem::config::{Interaction, ShearIncrement};
+use saxum_dem::effects::{DampingForm, LocalDamping, Rotation};
 use saxum_dem::DemSolver;
 
 const R: f64 = 0.01;
@@ -14,11 +18,7 @@ fn pair(gap: f64, range: f64, rotation: bool) -> DemSolver {
         vec![Vec3::zeros(), Vec3::new(2.0 * R + gap, 0.0, 0.0)],
         vec![R, R],
     );
-    let eff = if rotation {
-        vec![EffectConfig::Rotation]
-    } else {
-        vec![]
-    };
+    let eff = if rotation { vec![ef(Rotation)] } else { vec![] };
     DemSolver::new(&sp, 3000.0, &table2(Interaction::Range(range)), &eff, 1).unwrap()
 }
 
@@ -225,7 +225,7 @@ fn new_contact_is_compression_only_and_slips() {
         vec![Vec3::zeros(), Vec3::new(2.0 * R + 0.1 * R, 0.0, 0.0)],
         vec![R, R],
     );
-    let mut s = DemSolver::new(&sp, 3000.0, &cfg, &[], 1).unwrap();
+    let mut s = DemSolver::new(&sp, 3000.0, &cfg, saxum_core::effect::NONE, 1).unwrap();
     assert_eq!(s.bonds_initial(), 0);
     let kn = s.law().kn(R, R);
     let mut b = Boundary::default();
@@ -296,33 +296,68 @@ fn compressed_sphere_has_negative_diagonal_stress() {
     assert!(!links[0].broken);
 }
 
+/// An effect owned by another method (a type the DEM does not register).
+#[derive(Debug)]
+struct OtherMethods;
+
+impl EffectParams for OtherMethods {
+    fn name(&self) -> &'static str {
+        "OtherMethods"
+    }
+    fn kind(&self) -> saxum_core::EffectKind<'_> {
+        saxum_core::EffectKind::Method(self)
+    }
+}
+
 #[test]
-fn gpd_effects_are_rejected_by_name() {
+fn effects_of_other_methods_are_rejected_by_name() {
     let sp = specimen(vec![Vec3::zeros()], vec![R]);
     let cfg = table2(Interaction::Range(1.0));
-    let e = DemSolver::new(&sp, 3000.0, &cfg, &[EffectConfig::KernelCorrection], 0)
+    let e = DemSolver::new(&sp, 3000.0, &cfg, &[ef(OtherMethods)], 0)
         .err()
         .unwrap();
-    assert!(e.to_string().contains("KernelCorrection"), "{e}");
-    let e = DemSolver::new(
-        &sp,
-        3000.0,
-        &cfg,
-        &[EffectConfig::ArtificialStress {
-            epsilon: 0.3,
-            n: 4.0,
-        }],
-        0,
-    )
-    .err()
-    .unwrap();
-    assert!(e.to_string().contains("ArtificialStress"), "{e}");
-    let s = DemSolver::new(&sp, 3000.0, &cfg, &[], 0).unwrap();
+    assert!(
+        e.to_string()
+            .contains("effect OtherMethods does not apply to the dem method"),
+        "{e}"
+    );
+    assert!(!saxum_dem::effects::accepts(&OtherMethods));
+    assert!(saxum_dem::effects::accepts(&Rotation));
+    assert!(saxum_dem::effects::accepts(&Gravity { g: [0.0; 3] }));
+    let s = DemSolver::new(&sp, 3000.0, &cfg, saxum_core::effect::NONE, 0).unwrap();
     assert!(
         !s.particles().has_rotation(),
         "no rotational arrays without Rotation"
     );
-    assert!(s.effect_names().is_empty());
+    assert!(s.active_effects().is_empty());
+    let s = DemSolver::new(
+        &sp,
+        3000.0,
+        &cfg,
+        &[
+            ef(Rotation),
+            ef(LocalDamping {
+                lambda: 0.4,
+                form: DampingForm::StepVelocity,
+            }),
+            ef(ViscousDamping { ratio: 0.1 }),
+        ],
+        0,
+    )
+    .unwrap();
+    let listed: Vec<String> = s
+        .active_effects()
+        .iter()
+        .map(|e| format!("{}: {}", e.name, e.placement))
+        .collect();
+    assert_eq!(
+        listed,
+        [
+            "Rotation: state: rotational degrees of freedom",
+            "LocalDamping: stage PostForce (fused with the second half kick)",
+            "ViscousDamping: stage PostForce",
+        ]
+    );
 }
 
 /// Issue 19, point 1 (Yade erases a bond broken in tension; the collider recreates the pair
@@ -381,7 +416,7 @@ fn bond_broken_in_shear_keeps_its_reference_until_it_opens() {
         vec![Vec3::zeros(), Vec3::new(2.0 * R + gap, 0.0, 0.0)],
         vec![R, R],
     );
-    let mut s = DemSolver::new(&sp, 3000.0, &cfg, &[], 1).unwrap();
+    let mut s = DemSolver::new(&sp, 3000.0, &cfg, saxum_core::effect::NONE, 1).unwrap();
     let kn = s.law().kn(R, R);
     let d_eq = s.interactions()[0].d_eq;
     let mut b = Boundary::default();
@@ -431,11 +466,7 @@ fn shear_increment_of_a_gapped_bond_is_yades() {
         cfg.shear_increment = shear;
         let d = 2.4 * R;
         let sp = specimen(vec![Vec3::zeros(), Vec3::new(d, 0.0, 0.0)], vec![R, R]);
-        let eff = if rot {
-            vec![EffectConfig::Rotation]
-        } else {
-            vec![]
-        };
+        let eff = if rot { vec![ef(Rotation)] } else { vec![] };
         let mut s = DemSolver::new(&sp, 3000.0, &cfg, &eff, 1).unwrap();
         let ks = 0.5 * s.law().kn(R, R);
         let (k0, k1) = slots(&s);
@@ -474,7 +505,7 @@ fn zero_strengths_are_no_limits_not_zero_limits() {
         vec![Vec3::zeros(), Vec3::new(2.0 * R, 0.0, 0.0)],
         vec![R, R],
     );
-    let mut s = DemSolver::new(&sp, 3000.0, &cfg, &[], 1).unwrap();
+    let mut s = DemSolver::new(&sp, 3000.0, &cfg, saxum_core::effect::NONE, 1).unwrap();
     let mut b = Boundary::default();
     for _ in 0..3 {
         s.compute_forces(1e-9, &mut b);
@@ -504,7 +535,7 @@ fn zero_strengths_are_no_limits_not_zero_limits() {
         vec![Vec3::zeros(), Vec3::new(2.0 * R, 0.0, 0.0)],
         vec![R, R],
     );
-    let mut s = DemSolver::new(&sp, 3000.0, &cfg, &[], 1).unwrap();
+    let mut s = DemSolver::new(&sp, 3000.0, &cfg, saxum_core::effect::NONE, 1).unwrap();
     let (_, k1) = slots(&s);
     s.particles_mut().pos[k1] = Vec3::new(2.0 * R * (1.0 + 1e-3), 0.0, 0.0);
     s.compute_forces(dt, &mut b);
@@ -517,7 +548,14 @@ fn zero_strengths_are_no_limits_not_zero_limits() {
 #[test]
 fn platen_contact_stiffness_is_young_times_radius() {
     let sp = specimen(vec![Vec3::new(0.0, R, 0.0)], vec![R]);
-    let mut s = DemSolver::new(&sp, 3000.0, &table2(Interaction::Range(1.0)), &[], 1).unwrap();
+    let mut s = DemSolver::new(
+        &sp,
+        3000.0,
+        &table2(Interaction::Range(1.0)),
+        saxum_core::effect::NONE,
+        1,
+    )
+    .unwrap();
     let delta = 1e-4 * R;
     let mut b = Boundary {
         walls: vec![saxum_core::boundary::Wall::new(

@@ -15,7 +15,7 @@
 //! Heterogeneity enters as a per-particle strength factor `scale` that multiplies σc (and
 //! c, σt) — REFERENCE §3 Weibull draws.
 
-use saxum_core::scene::CriterionConfig;
+use crate::config::CriterionConfig;
 pub use saxum_core::strength::{
     k_of_friction, linear_unified_strength, nonlinear_unified_strength, unified_f, yu_piecewise,
 };

@@ -1,28 +1,96 @@
-//! GPD effects.
+//! GPD's own effects, and the effect list of a GPD scene.
 //!
-//! Two kinds, both chosen by the scene's effect list:
-//! * **pair options** built into the SPH pair loops as compile-time switches (monomorphic
-//!   variants of the loops; a scene that leaves one out runs a loop without it and allocates
-//!   none of its arrays):
-//!   - `ArtificialViscosity { alpha, beta }` — Monaghan: Π_ij = (−α c̄ μ_ij + β μ_ij²)/ρ̄_ij
-//!     when v_ij·x_ij < 0, μ_ij = h v_ij·x_ij/(r_ij² + 0.01h²), c̄ the mean P-wave speed
-//!     c_p = sqrt((K + 4G/3)/ρ) of the pair (Monaghan 1992; REFERENCE §3);
-//!   - `ArtificialStress { epsilon, n }` — Monaghan 2000 / Gray, Monaghan & Swift 2001:
-//!     R̄_k = −ε σ̄_k/ρ² for σ̄_k > 0 in the principal axes of σ, rotated back;
-//!     the pair term f_ijⁿ(R_i + R_j), f_ij = W(r_ij)/W(dx); switched off across cracks;
-//!   - `KernelCorrection` — Randles–Libersky / Bonet–Lok normalisation
-//!     B_i = (Σ_j V_j (x_j − x_i) ⊗ ∇_iW_ij)^(−T), ∇̃W = B_i∇W in the velocity gradient and
-//!     continuity, the work-conjugate σ_iB_i + σ_jB_j in the momentum equation (antisymmetric,
-//!     so linear momentum is conserved) **[reconstructed: not confirmed as part of GPD]**.
-//! * **stage effects** implementing [`saxum_core::Effect`] on [`GpdState`]:
-//!   [`Gravity`] (Force stage: F += m g) and [`ViscousDamping`] (PostForce stage:
-//!   F −= c m v, c = 2·ratio·ω_ref with ω_ref = π sqrt(E/ρ)/L_max, the first longitudinal mode of
-//!   a free bar as long as the largest specimen extent).
+//! GPD's own effects are **pair terms** compiled into the SPH pair loops (monomorphic variants
+//! of the loops; a scene that leaves one out runs a loop without it and allocates none of its
+//! arrays):
+//! - [`ArtificialViscosity`] — Monaghan: Π_ij = (−α c̄ μ_ij + β μ_ij²)/ρ̄_ij when
+//!   v_ij·x_ij < 0, μ_ij = h v_ij·x_ij/(r_ij² + 0.01h²), c̄ the mean P-wave speed
+//!   c_p = sqrt((K + 4G/3)/ρ) of the pair (Monaghan 1992; REFERENCE §3); a term of the
+//!   momentum pass (and of the wall-image forces);
+//! - [`ArtificialStress`] — Monaghan 2000 / Gray, Monaghan & Swift 2001: R̄_k = −ε σ̄_k/ρ² for
+//!   σ̄_k > 0 in the principal axes of σ, rotated back; the pair term f_ijⁿ(R_i + R_j),
+//!   f_ij = W(r_ij)/W(dx), of the momentum pass; switched off across cracks;
+//! - [`KernelCorrection`] — Randles–Libersky / Bonet–Lok normalisation
+//!   B_i = (Σ_j V_j (x_j − x_i) ⊗ ∇_iW_ij)^(−T), ∇̃W = B_i∇W in the velocity gradient and
+//!   continuity (material pass), the work-conjugate σ_iB_i + σ_jB_j in the momentum equation
+//!   (antisymmetric, so linear momentum is conserved) **[reconstructed: not confirmed as part
+//!   of GPD]**.
+//!
+//! The body effects written once for every method ([`saxum_core::effects`]: gravity, viscous
+//! damping, ...) run on [`GpdState`] through [`BodyState`], in their stages. [`accepts`] and
+//! [`build`] are the registration: GPD runs the types listed in [`own`] and every body effect.
 
 use crate::state::GpdState;
-use saxum_core::{Effect, Stage, StageMask, Vec3};
+use crate::GpdError;
+use saxum_core::effect::{OnBody, Placement};
+use saxum_core::scene::Validator;
+use saxum_core::{
+    ActiveEffect, BodyState, Effect, EffectKind, EffectParams, EffectSet, ParticleSet,
+};
+use serde::{Deserialize, Serialize};
+use std::any::Any;
 
-/// Pair-loop options chosen from the scene's effects.
+/// `ArtificialViscosity(alpha: 1.0, beta: 1.0)`: Monaghan's artificial viscosity.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArtificialViscosity {
+    /// Linear coefficient α (≥ 0).
+    pub alpha: f64,
+    /// Quadratic coefficient β (≥ 0).
+    pub beta: f64,
+}
+
+/// `ArtificialStress(epsilon: 0.3, n: 4.0)`: Monaghan–Gray artificial stress against the
+/// tensile instability.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArtificialStress {
+    /// ε (0.3 in Gray et al. 2001), ≥ 0.
+    pub epsilon: f64,
+    /// Exponent n (4), > 0.
+    pub n: f64,
+}
+
+/// `KernelCorrection`: Randles–Libersky kernel-gradient correction \[reconstructed\].
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct KernelCorrection;
+
+impl EffectParams for ArtificialViscosity {
+    fn name(&self) -> &'static str {
+        "ArtificialViscosity"
+    }
+    fn validate(&self, v: &mut Validator, path: &str) {
+        v.non_negative(&format!("{path}.alpha"), self.alpha);
+        v.non_negative(&format!("{path}.beta"), self.beta);
+    }
+    fn kind(&self) -> EffectKind<'_> {
+        EffectKind::Method(self)
+    }
+}
+
+impl EffectParams for ArtificialStress {
+    fn name(&self) -> &'static str {
+        "ArtificialStress"
+    }
+    fn validate(&self, v: &mut Validator, path: &str) {
+        v.non_negative(&format!("{path}.epsilon"), self.epsilon);
+        v.positive(&format!("{path}.n"), self.n);
+    }
+    fn kind(&self) -> EffectKind<'_> {
+        EffectKind::Method(self)
+    }
+}
+
+impl EffectParams for KernelCorrection {
+    fn name(&self) -> &'static str {
+        "KernelCorrection"
+    }
+    fn kind(&self) -> EffectKind<'_> {
+        EffectKind::Method(self)
+    }
+}
+
+/// The pair terms chosen from the scene's effects, compiled into the pair loops.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PairOptions {
     /// Artificial viscosity (α, β).
@@ -33,53 +101,92 @@ pub struct PairOptions {
     pub correction: bool,
 }
 
-/// Uniform body force per unit mass.
-#[derive(Debug, Clone, Copy)]
-pub struct Gravity {
-    /// Acceleration (m/s²).
-    pub g: Vec3,
+impl BodyState for GpdState {
+    fn particles_mut(&mut self) -> &mut ParticleSet {
+        &mut self.particles
+    }
+    fn particles(&self) -> &ParticleSet {
+        &self.particles
+    }
+    fn omega_ref(&self) -> f64 {
+        self.omega_ref
+    }
+    /// The reference density ρ0 (uniform): a particle's volume is m/ρ0 = dx^d.
+    fn density(&self) -> f64 {
+        self.props.first().map_or(0.0, |p| p.rho0)
+    }
+    fn add_damped(&mut self, energy: f64) {
+        self.damped += energy;
+    }
 }
 
-impl Effect<GpdState> for Gravity {
-    fn name(&self) -> &'static str {
-        "Gravity"
+/// GPD's own effects (the types this method registers), as pair-option edits.
+fn own(params: &dyn Any, o: &mut PairOptions) -> Option<&'static str> {
+    if let Some(a) = params.downcast_ref::<ArtificialViscosity>() {
+        o.viscosity = Some((a.alpha, a.beta));
+        Some("momentum and wall-image passes")
+    } else if let Some(a) = params.downcast_ref::<ArtificialStress>() {
+        o.art_stress = Some((a.epsilon, a.n));
+        Some("momentum pass")
+    } else if params.is::<KernelCorrection>() {
+        o.correction = true;
+        Some("correction, material and momentum passes")
+    } else {
+        None
     }
-    fn stages(&self) -> StageMask {
-        StageMask::of(Stage::Force)
+}
+
+/// True when GPD runs this effect: one of its own types or a body effect.
+pub fn accepts(e: &dyn EffectParams) -> bool {
+    match e.kind() {
+        EffectKind::Body(_) => true,
+        EffectKind::Method(any) => own(any, &mut PairOptions::default()).is_some(),
     }
-    fn apply(&mut self, _stage: Stage, s: &mut GpdState, _dt: f64) {
-        let g = self.g;
-        let p = &mut s.particles;
-        for i in 0..p.len() {
-            let m = p.mass[i];
-            p.force[i] += g * m;
+}
+
+/// The effects of a GPD scene, built once at setup.
+pub struct Built {
+    /// The body effects, run through the stage lists.
+    pub set: EffectSet<GpdState>,
+    /// The pair terms.
+    pub pair: PairOptions,
+    /// Every active effect with where it runs, in scene order.
+    pub active: Vec<ActiveEffect>,
+}
+
+/// Builds the effects of a scene list (scene order).
+pub fn build(list: &[&dyn EffectParams]) -> Result<Built, GpdError> {
+    if let Some(name) = saxum_core::effect::duplicate(list) {
+        return Err(GpdError::Config(format!("effect {name} is listed twice")));
+    }
+    let mut staged: Vec<Box<dyn Effect<GpdState>>> = Vec::new();
+    let mut pair = PairOptions::default();
+    let mut active = Vec::new();
+    for (k, e) in list.iter().enumerate() {
+        let mut v = Validator::default();
+        e.validate(&mut v, &format!("effects[{k}]"));
+        if let Some((f, m)) = v.errors.into_iter().next() {
+            return Err(GpdError::Config(format!("{f}: {m}")));
         }
+        let placement = match e.kind() {
+            EffectKind::Body(b) => {
+                let p = Placement::of(b.stages(), b.needs());
+                staged.push(Box::new(OnBody(b)));
+                p
+            }
+            EffectKind::Method(any) => match own(any, &mut pair) {
+                Some(pass) => Placement::PairTerm(pass),
+                None => return Err(GpdError::UnsupportedEffect(e.name())),
+            },
+        };
+        active.push(ActiveEffect {
+            name: e.name(),
+            placement,
+        });
     }
-}
-
-/// Mass-proportional viscous damping F ← F − c m v.
-#[derive(Debug, Clone, Copy)]
-pub struct ViscousDamping {
-    /// Fraction of critical damping of the reference mode.
-    pub ratio: f64,
-}
-
-impl Effect<GpdState> for ViscousDamping {
-    fn name(&self) -> &'static str {
-        "ViscousDamping"
-    }
-    fn stages(&self) -> StageMask {
-        StageMask::of(Stage::PostForce)
-    }
-    fn apply(&mut self, _stage: Stage, s: &mut GpdState, dt: f64) {
-        let c = 2.0 * self.ratio * s.omega_ref;
-        let p = &mut s.particles;
-        let mut e = 0.0;
-        for i in 0..p.len() {
-            let f = p.vel[i] * (c * p.mass[i]);
-            e += f.dot(&p.vel[i]) * dt;
-            p.force[i] -= f;
-        }
-        s.damped += e;
-    }
+    Ok(Built {
+        set: EffectSet::new(staged),
+        pair,
+        active,
+    })
 }

@@ -10,7 +10,7 @@
 //! The gradient with respect to particle i is `∇_i W_ij = (dW/dr)(r_ij) · x_ij / r_ij`,
 //! x_ij = x_i − x_j. `h = h_over_dx · dx` (REFERENCE §3: 1.2–1.5 dx).
 
-use saxum_core::scene::KernelKind;
+use crate::config::KernelKind;
 use saxum_core::Vec3;
 
 /// A kernel of a given smoothing length and dimension (2 or 3).

@@ -30,6 +30,7 @@
 //! | walls: mirror images (frictionless symmetry planes); or the half-cell penalty | `GpdBoundaryConfig::{Mirror, Penalty}` | `Mirror { factor: 1.0 }` |
 //! | 2D plane strain for verification | `GpdConfig::dimension` | 3 |
 
+pub mod config;
 pub mod criterion;
 pub mod damage;
 pub mod effects;
@@ -37,6 +38,7 @@ pub mod kernel;
 pub mod solver;
 pub mod state;
 
+pub use config::GpdConfig;
 pub use solver::GpdSolver;
 pub use state::GpdState;
 
@@ -57,7 +59,7 @@ impl std::fmt::Display for GpdError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             GpdError::UnsupportedEffect(e) => {
-                write!(f, "effect {e} applies to the dem method only, not to gpd")
+                write!(f, "effect {e} does not apply to the gpd method")
             }
             GpdError::NoLatticeSpacing => {
                 f.write_str("gpd needs a lattice specimen (lattice_spacing is missing)")

@@ -2,9 +2,13 @@
 //! `#[ignore]` variants run finer ones.
 mod common;
 use common::*;
+use saxum_core::effect::{entry as ef, Entry};
+use saxum_core::effects::ViscousDamping;
 use saxum_core::particles::flags;
-use saxum_core::scene::{EffectConfig, KernelKind};
+use saxum_core::EffectParams;
 use saxum_core::{Boundary, Side, Solver, Vec3, Wall};
+use saxum_gpd::config::KernelKind;
+use saxum_gpd::effects::{ArtificialStress, ArtificialViscosity, KernelCorrection};
 use saxum_gpd::{GpdError, GpdSolver};
 use std::f64::consts::PI;
 
@@ -16,7 +20,7 @@ fn bar_period_cached(nx: usize, nyz: usize, nu: f64, grad: f64) -> (f64, f64, u6
     let spec = box_lattice([nx, nyz, nyz], dx, Vec3::zeros());
     let mut cfg = elastic(1e9, nu);
     cfg.gradient_refresh = grad;
-    let mut s = GpdSolver::new(&spec, 2000.0, &cfg, &[EffectConfig::KernelCorrection], 1).unwrap();
+    let mut s = GpdSolver::new(&spec, 2000.0, &cfg, &[ef(KernelCorrection)], 1).unwrap();
     let l = nx as f64 * dx;
     {
         let p = s.particles_mut();
@@ -79,7 +83,7 @@ fn gradient_cache_keeps_the_wave_speed() {
     let mut cfg = elastic(1e9, 0.25);
     cfg.gradient_refresh = 0.5;
     let spec = box_lattice([4, 4, 4], 0.01, Vec3::zeros());
-    match GpdSolver::new(&spec, 2000.0, &cfg, &[], 1) {
+    match GpdSolver::new(&spec, 2000.0, &cfg, saxum_core::effect::NONE, 1) {
         Err(e) => {
             let m = e.to_string();
             assert!(m.contains("gradient_refresh") && m.contains("0.5"), "{m}");
@@ -126,9 +130,9 @@ fn platen_compression(n: [usize; 3], kc: bool, mu: f64) -> (f64, f64, f64) {
     let spec = box_lattice(n, dx, Vec3::zeros());
     let young = 1e9;
     let cfg = elastic(young, 0.25);
-    let mut fx = vec![EffectConfig::ViscousDamping { ratio: 0.5 }];
+    let mut fx = vec![ef(ViscousDamping { ratio: 0.5 })];
     if kc {
-        fx.push(EffectConfig::KernelCorrection);
+        fx.push(ef(KernelCorrection));
     }
     let mut s = GpdSolver::new(&spec, 2000.0, &cfg, &fx, 1).unwrap();
     let ly = n[1] as f64 * dx;
@@ -237,7 +241,7 @@ struct PlateCase {
     h: f64,
     kernel: KernelKind,
     av: f64,
-    extra: Vec<EffectConfig>,
+    extra: Vec<Entry>,
 }
 
 const PLATE_L: f64 = 0.2;
@@ -316,14 +320,14 @@ fn plate_period(c: &PlateCase) -> Vec<f64> {
     let mut fx = if std::env::var("SAXUM_PLATE_NOKC").is_ok() {
         vec![]
     } else {
-        vec![EffectConfig::KernelCorrection]
+        vec![ef(KernelCorrection)]
     };
     fx.extend_from_slice(&c.extra);
     if c.av > 0.0 {
-        fx.push(EffectConfig::ArtificialViscosity {
+        fx.push(ef(ArtificialViscosity {
             alpha: c.av,
             beta: 0.0,
-        });
+        }));
     }
     let mut s = GpdSolver::new(&spec, PLATE_RHO, &cfg, &fx, 1).unwrap();
     // Mode shapes: clamped-free (kL = 1.875), free-free (kL = 4.730) bending.
@@ -524,10 +528,10 @@ fn oscillating_plate_fine() {
 #[ignore]
 fn oscillating_plate_artificial_stress() {
     let mut c = PlateCase::new(10, 1.75, 0.5);
-    c.extra = vec![EffectConfig::ArtificialStress {
+    c.extra = vec![ef(ArtificialStress {
         epsilon: 0.3,
         n: 4.0,
-    }];
+    })];
     let e = plate_study(", artificial stress", c);
     assert!(e.abs() < 0.15, "period error {e}");
 }
@@ -556,15 +560,15 @@ fn rings(dx: f64, art_stress: bool, t_end: f64) -> (usize, f64, bool) {
     let mut cfg = elastic(1e7, 0.3975);
     cfg.dimension = 2;
     cfg.h_over_dx = 1.5;
-    let mut fx = vec![EffectConfig::ArtificialViscosity {
+    let mut fx = vec![ef(ArtificialViscosity {
         alpha: 1.0,
         beta: 1.0,
-    }];
+    })];
     if art_stress {
-        fx.push(EffectConfig::ArtificialStress {
+        fx.push(ef(ArtificialStress {
             epsilon: 0.3,
             n: 4.0,
-        });
+        }));
     }
     let mut s = GpdSolver::new(&spec, 1.0, &cfg, &fx, 1).unwrap();
     let k: f64 = 1e7 / (3.0 * (1.0 - 2.0 * 0.3975));
@@ -630,32 +634,42 @@ fn colliding_rings_fine() {
     println!("rings dx=5e-4 with AS: fragments {fa}, dmin {da:.3}, rebound {ra}; without: {fb}, {db:.3}, {rb}");
 }
 
+/// An effect owned by another method (a type GPD does not register).
+#[derive(Debug)]
+struct OtherMethods;
+
+impl EffectParams for OtherMethods {
+    fn name(&self) -> &'static str {
+        "OtherMethods"
+    }
+    fn kind(&self) -> saxum_core::EffectKind<'_> {
+        saxum_core::EffectKind::Method(self)
+    }
+}
+
 #[test]
-fn dem_only_effects_are_rejected_by_name() {
+fn effects_of_other_methods_are_rejected_by_name() {
     let spec = box_lattice([3, 3, 3], 0.01, Vec3::zeros());
     let cfg = elastic(1e9, 0.25);
-    let e = GpdSolver::new(
-        &spec,
-        2000.0,
-        &cfg,
-        &[EffectConfig::LocalDamping {
-            lambda: 0.4,
-            form: Default::default(),
-        }],
-        1,
-    )
-    .err()
-    .unwrap();
-    assert_eq!(e, GpdError::UnsupportedEffect("LocalDamping"));
-    assert!(e.to_string().contains("LocalDamping"));
-    assert!(GpdSolver::new(&spec, 2000.0, &cfg, &[EffectConfig::Rotation], 1).is_err());
+    let e = GpdSolver::new(&spec, 2000.0, &cfg, &[ef(OtherMethods)], 1)
+        .err()
+        .unwrap();
+    assert_eq!(e, GpdError::UnsupportedEffect("OtherMethods"));
+    assert!(
+        e.to_string()
+            .contains("effect OtherMethods does not apply to the gpd method"),
+        "{e}"
+    );
+    assert!(!saxum_gpd::effects::accepts(&OtherMethods));
+    assert!(saxum_gpd::effects::accepts(&KernelCorrection));
+    assert!(saxum_gpd::effects::accepts(&ViscousDamping { ratio: 0.1 }));
 }
 
 #[test]
 fn energy_is_conserved_without_damping() {
     let spec = box_lattice([12, 4, 4], 0.01, Vec3::zeros());
     let cfg = elastic(1e9, 0.25);
-    let mut s = GpdSolver::new(&spec, 2000.0, &cfg, &[EffectConfig::KernelCorrection], 1).unwrap();
+    let mut s = GpdSolver::new(&spec, 2000.0, &cfg, &[ef(KernelCorrection)], 1).unwrap();
     {
         let p = s.particles_mut();
         for i in 0..p.len() {

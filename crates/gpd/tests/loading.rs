@@ -3,10 +3,14 @@
 //! test.
 mod common;
 use common::*;
+use saxum_core::effect::entry as ef;
+use saxum_core::effects::ViscousDamping;
 use saxum_core::record::CurveRow;
-use saxum_core::scene::{Axis, EffectConfig, GpdConfig, LoadingConfig, Rate, ServoConfig};
+use saxum_core::scene::{Axis, LoadingConfig, Rate, ServoConfig};
 use saxum_core::specimen::Specimen;
 use saxum_core::{Boundary, Solver, Vec3};
+use saxum_gpd::config::GpdConfig;
+use saxum_gpd::effects::KernelCorrection;
 use saxum_gpd::GpdSolver;
 use saxum_loading::Controller;
 
@@ -24,10 +28,7 @@ struct Test {
 
 impl Test {
     fn new(spec: &Specimen, cfg: &GpdConfig, loading: &LoadingConfig) -> Test {
-        let fx = [
-            EffectConfig::KernelCorrection,
-            EffectConfig::ViscousDamping { ratio: 0.5 },
-        ];
+        let fx = [ef(KernelCorrection), ef(ViscousDamping { ratio: 0.5 })];
         let mut s = GpdSolver::new(spec, RHO, cfg, &fx, 1).unwrap();
         let k = cfg.young / (3.0 * (1.0 - 2.0 * cfg.poisson));
         let g = cfg.young / (2.0 * (1.0 + cfg.poisson));
@@ -60,7 +61,7 @@ impl Test {
 }
 
 fn stable_dt(spec: &Specimen, cfg: &GpdConfig) -> f64 {
-    GpdSolver::new(spec, RHO, cfg, &[EffectConfig::KernelCorrection], 1)
+    GpdSolver::new(spec, RHO, cfg, &[ef(KernelCorrection)], 1)
         .unwrap()
         .stable_dt()
 }
@@ -113,7 +114,7 @@ fn uniaxial_platens_give_input_young_and_poisson() {
 #[test]
 #[ignore]
 fn wall_models_compared() {
-    use saxum_core::scene::GpdBoundaryConfig as B;
+    use saxum_gpd::config::GpdBoundaryConfig as B;
     for n in [6, 8] {
         for b in [B::Mirror { factor: 1.0 }, B::Penalty { factor: 1.0 }] {
             let mut cfg = elastic(E, NU);

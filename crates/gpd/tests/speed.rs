@@ -4,8 +4,9 @@
 //! with `cargo test -p saxum-gpd --release --test speed -- --ignored --nocapture`.
 mod common;
 use common::*;
-use saxum_core::scene::EffectConfig;
+use saxum_core::effect::entry as ef;
 use saxum_core::{Boundary, Solver, Vec3};
+use saxum_gpd::effects::{ArtificialViscosity, KernelCorrection};
 use saxum_gpd::GpdSolver;
 
 fn cpu_ns() -> f64 {
@@ -30,11 +31,11 @@ fn pair_cost_cpu_time() {
         (
             "kc+av",
             vec![
-                EffectConfig::KernelCorrection,
-                EffectConfig::ArtificialViscosity {
+                ef(KernelCorrection),
+                ef(ArtificialViscosity {
                     alpha: 1.0,
                     beta: 1.0,
-                },
+                }),
             ],
         ),
     ] {

@@ -1,10 +1,13 @@
 //! Strength criteria, damage law, Weibull draws and thread-count independence.
 mod common;
 use common::*;
-use saxum_core::scene::{CriterionConfig, EffectConfig, WeibullConfig};
+use saxum_core::effect::entry as ef;
+use saxum_core::effects::ViscousDamping;
 use saxum_core::{Boundary, Side, Solver, Vec3, Wall};
+use saxum_gpd::config::{CriterionConfig, WeibullConfig};
 use saxum_gpd::criterion::*;
 use saxum_gpd::damage::*;
+use saxum_gpd::effects::{ArtificialViscosity, KernelCorrection};
 use saxum_gpd::GpdSolver;
 
 fn lcg(s: &mut u64) -> f64 {
@@ -229,12 +232,12 @@ fn cube_solver(seed: u64, het: bool, shuffle: bool) -> GpdSolver {
         });
     }
     let fx = [
-        EffectConfig::KernelCorrection,
-        EffectConfig::ArtificialViscosity {
+        ef(KernelCorrection),
+        ef(ArtificialViscosity {
             alpha: 0.5,
             beta: 0.0,
-        },
-        EffectConfig::ViscousDamping { ratio: 0.2 },
+        }),
+        ef(ViscousDamping { ratio: 0.2 }),
     ];
     GpdSolver::new(&spec, 2500.0, &cfg, &fx, seed).unwrap()
 }

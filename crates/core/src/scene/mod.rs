@@ -10,27 +10,93 @@
 //! Units are SI (m, kg, s, Pa). Stresses given in a scene (confining pressures) are
 //! **compression positive**, as in rock mechanics.
 
-mod dem;
-mod gpd;
 mod loading;
+pub mod registry;
 mod validate;
 
-pub use dem::{DemConfig, Interaction, ShearIncrement};
-pub use gpd::{
-    CriterionConfig, DamageConfig, GpdBoundaryConfig, GpdConfig, KernelKind, Softening,
-    WeibullConfig,
-};
 pub use loading::{Axis, LoadingConfig, Rate, ServoConfig};
 pub use validate::Validator;
 
-use crate::specimen::SpecimenConfig;
+use crate::effect::EffectParams;
+use crate::specimen::{Specimen, SpecimenConfig};
+use crate::Solver;
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
+use std::fmt::Debug;
 use std::path::{Path, PathBuf};
+
+/// A particle method's scene parameters. Each method crate implements it for its
+/// configuration type; the scene's `method` is an enum of those types assembled in the facade
+/// ([`method_registry!`](crate::method_registry)), which implements it by delegation.
+pub trait MethodSpec: Debug + Clone + PartialEq + Serialize + DeserializeOwned {
+    /// The method's name as written in reports (lower case).
+    fn name(&self) -> &'static str;
+    /// Checks the parameters; `path` is the field path of the method (`method`).
+    fn validate(&self, v: &mut Validator, path: &str);
+    /// True when the method runs this effect: it registered the effect's type, or the effect
+    /// is a body effect ([`crate::effect::EffectKind::Body`]).
+    fn accepts(&self, effect: &dyn EffectParams) -> bool;
+    /// A P-wave-like modulus of the material (Pa), for servo gain bounds.
+    fn modulus(&self) -> f64;
+    /// Builds the solver on `specimen` with particles of `density` (kg/m³), the scene's
+    /// effects (in scene order) and seed.
+    fn build(
+        &self,
+        specimen: &Specimen,
+        density: f64,
+        effects: &[&dyn EffectParams],
+        seed: u64,
+    ) -> Result<Box<dyn Solver>, String>;
+}
+
+/// Assembles the scene's method enum from the methods' configuration types, one
+/// `Variant(path::Config)` per line (written in scenes as `method: Variant((...))`), and
+/// implements [`MethodSpec`] for it by delegation.
+#[macro_export]
+macro_rules! method_registry {
+    ($(#[$m:meta])* $vis:vis enum $name:ident { $( $(#[$vm:meta])* $var:ident ( $ty:ty ) ),* $(,)? }) => {
+        $(#[$m])*
+        #[derive(Debug, Clone, PartialEq, ::serde::Serialize, ::serde::Deserialize)]
+        $vis enum $name { $( $(#[$vm])* $var($ty) ),* }
+
+        impl $crate::scene::MethodSpec for $name {
+            fn name(&self) -> &'static str {
+                match self { $( $name::$var(c) => c.name() ),* }
+            }
+            fn validate(&self, v: &mut $crate::scene::Validator, path: &str) {
+                match self { $( $name::$var(c) => c.validate(v, &format!("{path}.{}", stringify!($var))) ),* }
+            }
+            fn accepts(&self, e: &dyn $crate::effect::EffectParams) -> bool {
+                match self { $( $name::$var(c) => c.accepts(e) ),* }
+            }
+            fn modulus(&self) -> f64 {
+                match self { $( $name::$var(c) => c.modulus() ),* }
+            }
+            fn build(
+                &self,
+                specimen: &$crate::specimen::Specimen,
+                density: f64,
+                effects: &[&dyn $crate::effect::EffectParams],
+                seed: u64,
+            ) -> ::std::result::Result<::std::boxed::Box<dyn $crate::Solver>, ::std::string::String> {
+                match self { $( $name::$var(c) => c.build(specimen, density, effects, seed) ),* }
+            }
+        }
+    };
+}
+
+/// One entry of a scene's effect list: an enum of the registered effect types
+/// ([`effect_registry!`](crate::effect_registry)).
+pub trait EffectEntry: Debug + Clone + PartialEq + Serialize + DeserializeOwned {
+    /// The entry's parameters.
+    fn params(&self) -> &dyn EffectParams;
+}
 
 /// A complete scene.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Scene {
+#[serde(bound = "M: MethodSpec, E: EffectEntry")]
+pub struct Scene<M, E> {
     /// Short name, used for the default output folder.
     pub name: String,
     /// Free text.
@@ -40,15 +106,15 @@ pub struct Scene {
     pub seed: u64,
     /// The specimen.
     pub specimen: SpecimenConfig,
-    /// Material properties shared by both methods.
+    /// Material properties shared by every method.
     pub material: MaterialConfig,
     /// The particle method and its parameters.
-    pub method: MethodConfig,
+    pub method: M,
     /// The test type and its boundary conditions.
     pub loading: LoadingConfig,
     /// Optional physics and numerical treatments; only listed effects run.
     #[serde(default)]
-    pub effects: Vec<EffectConfig>,
+    pub effects: Vec<E>,
     /// When the run ends.
     pub stop: StopConfig,
     /// What the run writes.
@@ -56,105 +122,12 @@ pub struct Scene {
     pub output: OutputConfig,
 }
 
-/// Material properties shared by both methods.
+/// Material properties shared by every method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialConfig {
-    /// Density of the solid (kg/m³). DEM spheres and GPD particles both carry it.
+    /// Density of the solid (kg/m³); every method's particles carry it.
     pub density: f64,
-}
-
-/// The particle method.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub enum MethodConfig {
-    /// Bonded-particle DEM (Scholtès–Donzé / Yade JCFpm law).
-    Dem(DemConfig),
-    /// General Particle Dynamics (SPH solid with unified strength criterion and damage).
-    Gpd(GpdConfig),
-}
-
-impl MethodConfig {
-    /// `"dem"` or `"gpd"`.
-    pub fn name(&self) -> &'static str {
-        match self {
-            MethodConfig::Dem(_) => "dem",
-            MethodConfig::Gpd(_) => "gpd",
-        }
-    }
-}
-
-/// The velocity whose sign Cundall's local damping opposes, per component k, with the
-/// undamped acceleration `a_k = F_k/m` at the force's time t and the velocity `v_k(t − dt/2)`
-/// that the kick with `a_k` starts from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-pub enum DampingForm {
-    /// Yade's `NewtonIntegrator::cundallDamp2nd`: `a_k ← a_k·(1 − λ·sign(a_k·(v_k + ½dt·a_k)))`,
-    /// the sign of the velocity predicted at time t (second order in dt).
-    #[default]
-    StepVelocity,
-    /// The first-order form `F_k ← F_k − λ·|F_k|·sign(v_k(t − dt/2))` with the mid-step
-    /// velocity (Yade's `cundallDamp1st`).
-    MidStep,
-}
-
-/// Optional effects. Each solver accepts the ones that apply to its method and rejects the
-/// others with an error naming the effect.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub enum EffectConfig {
-    /// Rotational degrees of freedom of DEM spheres (allocates ω, torque, inertia).
-    Rotation,
-    /// Cundall's non-viscous local damping F ← F − λ·sign(ṽ)·|F| per component (DEM; λ = 0.4
-    /// in seed 001), with the velocity ṽ chosen by `form`.
-    LocalDamping {
-        /// Damping coefficient λ in [0, 1).
-        lambda: f64,
-        /// Which velocity gives the sign (default: Yade's [`DampingForm::StepVelocity`]).
-        #[serde(default)]
-        form: DampingForm,
-    },
-    /// Mass-proportional viscous damping F ← F − c·m·v, with c = 2·ratio·ω_ref (both methods),
-    /// where ω_ref is the solver's estimate of the lowest specimen mode.
-    ViscousDamping {
-        /// Fraction of critical damping of the reference mode.
-        ratio: f64,
-    },
-    /// Uniform body force per unit mass (m/s²).
-    Gravity {
-        /// Acceleration vector.
-        g: [f64; 3],
-    },
-    /// Monaghan artificial viscosity (GPD).
-    ArtificialViscosity {
-        /// Linear coefficient α.
-        alpha: f64,
-        /// Quadratic coefficient β.
-        beta: f64,
-    },
-    /// Monaghan–Gray artificial stress against the tensile instability (GPD).
-    ArtificialStress {
-        /// ε (0.3 in Gray et al. 2001).
-        epsilon: f64,
-        /// Exponent n (4).
-        n: f64,
-    },
-    /// Randles–Libersky kernel-gradient correction (GPD) \[reconstructed\].
-    KernelCorrection,
-}
-
-impl EffectConfig {
-    /// The name as written in scenes.
-    pub fn name(&self) -> &'static str {
-        match self {
-            EffectConfig::Rotation => "Rotation",
-            EffectConfig::LocalDamping { .. } => "LocalDamping",
-            EffectConfig::ViscousDamping { .. } => "ViscousDamping",
-            EffectConfig::Gravity { .. } => "Gravity",
-            EffectConfig::ArtificialViscosity { .. } => "ArtificialViscosity",
-            EffectConfig::ArtificialStress { .. } => "ArtificialStress",
-            EffectConfig::KernelCorrection => "KernelCorrection",
-        }
-    }
 }
 
 /// Stop rule: the run ends at the first condition met.
@@ -231,7 +204,7 @@ pub struct SceneError {
     pub line: usize,
     /// 1-based column (0 when unknown).
     pub col: usize,
-    /// Dotted field path (`method.Dem.young`), empty when the error is not in a field.
+    /// Dotted field path (`method.<Variant>.young`), empty when the error is not in a field.
     pub field: String,
     /// What is wrong, with the bad value.
     pub message: String,
@@ -251,9 +224,9 @@ impl std::error::Error for SceneError {}
 
 /// A scene with the file it came from.
 #[derive(Debug, Clone)]
-pub struct LoadedScene {
+pub struct LoadedScene<M, E> {
     /// The parsed and validated scene.
-    pub scene: Scene,
+    pub scene: Scene<M, E>,
     /// The file path.
     pub path: PathBuf,
     /// Its folder, against which relative paths in the scene (imports) resolve.
@@ -263,12 +236,15 @@ pub struct LoadedScene {
 }
 
 /// Reads, parses and validates a scene file.
-pub fn load(path: &Path) -> Result<LoadedScene, SceneError> {
+pub fn load<M: MethodSpec, E: EffectEntry>(path: &Path) -> Result<LoadedScene<M, E>, SceneError> {
     load_with(path, &[])
 }
 
 /// Reads a scene file, applies `--set path=value` overrides, parses and validates it.
-pub fn load_with(path: &Path, sets: &[String]) -> Result<LoadedScene, SceneError> {
+pub fn load_with<M: MethodSpec, E: EffectEntry>(
+    path: &Path,
+    sets: &[String],
+) -> Result<LoadedScene<M, E>, SceneError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| SceneError {
         file: file.clone(),
@@ -302,7 +278,10 @@ pub fn load_with(path: &Path, sets: &[String]) -> Result<LoadedScene, SceneError
 }
 
 /// Parses and validates scene text; `file` names it in errors.
-pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
+pub fn parse<M: MethodSpec, E: EffectEntry>(
+    text: &str,
+    file: &str,
+) -> Result<Scene<M, E>, SceneError> {
     let scene = validate::deserialize(text, file)?;
     let mut v = Validator::default();
     scene.validate(&mut v);
@@ -370,7 +349,7 @@ fn validate_specimen(s: &SpecimenConfig, v: &mut Validator) {
     }
 }
 
-impl Scene {
+impl<M: MethodSpec, E: EffectEntry> Scene<M, E> {
     /// Checks values and cross-field rules, pushing `(field path, message)` errors.
     pub fn validate(&self, v: &mut Validator) {
         v.check("name", !self.name.trim().is_empty(), || {
@@ -378,57 +357,22 @@ impl Scene {
         });
         v.positive("material.density", self.material.density);
         validate_specimen(&self.specimen, v);
-        match &self.method {
-            MethodConfig::Dem(d) => d.validate(v, "method.Dem"),
-            MethodConfig::Gpd(g) => g.validate(v, "method.Gpd"),
-        }
+        self.method.validate(v, "method");
         self.loading.validate(v, "loading");
         for (k, e) in self.effects.iter().enumerate() {
             let p = format!("effects[{k}]");
-            match e {
-                EffectConfig::LocalDamping { lambda, .. } => {
-                    v.check(&format!("{p}.lambda"), (0.0..1.0).contains(lambda), || {
-                        format!("must be in [0, 1), got {lambda}")
-                    })
-                }
-                EffectConfig::ViscousDamping { ratio } => v.check(
-                    &format!("{p}.ratio"),
-                    ratio.is_finite() && *ratio >= 0.0,
-                    || format!("must be >= 0, got {ratio}"),
-                ),
-                EffectConfig::Gravity { g } => {
-                    v.check(&format!("{p}.g"), g.iter().all(|x| x.is_finite()), || {
-                        format!("must be finite, got {g:?}")
-                    })
-                }
-                EffectConfig::ArtificialViscosity { alpha, beta } => {
-                    v.non_negative(&format!("{p}.alpha"), *alpha);
-                    v.non_negative(&format!("{p}.beta"), *beta);
-                }
-                EffectConfig::ArtificialStress { epsilon, n } => {
-                    v.non_negative(&format!("{p}.epsilon"), *epsilon);
-                    v.positive(&format!("{p}.n"), *n);
-                }
-                EffectConfig::Rotation | EffectConfig::KernelCorrection => {}
-            }
-            let dup = self.effects[..k].iter().any(|o| o.name() == e.name());
+            let e = e.params();
+            e.validate(v, &p);
+            let dup = self.effects[..k]
+                .iter()
+                .any(|o| o.params().name() == e.name());
             v.check(&p, !dup, || format!("effect {} is listed twice", e.name()));
-            let dem_only = matches!(
-                e,
-                EffectConfig::Rotation | EffectConfig::LocalDamping { .. }
-            );
-            let gpd_only = matches!(
-                e,
-                EffectConfig::ArtificialViscosity { .. }
-                    | EffectConfig::ArtificialStress { .. }
-                    | EffectConfig::KernelCorrection
-            );
-            let m = self.method.name();
-            v.check(&p, !(dem_only && m == "gpd"), || {
-                format!("effect {} applies to the dem method only", e.name())
-            });
-            v.check(&p, !(gpd_only && m == "dem"), || {
-                format!("effect {} applies to the gpd method only", e.name())
+            v.check(&p, self.method.accepts(e), || {
+                format!(
+                    "effect {} does not apply to the {} method",
+                    e.name(),
+                    self.method.name()
+                )
             });
         }
         if let Some(s) = self.stop.max_strain {

@@ -1,6 +1,6 @@
 //! Deserialisation with located errors, value checks, and `--set` overrides.
 
-use super::{Scene, SceneError};
+use super::{EffectEntry, MethodSpec, Scene, SceneError};
 
 /// Collects `(field path, message)` validation errors.
 #[derive(Debug, Default)]
@@ -37,7 +37,10 @@ impl Validator {
 }
 
 /// ron + serde_path_to_error: the error names line, column and field path.
-pub(super) fn deserialize(text: &str, file: &str) -> Result<Scene, SceneError> {
+pub(super) fn deserialize<M: MethodSpec, E: EffectEntry>(
+    text: &str,
+    file: &str,
+) -> Result<Scene<M, E>, SceneError> {
     // Scenes may write `Some(x)` or just `x` for optional values.
     let options =
         ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
@@ -52,7 +55,7 @@ pub(super) fn deserialize(text: &str, file: &str) -> Result<Scene, SceneError> {
     let mut track = serde_path_to_error::Track::new();
     let result = {
         let tracked = serde_path_to_error::Deserializer::new(&mut de, &mut track);
-        <Scene as serde::Deserialize>::deserialize(tracked)
+        <Scene<M, E> as serde::Deserialize>::deserialize(tracked)
     };
     match result {
         Ok(scene) => {
@@ -343,8 +346,12 @@ pub(super) fn apply_sets_text(text: &str, sets: &[String]) -> (String, Vec<Strin
 /// Applies `path=value` overrides (value in RON syntax) to a parsed scene, then re-validates.
 ///
 /// Paths are dotted field names; enum variant levels may be omitted (`method.young` reaches
-/// `method.Dem.young`), list items are addressed as `effects.1.lambda`.
-pub(super) fn apply_sets(scene: Scene, sets: &[String], file: &str) -> Result<Scene, SceneError> {
+/// `method.<Variant>.young`), list items are addressed as `effects.1.lambda`.
+pub(super) fn apply_sets<M: MethodSpec, E: EffectEntry>(
+    scene: Scene<M, E>,
+    sets: &[String],
+    file: &str,
+) -> Result<Scene<M, E>, SceneError> {
     let err = |field: &str, message: String| SceneError {
         file: format!("{file} (--set)"),
         line: 0,
@@ -372,7 +379,7 @@ pub(super) fn apply_sets(scene: Scene, sets: &[String], file: &str) -> Result<Sc
             (_, n) => n,
         };
     }
-    let scene: Scene = serde_json::from_value(json)
+    let scene: Scene<M, E> = serde_json::from_value(json)
         .map_err(|e| err(&sets.join(" "), format!("invalid value: {e}")))?;
     let mut v = Validator::default();
     scene.validate(&mut v);

@@ -1,4 +1,4 @@
-//! Regular lattices for GPD specimens: simple cubic and hexagonal close packed
+//! Regular lattices for continuum particle specimens: simple cubic and hexagonal close packed
 //! (HCP), particle radius = spacing / 2.
 //!
 //! * Simple cubic: centres at `((i + 0.5) dx, (j + 0.5) dx, (k + 0.5) dx)`.

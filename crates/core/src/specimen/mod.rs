@@ -7,7 +7,7 @@
 //!   analogue of Yade's radius-growth compaction between frictionless walls;
 //!   see `packing.rs`.
 //! * [`SpecimenConfig::Lattice`]: simple-cubic or hexagonal-close-packed
-//!   lattices for GPD (`lattice.rs`).
+//!   lattices for continuum particle methods (`lattice.rs`).
 //! * [`SpecimenConfig::Import`]: `x y z r` text files as exported by Yade or
 //!   LAMMPS users (`xyzr.rs`).
 //!
@@ -50,7 +50,7 @@ pub enum SpecimenConfig {
         /// Rmax/Rmin; radii are uniform in [Rmin, Rmax] (>= 1).
         radius_ratio: f64,
     },
-    /// Regular lattice (for GPD): particle radius = spacing/2.
+    /// Regular lattice: particle radius = spacing/2.
     Lattice {
         /// Region filled by the lattice.
         shape: Shape,

@@ -78,7 +78,7 @@ impl DemSolver {
         } else {
             self.wall_energy = 0.0;
         }
-        self.measure_grips(boundary);
+        boundary.measure_grips(&self.state.particles);
         self.timers.add("walls+grips", t2.elapsed());
     }
 
@@ -115,27 +115,6 @@ impl DemSolver {
                         *f = sum(c * MIN_LEN + j).0;
                     }
                 });
-        }
-    }
-
-    /// Sums the force on the members of every grip (ascending particle order), one pass.
-    fn measure_grips(&mut self, boundary: &mut Boundary) {
-        if boundary.grips.is_empty() {
-            return;
-        }
-        let p = &self.state.particles;
-        let gmask = boundary.grips.iter().fold(0u8, |m, g| m | g.flag);
-        for g in boundary.grips.iter_mut() {
-            g.force = Vec3::zeros();
-        }
-        for (i, &fl) in p.flags.iter().enumerate() {
-            if fl & gmask != 0 {
-                for g in boundary.grips.iter_mut() {
-                    if fl & g.flag != 0 {
-                        g.force += p.force[i];
-                    }
-                }
-            }
         }
     }
 }

@@ -33,7 +33,7 @@ impl DemSolver {
     /// `1/m = 1/I = 0`), the grip velocities (members get the grip velocity and no spin),
     /// then the drift `x += v·dt` and the kernel records: flat vector loops over the
     /// components.
-    pub(super) fn kick_drift(&mut self, dt: f64, boundary: &Boundary) {
+    pub(super) fn first_kick_drift(&mut self, dt: f64, boundary: &Boundary) {
         self.refresh_inverse();
         let h = 0.5 * dt;
         let rot = self.state.particles.has_rotation();
@@ -48,29 +48,14 @@ impl DemSolver {
                 flat_axpy(flat_mut(&mut p.angvel), flat(&p.torque), &self.inv_i, h);
             }
         }
-        let grips = &boundary.grips[..];
-        let gmask = grips.iter().fold(0u8, |m, g| m | g.flag);
         let p = &mut self.state.particles;
-        if gmask != 0 {
-            for i in 0..p.len() {
-                if p.flags[i] & gmask != 0 {
-                    for g in grips {
-                        if p.flags[i] & g.flag != 0 {
-                            p.vel[i] = g.vel;
-                        }
-                    }
-                    if rot {
-                        p.angvel[i] = Vec3::zeros();
-                    }
-                }
-            }
-        }
+        boundary.impose_grips(p);
         flat_drift(flat_mut(&mut p.pos), flat(&p.vel), dt);
         fill_records(&p.pos, &p.radius, &p.angvel, &mut self.rec);
         self.rec_stale = false;
     }
 
-    /// [`Self::kick_drift`] without grips, in one pass per chunk of [`FUSED_CHUNK`] particles
+    /// [`Self::first_kick_drift`] without grips, in one pass per chunk of [`FUSED_CHUNK`] particles
     /// (kick, spin kick, drift and kernel records while the chunk is in cache): the same
     /// operations per component as the separate passes, so the same result bit for bit.
     fn kick_drift_fused(&mut self, h: f64, dt: f64) {
@@ -118,7 +103,7 @@ impl DemSolver {
     }
 
     /// Second half kick (velocities and spins).
-    pub(super) fn kick(&mut self, h: f64) {
+    pub(super) fn second_kick(&mut self, h: f64) {
         self.refresh_inverse();
         let p = &mut self.state.particles;
         flat_axpy(flat_mut(&mut p.vel), flat(&p.force), &self.inv_m, h);

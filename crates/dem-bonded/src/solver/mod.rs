@@ -31,19 +31,22 @@
 //! result is bit-for-bit the same with any number of threads.
 
 use crate::bonds::{Bonds, Rec};
-use crate::effects::{DemState, Gravity, LocalDamping, Rotation, ViscousDamping};
+use crate::config::DemConfig;
+use crate::effects::{DemState, LocalDamper};
 use crate::incidence::Csr;
 use crate::law::{strain_energy, Inter, Law, Par, INTACT};
 use crate::setup::detect_bonds;
 use crate::DemError;
 use saxum_core::neighbor::{Cutoff, VerletList};
-use saxum_core::scene::{DemConfig, EffectConfig, Validator};
+use saxum_core::scene::Validator;
 use saxum_core::solver::Link;
 use saxum_core::specimen::Specimen;
+use saxum_core::step::Stages;
 use saxum_core::{
-    Boundary, CrackEvent, Effect, EffectSet, Energies, Mat3, Needs, ParticleSet, Solver,
-    SolverStats, Stage, StageTimers, Vec3,
+    ActiveEffect, Boundary, CrackEvent, EffectParams, EffectSet, Energies, Mat3, Needs,
+    ParticleSet, Solver, SolverStats, Stage, StageTimers, Vec3,
 };
+use std::borrow::Borrow;
 use std::time::Instant;
 
 mod contacts;
@@ -61,9 +64,9 @@ pub struct DemSolver {
     state: DemState,
     effects: EffectSet<DemState>,
     /// Cundall local damping, applied fused with the second half kick (not in `effects`).
-    local_damping: Option<LocalDamping>,
+    local_damping: Option<LocalDamper>,
     /// The effects in scene order.
-    effect_names: Vec<&'static str>,
+    active: Vec<ActiveEffect>,
     law: Law,
     density: f64,
     safety: f64,
@@ -115,13 +118,14 @@ pub struct DemSolver {
 
 impl DemSolver {
     /// Builds the solver: particles of `density` (kg/m³) from the specimen, spatially sorted,
-    /// bonds by `cfg.interaction`, effects from the scene list (GPD-only effects are rejected).
+    /// bonds by `cfg.interaction`, effects from the scene list (effects of other methods are
+    /// rejected, named).
     /// `seed` is kept for reproducibility records; the bonded law itself draws nothing.
-    pub fn new(
+    pub fn new<E: Borrow<dyn EffectParams>>(
         specimen: &Specimen,
         density: f64,
         cfg: &DemConfig,
-        effects: &[EffectConfig],
+        effects: &[E],
         seed: u64,
     ) -> Result<DemSolver, DemError> {
         let n = specimen.centers.len();
@@ -150,8 +154,9 @@ impl DemSolver {
         if let Some((field, message)) = v.errors.into_iter().next() {
             return Err(DemError::Config { field, message });
         }
-        let (effect_set, local_damping) = build_effects(effects)?;
-        let effect_names: Vec<&'static str> = effects.iter().map(|e| e.name()).collect();
+        let list: Vec<&dyn EffectParams> = effects.iter().map(|e| e.borrow()).collect();
+        let built = crate::effects::build(&list)?;
+        let (effect_set, local_damping) = (built.set, built.local);
 
         let mut p = ParticleSet::from_spheres(&specimen.centers, &specimen.radii, density);
         if effect_set.needs().contains(Needs::ROTATION) {
@@ -241,10 +246,11 @@ impl DemSolver {
                 particles: p,
                 damped: 0.0,
                 omega_ref,
+                density,
             },
             effects: effect_set,
             local_damping,
-            effect_names,
+            active: built.active,
             law,
             density,
             safety: cfg.timestep_safety,
@@ -385,46 +391,6 @@ impl DemSolver {
     }
 }
 
-/// The effect set of the scene list, with [`LocalDamping`] held apart (the solver applies it
-/// fused with the second half kick).
-fn build_effects(
-    list: &[EffectConfig],
-) -> Result<(EffectSet<DemState>, Option<LocalDamping>), DemError> {
-    let mut v: Vec<Box<dyn Effect<DemState>>> = Vec::new();
-    let mut local = None;
-    for (k, e) in list.iter().enumerate() {
-        if list[..k].iter().any(|o| o.name() == e.name()) {
-            return Err(DemError::DuplicateEffect(e.name()));
-        }
-        match e {
-            EffectConfig::Rotation => v.push(Box::new(Rotation)),
-            EffectConfig::LocalDamping { lambda, form } => {
-                if !(0.0..1.0).contains(lambda) {
-                    return Err(DemError::Config {
-                        field: format!("effects[{k}].lambda"),
-                        message: format!("must be in [0, 1), got {lambda}"),
-                    });
-                }
-                local = Some(LocalDamping::new(*lambda, *form))
-            }
-            EffectConfig::ViscousDamping { ratio } => {
-                if !(ratio.is_finite() && *ratio >= 0.0) {
-                    return Err(DemError::Config {
-                        field: format!("effects[{k}].ratio"),
-                        message: format!("must be >= 0, got {ratio}"),
-                    });
-                }
-                v.push(Box::new(ViscousDamping::new(*ratio)))
-            }
-            EffectConfig::Gravity { g } => v.push(Box::new(Gravity {
-                g: Vec3::new(g[0], g[1], g[2]),
-            })),
-            other => return Err(DemError::UnsupportedEffect(other.name())),
-        }
-    }
-    Ok((EffectSet::new(v), local))
-}
-
 impl Solver for DemSolver {
     fn method(&self) -> &'static str {
         "dem"
@@ -456,38 +422,7 @@ impl Solver for DemSolver {
     }
 
     fn step(&mut self, dt: f64, boundary: &mut Boundary) {
-        let t0 = Instant::now();
-        self.kick_drift(dt, boundary);
-        self.timers.add("integrate", t0.elapsed());
-        if !self.effects.is_empty_at(Stage::PreForce) {
-            self.effects.run(Stage::PreForce, &mut self.state, dt);
-            self.rec_stale = true; // they may move or spin particles
-        }
-        let t1 = Instant::now();
-        self.update_contacts(false);
-        self.timers.add("neighbours", t1.elapsed());
-        self.compute_forces(dt, boundary);
-        let t2 = Instant::now();
-        self.effects.run(Stage::Force, &mut self.state, dt);
-        self.effects.run(Stage::PostForce, &mut self.state, dt);
-        let t3 = Instant::now();
-        self.timers.add("effects", t3 - t2);
-        if self.local_damping.is_some() {
-            // Damping and second half kick in one pass.
-            self.refresh_inverse();
-            let ld = self.local_damping.as_mut().expect("checked");
-            ld.damp_kick(&mut self.state, &self.inv_m, &self.inv_i, 0.5 * dt, dt);
-            self.timers.add("damping+kick", t3.elapsed());
-        } else {
-            self.kick(0.5 * dt);
-            self.timers.add("integrate", t3.elapsed());
-        }
-        // The second half kick changed the velocities and spins the records hold (the next
-        // drift rewrites them; a direct `compute_forces` must not read them stale).
-        self.rec_stale = true;
-        self.time += dt;
-        self.steps += 1;
-        self.effects.run(Stage::PostStep, &mut self.state, dt);
+        saxum_core::step::step(self, dt, boundary);
     }
 
     fn stress(&self, out: &mut Vec<Mat3>) {
@@ -584,7 +519,56 @@ impl Solver for DemSolver {
         &self.timers
     }
 
-    fn effect_names(&self) -> Vec<&'static str> {
-        self.effect_names.clone()
+    fn active_effects(&self) -> Vec<ActiveEffect> {
+        self.active.clone()
+    }
+}
+
+/// The DEM stages of the step order of [`saxum_core::step`].
+impl Stages for DemSolver {
+    fn kick_drift(&mut self, dt: f64, boundary: &Boundary) {
+        let t0 = Instant::now();
+        self.first_kick_drift(dt, boundary);
+        self.timers.add("integrate", t0.elapsed());
+    }
+    fn effects(&mut self, stage: Stage, dt: f64) {
+        if self.effects.is_empty_at(stage) {
+            return;
+        }
+        let t0 = Instant::now();
+        self.effects.run(stage, &mut self.state, dt);
+        if stage == Stage::PreForce {
+            self.rec_stale = true; // they may move or spin particles
+        }
+        self.timers.add("effects", t0.elapsed());
+    }
+    fn neighbours(&mut self, _boundary: &Boundary) {
+        let t0 = Instant::now();
+        self.update_contacts(false);
+        self.timers.add("neighbours", t0.elapsed());
+    }
+    fn forces(&mut self, dt: f64, boundary: &mut Boundary) {
+        self.compute_forces(dt, boundary);
+    }
+    /// The second half kick; with [`LocalDamping`](crate::effects::LocalDamping) listed, the
+    /// damping (the last `PostForce` effect) and the kick in one pass.
+    fn kick(&mut self, dt: f64, _boundary: &Boundary) {
+        let t0 = Instant::now();
+        if self.local_damping.is_some() {
+            self.refresh_inverse();
+            let ld = self.local_damping.as_mut().expect("checked");
+            ld.damp_kick(&mut self.state, &self.inv_m, &self.inv_i, 0.5 * dt, dt);
+            self.timers.add("damping+kick", t0.elapsed());
+        } else {
+            self.second_kick(0.5 * dt);
+            self.timers.add("integrate", t0.elapsed());
+        }
+        // The second half kick changed the velocities and spins the records hold (the next
+        // drift rewrites them; a direct `compute_forces` must not read them stale).
+        self.rec_stale = true;
+    }
+    fn advance_clock(&mut self, dt: f64) {
+        self.time += dt;
+        self.steps += 1;
     }
 }

@@ -1,9 +1,9 @@
 //! Hand-built specimens and parameters shared by the integration tests.
 #![allow(dead_code)]
 
-use saxum_core::scene::{DemConfig, Interaction};
 use saxum_core::specimen::Specimen;
 use saxum_core::Vec3;
+use saxum_dem::config::{DemConfig, Interaction};
 
 /// A specimen from centres and radii, bounding box from the sphere surfaces.
 pub fn specimen(centers: Vec<Vec3>, radii: Vec<f64>) -> Specimen {

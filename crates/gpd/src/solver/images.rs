@@ -14,6 +14,7 @@
 //! release of a wall that would pull are in `walls.rs`.
 
 use super::tensor::mat_vec;
+use super::terms::Viscosity;
 use super::{GpdSolver, WallFace};
 use rayon::prelude::*;
 use saxum_core::neighbor::VerletList;
@@ -121,7 +122,8 @@ impl GpdSolver {
     }
 
     /// Forces of the images on the real particles (one entry per image pair).
-    pub(super) fn image_force_pass<const KC: bool, const AV: bool>(&mut self) {
+    /// `visc`: the artificial viscosity of the image pairs (the momentum pass's term).
+    pub(super) fn image_force_pass<const KC: bool>(&mut self, visc: Option<Viscosity>) {
         if self.gpair.is_empty() {
             return;
         }
@@ -130,7 +132,6 @@ impl GpdSolver {
         let (dens, props, sr) = (&self.dens, &self.st.props, &self.st.sig_rho2);
         let bm = self.bmat.as_deref();
         let (gpair, ggrad, gwall) = (&self.gpair, &self.ggrad, &self.gwall);
-        let (alpha, beta) = self.opts.viscosity.unwrap_or((0.0, 0.0));
         let h = self.kernel.h;
         self.gforce.par_iter_mut().enumerate().for_each(|(k, f)| {
             let (i, j, code) = gpair[k];
@@ -144,15 +145,12 @@ impl GpdSolver {
             } else {
                 mat_vec(&(sr[i] + sj), &g)
             };
-            if AV {
+            if let Some(v) = visc {
                 let xij = pos[i] - image_pos(pos[j], code, gwall);
                 let vij = vel[i] - image_vel(vel[j], code, gwall);
-                let vx = vij.dot(&xij);
-                if vx < 0.0 {
-                    let mu = h * vx / (xij.norm_squared() + 0.01 * h * h);
-                    let cbar = 0.5 * (props[i].cp + props[j].cp);
-                    let rbar = 0.5 * (dens[i] + dens[j]);
-                    a -= g * ((-alpha * cbar * mu + beta * mu * mu) / rbar);
+                let cp = (props[i].cp, props[j].cp);
+                if let Some(pi) = v.pi(xij, vij, cp, (dens[i], dens[j]), h) {
+                    a -= g * pi;
                 }
             }
             *f = a * (mass[i] * mass[j]);

@@ -45,6 +45,7 @@ mod momentum;
 mod pairs;
 mod setup;
 mod tensor;
+mod terms;
 mod walls;
 
 pub use crate::state::{GpdState, MatState, Props};
@@ -58,13 +59,15 @@ use images::ImageBuf;
 use pairs::Slot;
 use saxum_core::neighbor::VerletList;
 use saxum_core::solver::Link;
+use saxum_core::step::Stages;
 use saxum_core::{
-    integrate, Boundary, CrackEvent, EffectSet, Energies, Mat3, ParticleSet, Solver, SolverStats,
-    Stage, StageTimers, Vec3,
+    integrate, ActiveEffect, Boundary, CrackEvent, EffectSet, Energies, Mat3, ParticleSet, Solver,
+    SolverStats, Stage, StageTimers, Vec3,
 };
+use terms::{ArtStress, MomentumTerm, Viscosity};
 
 /// Where the wall contact face of a particle lies (from
-/// [`GpdBoundaryConfig`](saxum_core::scene::GpdBoundaryConfig)).
+/// [`GpdBoundaryConfig`](crate::config::GpdBoundaryConfig)).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum WallFace {
     Mirror,
@@ -75,7 +78,8 @@ enum WallFace {
 pub struct GpdSolver {
     st: GpdState,
     effects: EffectSet<GpdState>,
-    effect_names: Vec<&'static str>,
+    /// The active effects in scene order, with where they run.
+    active: Vec<ActiveEffect>,
     kernel: Kernel,
     opts: PairOptions,
     crit: Option<Box<dyn StrengthCriterion>>,
@@ -194,7 +198,7 @@ impl GpdSolver {
     /// The force passes of one step (pair pass when stale, kernel correction, particle
     /// pass, artificial stress, image forces, momentum), each in the variant for the listed
     /// pair options and damage.
-    fn forces(&mut self, dt: f64) {
+    fn sph_passes(&mut self, dt: f64) {
         let t0 = std::time::Instant::now();
         if self.gradients_stale() {
             self.pair_pass();
@@ -225,24 +229,34 @@ impl GpdSolver {
         self.art_stress_pass();
         let t2 = std::time::Instant::now();
         self.timers.add("sph material", t2 - t1);
-        let av = self.opts.viscosity.is_some();
-        match (kc, av) {
-            (false, false) => self.image_force_pass::<false, false>(),
-            (false, true) => self.image_force_pass::<false, true>(),
-            (true, false) => self.image_force_pass::<true, false>(),
-            (true, true) => self.image_force_pass::<true, true>(),
+        let visc = self
+            .opts
+            .viscosity
+            .map(|(alpha, beta)| Viscosity { alpha, beta });
+        if kc {
+            self.image_force_pass::<true>(visc);
+        } else {
+            self.image_force_pass::<false>(visc);
         }
-        let as_ = self.opts.art_stress.is_some();
-        macro_rules! mom {
-            ($($av:literal $as:literal $d:literal),*) => {
-                match (av, as_, dmg_on) {
-                    $(($av, $as, $d) => self.momentum_pass::<$av, $as, $d>(),)*
-                }
-            };
+        // The momentum pass with the listed pair terms, in scene-independent order.
+        match (visc, self.opts.art_stress.is_some()) {
+            (None, false) => self.momentum(&(), dmg_on),
+            (Some(v), false) => self.momentum(&v, dmg_on),
+            (None, true) => self.momentum(&ArtStress, dmg_on),
+            (Some(v), true) => self.momentum(&(v, ArtStress), dmg_on),
         }
-        mom!(false false false, false false true, false true false, false true true,
-             true false false, true false true, true true false, true true true);
         self.timers.add("sph momentum", t2.elapsed());
+    }
+}
+
+impl GpdSolver {
+    /// The momentum pass with the pair terms `t`, with or without damage.
+    fn momentum<T: MomentumTerm>(&mut self, t: &T, dmg: bool) {
+        if dmg {
+            self.momentum_pass::<T, true>(t);
+        } else {
+            self.momentum_pass::<T, false>(t);
+        }
     }
 }
 
@@ -271,41 +285,7 @@ impl Solver for GpdSolver {
         self.steps
     }
     fn step(&mut self, dt: f64, boundary: &mut Boundary) {
-        let t0 = std::time::Instant::now();
-        integrate::kick(&mut self.st.particles, 0.5 * dt);
-        {
-            let p = &mut self.st.particles;
-            for g in &boundary.grips {
-                for i in 0..p.len() {
-                    if p.flags[i] & g.flag != 0 {
-                        p.vel[i] = g.vel;
-                    }
-                }
-            }
-        }
-        self.hold_rough_ends(boundary);
-        integrate::drift(&mut self.st.particles, dt);
-        self.effects.run(Stage::PreForce, &mut self.st, dt);
-        let t1 = std::time::Instant::now();
-        self.timers.add("integrate", t1 - t0);
-        self.rebuild_if_needed(false);
-        self.build_images(boundary);
-        let t2 = std::time::Instant::now();
-        self.timers.add("neighbours", t2 - t1);
-        self.forces(dt);
-        let t3 = std::time::Instant::now();
-        self.walls_and_grips(boundary);
-        self.effects.run(Stage::Force, &mut self.st, dt);
-        self.effects.run(Stage::PostForce, &mut self.st, dt);
-        integrate::kick(&mut self.st.particles, 0.5 * dt);
-        self.hold_rough_ends(boundary);
-        self.time += dt;
-        self.steps += 1;
-        self.effects.run(Stage::PostStep, &mut self.st, dt);
-        if self.crit.is_some() {
-            self.log_cracks();
-        }
-        self.timers.add("boundary+effects", t3.elapsed());
+        saxum_core::step::step(self, dt, boundary);
     }
     fn stress(&self, out: &mut Vec<Mat3>) {
         out.clear();
@@ -371,7 +351,60 @@ impl Solver for GpdSolver {
     fn timers(&self) -> &StageTimers {
         &self.timers
     }
-    fn effect_names(&self) -> Vec<&'static str> {
-        self.effect_names.clone()
+    fn active_effects(&self) -> Vec<ActiveEffect> {
+        self.active.clone()
+    }
+}
+
+/// The GPD stages of the step order of [`saxum_core::step`].
+impl Stages for GpdSolver {
+    /// Half kick, grip velocities, rough-platen hold, drift.
+    fn kick_drift(&mut self, dt: f64, boundary: &Boundary) {
+        let t0 = std::time::Instant::now();
+        integrate::kick(&mut self.st.particles, 0.5 * dt);
+        boundary.impose_grips(&mut self.st.particles);
+        self.hold_rough_ends(boundary);
+        integrate::drift(&mut self.st.particles, dt);
+        self.timers.add("integrate", t0.elapsed());
+    }
+    fn effects(&mut self, stage: Stage, dt: f64) {
+        if !self.effects.is_empty_at(stage) {
+            let t0 = std::time::Instant::now();
+            self.effects.run(stage, &mut self.st, dt);
+            self.timers.add("effects", t0.elapsed());
+        }
+    }
+    /// Neighbour list (rebuilt past half the skin) and the mirror-wall images.
+    fn neighbours(&mut self, boundary: &Boundary) {
+        let t0 = std::time::Instant::now();
+        self.rebuild_if_needed(false);
+        self.build_images(boundary);
+        self.timers.add("neighbours", t0.elapsed());
+    }
+    /// The SPH passes, then the wall loads and the grip forces.
+    fn forces(&mut self, dt: f64, boundary: &mut Boundary) {
+        self.sph_passes(dt);
+        let t0 = std::time::Instant::now();
+        self.walls_and_grips(boundary);
+        self.timers.add("walls+grips", t0.elapsed());
+    }
+    /// Second half kick and the rough-platen hold.
+    fn kick(&mut self, dt: f64, boundary: &Boundary) {
+        let t0 = std::time::Instant::now();
+        integrate::kick(&mut self.st.particles, 0.5 * dt);
+        self.hold_rough_ends(boundary);
+        self.timers.add("integrate", t0.elapsed());
+    }
+    fn advance_clock(&mut self, dt: f64) {
+        self.time += dt;
+        self.steps += 1;
+    }
+    /// The crack log of the step (with a strength criterion).
+    fn after_step(&mut self) {
+        if self.crit.is_some() {
+            let t0 = std::time::Instant::now();
+            self.log_cracks();
+            self.timers.add("cracks", t0.elapsed());
+        }
     }
 }

@@ -1,17 +1,18 @@
 //! Momentum: F_i = m_i Σ_j m_j (C_i + C_j − Π_ij I + f_ijⁿ(R_i + R_j))·∇W_ij plus the image
 //! forces, with C_i = σ_i/ρ_i² (σ_i/ρ_i² B_i with kernel correction, work-conjugate to the
-//! corrected L). One monomorphic variant per combination of artificial viscosity (Π_ij),
-//! artificial stress (R) and damage (an opening broken pair drops out, a closed one carries
-//! no artificial stress); the plain elastic variant forms C_i·Σ_j m_j ∇W_ij +
-//! Σ_j C_j (m_j ∇W_ij) in scalar accumulators (fewer operations per pair).
+//! corrected L). The pass is generic over its pair terms ([`super::terms`]: artificial
+//! viscosity Π_ij, artificial stress R) and damage (an opening broken pair drops out, a closed
+//! one carries no artificial stress); without terms and damage it forms
+//! C_i·Σ_j m_j ∇W_ij + Σ_j C_j (m_j ∇W_ij) in scalar accumulators (fewer operations per pair).
 
 use super::tensor::mat_vec;
+use super::terms::{MomentumTerm, PairCtx};
 use super::GpdSolver;
 use rayon::prelude::*;
 use saxum_core::Vec3;
 
 impl GpdSolver {
-    pub(super) fn momentum_pass<const AV: bool, const AS: bool, const DMG: bool>(&mut self) {
+    pub(super) fn momentum_pass<T: MomentumTerm, const DMG: bool>(&mut self, terms: &T) {
         let p = &mut self.st.particles;
         let (pos, pos0, vel, mass) = (&p.pos, &p.pos0, &p.vel, &p.mass);
         let (dmg, props, dens) = (&self.st.dmg, &self.st.props, &self.dens);
@@ -20,12 +21,19 @@ impl GpdSolver {
         let (gstart, gforce) = (&self.gstart, &self.gforce);
         let ra = self.rart.as_deref();
         let cd = self.law.crack_damage;
-        let (alpha, beta) = self.opts.viscosity.unwrap_or((0.0, 0.0));
-        let h = self.kernel.h;
+        let ctx = PairCtx {
+            pos,
+            vel,
+            props,
+            dens,
+            ra,
+            sf,
+            h: self.kernel.h,
+        };
         p.force.par_iter_mut().enumerate().for_each(|(i, f)| {
             let ci = cmat[i];
             let mut acc = Vec3::zeros();
-            if !(AV || AS || DMG) {
+            if !(T::ANY || DMG) {
                 // Plain elastic pairs: Σ_j m_j (C_i + C_j) g_ij = C_i Σ_j m_j g_ij +
                 // Σ_j C_j (m_j g_ij), fewer operations per pair, accumulated in scalars.
                 let (mut sx, mut sy, mut sz) = (0.0, 0.0, 0.0);
@@ -48,7 +56,7 @@ impl GpdSolver {
             for (k, sl) in Self::active(slots, sstart, i)
                 .iter()
                 .enumerate()
-                .filter(|_| AV || AS || DMG)
+                .filter(|_| T::ANY || DMG)
             {
                 let j = sl.j as usize;
                 let mut brk = false;
@@ -62,25 +70,7 @@ impl GpdSolver {
                 // σ_i/ρ_i² B_i + σ_j/ρ_j² B_j (work-conjugate to the corrected L), or
                 // σ_i/ρ_i² + σ_j/ρ_j² without correction.
                 let mut t = ci + cmat[j];
-                if AV {
-                    let xij = pos[i] - pos[j];
-                    let vij = vel[i] - vel[j];
-                    let vx = vij.dot(&xij);
-                    if vx < 0.0 {
-                        let mu = h * vx / (xij.norm_squared() + 0.01 * h * h);
-                        let cbar = 0.5 * (props[i].cp + props[j].cp);
-                        let rbar = 0.5 * (dens[i] + dens[j]);
-                        let pi = (-alpha * cbar * mu + beta * mu * mu) / rbar;
-                        // t −= Π·I (the diagonal only).
-                        for d in 0..3 {
-                            t[(d, d)] -= pi;
-                        }
-                    }
-                }
-                if AS && !brk {
-                    let ra = ra.unwrap();
-                    t += (ra[i] + ra[j]) * sf[row0 + k];
-                }
+                terms.add(&ctx, i, j, row0 + k, brk, &mut t);
                 let a = mat_vec(&t, &g);
                 acc += a * mass[j];
             }

@@ -1,5 +1,5 @@
-//! Construction of the solver from a scene: the effects (pair options or stage effects;
-//! DEM-only effects are rejected), the particles (mass ρ·dx^d, radius dx/2, spatially sorted),
+//! Construction of the solver from a scene: the effects ([`crate::effects::build`]: pair
+//! terms or stage effects; effects of other methods are rejected), the particles (mass ρ·dx^d, radius dx/2, spatially sorted),
 //! the per-particle material constants, the neighbour list and the pair rows.
 //!
 //! **Heterogeneity**: E_i = E·w_E and strength factor w_S, each w = (−ln(1 − r))^(1/m) with
@@ -8,25 +8,25 @@
 //! mean is 1.
 
 use super::{GpdSolver, WallFace};
+use crate::config::{GpdBoundaryConfig, GpdConfig};
 use crate::criterion;
 use crate::damage::DamageLaw;
-use crate::effects::{Gravity, PairOptions, ViscousDamping};
 use crate::kernel::Kernel;
 use crate::state::{GpdState, MatState, Props};
 use crate::GpdError;
 use saxum_core::neighbor::{Cutoff, VerletList};
-use saxum_core::scene::{EffectConfig, GpdBoundaryConfig, GpdConfig};
 use saxum_core::specimen::Specimen;
-use saxum_core::{rng, Effect, EffectSet, Mat3, ParticleSet, StageTimers, Vec3};
+use saxum_core::{rng, EffectParams, Mat3, ParticleSet, StageTimers, Vec3};
+use std::borrow::Borrow;
 
 impl GpdSolver {
     /// Builds a solver for a lattice specimen of density `density` (kg/m³) with the scene's
-    /// GPD parameters, effects and seed. Rejects DEM-only effects, naming them.
-    pub fn new(
+    /// GPD parameters, effects and seed. Rejects effects of other methods, naming them.
+    pub fn new<E: Borrow<dyn EffectParams>>(
         specimen: &Specimen,
         density: f64,
         cfg: &GpdConfig,
-        effects: &[EffectConfig],
+        effects: &[E],
         seed: u64,
     ) -> Result<GpdSolver, GpdError> {
         let dx = specimen.lattice_spacing.ok_or(GpdError::NoLatticeSpacing)?;
@@ -44,30 +44,9 @@ impl GpdSolver {
             )));
         }
         let dim = cfg.dimension as usize;
-        let mut opts = PairOptions::default();
-        let mut fx: Vec<Box<dyn Effect<GpdState>>> = Vec::new();
-        let mut names = Vec::new();
-        for e in effects {
-            match *e {
-                EffectConfig::Rotation | EffectConfig::LocalDamping { .. } => {
-                    return Err(GpdError::UnsupportedEffect(e.name()))
-                }
-                EffectConfig::ViscousDamping { ratio } => {
-                    fx.push(Box::new(ViscousDamping { ratio }))
-                }
-                EffectConfig::Gravity { g } => fx.push(Box::new(Gravity {
-                    g: Vec3::new(g[0], g[1], g[2]),
-                })),
-                EffectConfig::ArtificialViscosity { alpha, beta } => {
-                    opts.viscosity = Some((alpha, beta))
-                }
-                EffectConfig::ArtificialStress { epsilon, n } => {
-                    opts.art_stress = Some((epsilon, n))
-                }
-                EffectConfig::KernelCorrection => opts.correction = true,
-            }
-            names.push(e.name());
-        }
+        let list: Vec<&dyn EffectParams> = effects.iter().map(|e| e.borrow()).collect();
+        let built = crate::effects::build(&list)?;
+        let opts = built.pair;
         // Particles: mass ρ dx^d, radius dx/2.
         let n = specimen.len();
         let mut particles =
@@ -148,8 +127,8 @@ impl GpdSolver {
         };
         let d = &cfg.damage;
         let mut s = GpdSolver {
-            effects: EffectSet::new(fx),
-            effect_names: names,
+            effects: built.set,
+            active: built.active,
             kernel,
             opts,
             crit: cfg.criterion.as_ref().map(criterion::from_config),

@@ -23,7 +23,7 @@
 
 use super::images::{face_gap, unpack, NONE};
 use super::{GpdSolver, WallFace};
-use saxum_core::{Boundary, Vec3};
+use saxum_core::Boundary;
 
 impl GpdSolver {
     /// Rough platens \[reconstructed\]: a wall with friction μ > 0 that is in contact holds
@@ -124,14 +124,6 @@ impl GpdSolver {
             }
         }
         self.wall_contacts = contacts;
-        for g in &mut b.grips {
-            let mut f = Vec3::zeros();
-            for i in 0..p.len() {
-                if p.flags[i] & g.flag != 0 {
-                    f += p.force[i];
-                }
-            }
-            g.force = f;
-        }
+        b.measure_grips(p);
     }
 }

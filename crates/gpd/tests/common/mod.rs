@@ -1,8 +1,8 @@
 //! Shared helpers: hand-built lattices and configs.
 #![allow(dead_code, missing_docs)]
-use saxum_core::scene::{GpdConfig, KernelKind};
 use saxum_core::specimen::Specimen;
 use saxum_core::Vec3;
+use saxum_gpd::config::{GpdConfig, KernelKind};
 
 /// Simple-cubic lattice of nx × ny × nz particles of spacing dx, filling [lo, lo + n·dx].
 pub fn box_lattice(n: [usize; 3], dx: f64, lo: Vec3) -> Specimen {

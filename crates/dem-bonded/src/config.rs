@@ -1,6 +1,9 @@
 //! Scene parameters of the bonded-particle DEM (seed 001, Table 2; Scholtès & Donzé 2013).
 
-use super::Validator;
+use saxum_core::effect::EffectParams;
+use saxum_core::scene::{MethodSpec, Validator};
+use saxum_core::specimen::Specimen;
+use saxum_core::Solver;
 use serde::{Deserialize, Serialize};
 
 /// How bonds are created at setup: `D_eq ≤ γ_int·(R_x + R_y)` (seed 001, eq. 1).
@@ -98,5 +101,32 @@ impl DemConfig {
     /// Residual (contact) friction angle in degrees.
     pub fn residual_friction(&self) -> f64 {
         self.residual_friction_deg.unwrap_or(self.friction_deg)
+    }
+}
+
+impl MethodSpec for DemConfig {
+    fn name(&self) -> &'static str {
+        "dem"
+    }
+    fn validate(&self, v: &mut Validator, path: &str) {
+        DemConfig::validate(self, v, path)
+    }
+    fn accepts(&self, effect: &dyn EffectParams) -> bool {
+        crate::effects::accepts(effect)
+    }
+    /// Y, the modulus of the contact law (the platen contacts use it too).
+    fn modulus(&self) -> f64 {
+        self.young
+    }
+    fn build(
+        &self,
+        specimen: &Specimen,
+        density: f64,
+        effects: &[&dyn EffectParams],
+        seed: u64,
+    ) -> Result<Box<dyn Solver>, String> {
+        crate::DemSolver::new(specimen, density, self, effects, seed)
+            .map(|s| Box::new(s) as Box<dyn Solver>)
+            .map_err(|e| format!("dem setup: {e}"))
     }
 }

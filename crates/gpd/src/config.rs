@@ -1,7 +1,10 @@
 //! Scene parameters of GPD (seed 000; REFERENCE §3–4). Choices that the seed copy does not
 //! confirm are named options, marked **\[reconstructed\]**, with the default stated here.
 
-use super::Validator;
+use saxum_core::effect::EffectParams;
+use saxum_core::scene::{MethodSpec, Validator};
+use saxum_core::specimen::Specimen;
+use saxum_core::Solver;
 use serde::{Deserialize, Serialize};
 
 /// SPH kernel.
@@ -172,15 +175,13 @@ pub enum GpdBoundaryConfig {
         #[serde(default = "one")]
         factor: f64,
     },
-    /// The first model, kept for comparison: a frictionless penalty F = k·δ on the particles
-    /// whose half cell overlaps the wall, δ = dx/2 − d (d the distance of the centre to the
-    /// wall), k = factor·E_i·A/(dx/2), the spring standing for the half cell of material
-    /// between centre and wall. The SPH particle already carries that half cell's strain
-    /// energy, so it counts twice, and the particles next to the wall have a one-sided
-    /// support (their stress lags the wall load): an elastic cube of 6 / 8 / 10 layers
-    /// measures E 13% / 9% / 7–9% too stiff, ν 7% / 5% low and K 7% / 6% low. A penalty at
-    /// the deformed cell face (with or without adding back the penalty's compression) was
-    /// tried too: still 0–12% off on E and K and up to 17% on ν.
+    /// A frictionless penalty F = k·δ on the particles whose half cell overlaps the wall,
+    /// δ = dx/2 − d (d the distance of the centre to the wall), k = factor·E_i·A/(dx/2), the
+    /// spring standing for the half cell of material between centre and wall. The SPH
+    /// particle already carries that half cell's strain energy, so it counts twice, and the
+    /// particles next to the wall have a one-sided support (their stress lags the wall load):
+    /// an elastic cube measures E too stiff and ν and K too low, by amounts that shrink with
+    /// the layer count (figures in docs/validation.md). For comparison with `Mirror`.
     Penalty {
         /// Stiffness multiplier.
         factor: f64,
@@ -367,5 +368,34 @@ impl GpdConfig {
             || format!("must be 2 or 3, got {}", self.dimension),
         );
         v.positive(&format!("{p}.boundary.factor"), self.boundary.factor());
+    }
+}
+
+impl MethodSpec for GpdConfig {
+    fn name(&self) -> &'static str {
+        "gpd"
+    }
+    fn validate(&self, v: &mut Validator, path: &str) {
+        GpdConfig::validate(self, v, path)
+    }
+    fn accepts(&self, effect: &dyn EffectParams) -> bool {
+        crate::effects::accepts(effect)
+    }
+    /// The P-wave modulus `K + 4G/3` of the (mean) material.
+    fn modulus(&self) -> f64 {
+        let k = self.young / (3.0 * (1.0 - 2.0 * self.poisson));
+        let g = self.young / (2.0 * (1.0 + self.poisson));
+        k + 4.0 * g / 3.0
+    }
+    fn build(
+        &self,
+        specimen: &Specimen,
+        density: f64,
+        effects: &[&dyn EffectParams],
+        seed: u64,
+    ) -> Result<Box<dyn Solver>, String> {
+        crate::GpdSolver::new(specimen, density, self, effects, seed)
+            .map(|s| Box::new(s) as Box<dyn Solver>)
+            .map_err(|e| format!("gpd setup: {e}"))
     }
 }

@@ -2,11 +2,11 @@
 //! with a message that names the file, the line and the field (the expected fragments are in
 //! the file's first line, `// expect: a|b|c`).
 
-use saxum_core::scene;
+use saxum::scene;
 use std::path::PathBuf;
 
 fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
 fn ron_files(dir: &str) -> Vec<PathBuf> {
@@ -71,14 +71,14 @@ fn set_overrides_reach_through_enum_variants() {
         ],
     )
     .unwrap();
-    let scene::MethodConfig::Dem(d) = &l.scene.method else {
+    let scene::Method::Dem(d) = &l.scene.method else {
         panic!()
     };
     assert_eq!(d.young, 17e9);
     assert_eq!(l.scene.seed, 11);
     assert!(matches!(
         l.scene.effects[1],
-        scene::EffectConfig::LocalDamping { lambda, .. } if lambda == 0.3
+        scene::EffectConfig::LocalDamping(l) if l.lambda == 0.3
     ));
     let e = scene::load_with(&f, &["method.young=-1".into()]).unwrap_err();
     assert!(e.to_string().contains("method.Dem.young"), "{e}");
@@ -127,10 +127,10 @@ fn set_overrides_accept_enum_values_and_report_bad_ones() {
         l.scene.loading,
         scene::LoadingConfig::Uniaxial { rate: scene::Rate::StrainRate(r), .. } if r == 0.5
     ));
-    let scene::MethodConfig::Dem(d) = &l.scene.method else {
+    let scene::Method::Dem(d) = &l.scene.method else {
         panic!()
     };
-    assert_eq!(d.interaction, scene::Interaction::Range(1.3));
+    assert_eq!(d.interaction, saxum::dem::config::Interaction::Range(1.3));
     // A bad enum value is a located error naming the variant.
     let e = scene::load_with(&f, &["loading.rate=Speed(3.0)".into()]).unwrap_err();
     assert!(e.to_string().contains("Speed") && e.line > 0, "{e}");
@@ -163,12 +163,12 @@ fn set_overrides_replace_commented_values_and_insert_defaulted_fields() {
         ],
     )
     .unwrap();
-    let scene::MethodConfig::Gpd(g) = &l.scene.method else {
+    let scene::Method::Gpd(g) = &l.scene.method else {
         panic!()
     };
     assert_eq!(
         g.damage.softening,
-        scene::Softening::Linear { strain_ratio: 3.0 }
+        saxum::gpd::config::Softening::Linear { strain_ratio: 3.0 }
     );
     assert_eq!(g.damage.crack_damage, 0.9);
     // The written residual is kept.

@@ -1,0 +1,106 @@
+//! The pair terms of the momentum pass, one type per effect: the pass is generic over a tuple
+//! of terms ([`MomentumTerm`], as PySPH's equation groups: a pass is a tuple of equations),
+//! each term written once and compiled into the pass only when its effect is listed. The empty
+//! tuple `()` is the plain elastic pass.
+//!
+//! * [`Viscosity`] — Monaghan's artificial viscosity, `t_ij −= Π_ij·I` with
+//!   `Π_ij = (−α c̄ μ_ij + β μ_ij²)/ρ̄_ij` when `v_ij·x_ij < 0`,
+//!   `μ_ij = h v_ij·x_ij/(r_ij² + 0.01h²)` ([`Viscosity::pi`], also used for the wall images);
+//! * [`ArtStress`] — the Monaghan–Gray artificial stress `t_ij += f_ijⁿ(R_i + R_j)`, off
+//!   across closed broken pairs.
+
+use crate::state::Props;
+use saxum_core::{Mat3, Vec3};
+
+/// What a pair term reads: the particle state and the per-pair factors of the pass.
+pub(super) struct PairCtx<'a> {
+    pub pos: &'a [Vec3],
+    pub vel: &'a [Vec3],
+    pub props: &'a [Props],
+    pub dens: &'a [f64],
+    /// Artificial-stress tensors R_i (allocated with the artificial stress).
+    pub ra: Option<&'a [Mat3]>,
+    /// `f_ijⁿ` per pair slot (artificial stress).
+    pub sf: &'a [f64],
+    /// Smoothing length h (m).
+    pub h: f64,
+}
+
+/// A term of the pair tensor `t_ij` of the momentum sum `F_i = m_i Σ_j m_j t_ij·∇W_ij`
+/// (`t_ij = C_i + C_j` before the terms).
+pub(super) trait MomentumTerm: Sync {
+    /// False only for the empty tuple (the pass then takes its plain elastic form).
+    const ANY: bool = true;
+    /// Adds the term to `t` for the pair (i, j) at pair slot `slot`; `broken`: a closed broken
+    /// pair.
+    fn add(&self, c: &PairCtx, i: usize, j: usize, slot: usize, broken: bool, t: &mut Mat3);
+}
+
+impl MomentumTerm for () {
+    const ANY: bool = false;
+    #[inline(always)]
+    fn add(&self, _: &PairCtx, _: usize, _: usize, _: usize, _: bool, _: &mut Mat3) {}
+}
+
+impl<A: MomentumTerm, B: MomentumTerm> MomentumTerm for (A, B) {
+    const ANY: bool = A::ANY || B::ANY;
+    #[inline(always)]
+    fn add(&self, c: &PairCtx, i: usize, j: usize, slot: usize, broken: bool, t: &mut Mat3) {
+        self.0.add(c, i, j, slot, broken, t);
+        self.1.add(c, i, j, slot, broken, t);
+    }
+}
+
+/// Monaghan's artificial viscosity (α, β).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Viscosity {
+    pub alpha: f64,
+    pub beta: f64,
+}
+
+impl Viscosity {
+    /// Π_ij for the separation `xij` and relative velocity `vij` of a pair with P-wave speeds
+    /// `cp` and densities `rho`; None for a separating pair (`v_ij·x_ij ≥ 0`).
+    #[inline(always)]
+    pub fn pi(&self, xij: Vec3, vij: Vec3, cp: (f64, f64), rho: (f64, f64), h: f64) -> Option<f64> {
+        let vx = vij.dot(&xij);
+        if vx < 0.0 {
+            let mu = h * vx / (xij.norm_squared() + 0.01 * h * h);
+            let cbar = 0.5 * (cp.0 + cp.1);
+            let rbar = 0.5 * (rho.0 + rho.1);
+            Some((-self.alpha * cbar * mu + self.beta * mu * mu) / rbar)
+        } else {
+            None
+        }
+    }
+}
+
+impl MomentumTerm for Viscosity {
+    #[inline(always)]
+    fn add(&self, c: &PairCtx, i: usize, j: usize, _: usize, _: bool, t: &mut Mat3) {
+        let xij = c.pos[i] - c.pos[j];
+        let vij = c.vel[i] - c.vel[j];
+        let cp = (c.props[i].cp, c.props[j].cp);
+        if let Some(pi) = self.pi(xij, vij, cp, (c.dens[i], c.dens[j]), c.h) {
+            // t −= Π·I (the diagonal only).
+            for d in 0..3 {
+                t[(d, d)] -= pi;
+            }
+        }
+    }
+}
+
+/// The Monaghan–Gray artificial stress.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct ArtStress;
+
+impl MomentumTerm for ArtStress {
+    #[inline(always)]
+    fn add(&self, c: &PairCtx, i: usize, j: usize, slot: usize, broken: bool, t: &mut Mat3) {
+        if !broken {
+            let ra =
+                c.ra.expect("artificial-stress tensors are allocated with the effect");
+            *t += (ra[i] + ra[j]) * c.sf[slot];
+        }
+    }
+}
