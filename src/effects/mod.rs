@@ -43,5 +43,7 @@ registry! {
         KernelCorrection(saxum_gpd::effects::KernelCorrection),
     }
     here {
+        /// A uniform force per unit volume (every method).
+        BodyForce(body_force::BodyForce),
     }
 }
