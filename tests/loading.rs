@@ -223,3 +223,54 @@ fn true_triaxial_scene_runs_under_both_methods() {
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
+
+/// The Love–Weber stresses of a bonded specimen between platens add up to the virial of the
+/// external forces: with each pair force applied at one contact point shared by both spheres,
+/// `Σ_i V_i σ_i = Σ_c x_c ⊗ f_c (wall contacts) − Σ_i x_i ⊗ F_i` (F_i the net force on sphere
+/// i, non-zero while it accelerates). Along the loading axis the wall contacts lie on the
+/// platens (within the overlap δ/2 ≪ L), so `Σ_i V_i σ_yy,i = Σ_w y_w·F_w − Σ_i y_i F_y,i`
+/// with `F_w` the force of the specimen on the wall's contacts. Checked in the middle of the
+/// elastic loading, undamped so that the net forces are the contact forces.
+#[test]
+fn dem_particle_stresses_balance_the_platen_loads() {
+    let mut sim = small(
+        None,
+        &[
+            "method.tensile_strength=1e12",
+            "method.cohesion=1e12",
+            "effects=[Rotation]",
+        ],
+    );
+    for _ in 0..6000 {
+        step(&mut sim);
+    }
+    let s = sim.solver.as_ref();
+    let (mut stress, mut vol) = (Vec::new(), Vec::new());
+    s.stress(&mut stress);
+    s.volumes(&mut vol);
+    // σ_i is the Love–Weber sum over the solver's particle volume V_i.
+    let p = s.particles();
+    let lhs: f64 = stress.iter().zip(&vol).map(|(m, v)| m[(1, 1)] * v).sum();
+    let walls: f64 = sim
+        .boundary
+        .walls
+        .iter()
+        .filter(|w| w.axis == 1 && w.active)
+        .map(|w| w.pos * -w.force[1])
+        .sum();
+    let inertia: f64 = p.pos.iter().zip(&p.force).map(|(x, f)| x.y * f.y).sum();
+    let rhs = walls - inertia;
+    let load = sim
+        .boundary
+        .walls
+        .iter()
+        .filter(|w| w.axis == 1)
+        .map(|w| w.force[1].abs())
+        .fold(0.0, f64::max);
+    println!("Σ V σ_yy = {lhs:.6e}, virial {rhs:.6e} (walls {walls:.6e}), platen load {load:.3e} N");
+    assert!(load > 1e3, "the platens load the specimen: {load} N");
+    assert!(
+        rel(lhs, rhs) < 2e-3,
+        "Σ V σ_yy = {lhs:e} against the virial {rhs:e}"
+    );
+}

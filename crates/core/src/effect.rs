@@ -80,10 +80,6 @@ impl Needs {
     pub const NONE: Needs = Needs(0);
     /// Angular velocity, torque and inertia (rotational degrees of freedom).
     pub const ROTATION: Needs = Needs(1);
-    /// Per-particle stress tensors maintained every step.
-    pub const STRESS: Needs = Needs(2);
-    /// Per-particle damage.
-    pub const DAMAGE: Needs = Needs(4);
     /// Union.
     pub const fn with(self, o: Needs) -> Needs {
         Needs(self.0 | o.0)

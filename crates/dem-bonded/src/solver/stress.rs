@@ -6,8 +6,7 @@
 //! porosity being `1 − ΣV_sphere/V_box` of the specimen bounding box at setup. Contacts with
 //! the rigid walls of the last step are included (branch −n_w·(R − δ/2), the wall force on
 //! the particle), so that the volume average of the particle stresses balances the platen
-//! loads. The normal part of that wall force is taken here as `2Y·R·δ`, twice the
-//! `k_n·δ = Y·R·δ` the walls apply (`walls`): a known mismatch, left for a separate fix.
+//! loads: its normal part is `k_n·δ` with the walls' `k_n = Y·R` ([`super::walls`]).
 //!
 //! [`Solver::stress`]: saxum_core::Solver::stress
 
@@ -31,9 +30,8 @@ impl DemSolver {
             out[a] += (n * la) * f.transpose();
             out[b] += (n * lb) * f.transpose();
         });
-        // Wall contacts: branch −n_w·(R − δ/2) to the contact point, force n_w·2Y·R·δ (+ the
-        // tangential force of a frictional wall) on the particle; the walls apply k_n·δ with
-        // k_n = Y·R (see the module docs).
+        // Wall contacts: branch −n_w·(R − δ/2) to the contact point, force n_w·k_n·δ (+ the
+        // tangential force of a frictional wall) on the particle.
         for (wi, w) in self.last_walls.iter().enumerate() {
             if !w.active {
                 continue;
@@ -46,7 +44,7 @@ impl DemSolver {
                 if delta <= 0.0 {
                     continue;
                 }
-                let mut f = nw * (2.0 * self.law.young * r * delta);
+                let mut f = nw * (super::walls::wall_stiffness(self.law.young, r) * delta);
                 if let Some(fs) = self.wall_fs.get(wi).and_then(|v| v.get(i)) {
                     f += fs;
                 }

@@ -52,8 +52,7 @@ impl DemSolver {
                     }
                     continue;
                 }
-                // Yade's box and wall contacts: k_n = Y·R (see the module docs).
-                let kn = law.young * r;
+                let kn = wall_stiffness(law.young, r);
                 let fnw = kn * delta;
                 let mut f = nw * fnw;
                 energy += fnw * delta * 0.5;
@@ -144,4 +143,11 @@ impl DemSolver {
         }
         self.wall_stale = false;
     }
+}
+
+/// Normal stiffness of a sphere–wall contact, Yade's for box and wall contacts: `k_n = Y·R`
+/// (see the module docs). The wall force and the Love–Weber stress both use it.
+#[inline]
+pub(super) fn wall_stiffness(young: f64, r: f64) -> f64 {
+    young * r
 }
