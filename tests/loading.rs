@@ -267,7 +267,9 @@ fn dem_particle_stresses_balance_the_platen_loads() {
         .filter(|w| w.axis == 1)
         .map(|w| w.force[1].abs())
         .fold(0.0, f64::max);
-    println!("Σ V σ_yy = {lhs:.6e}, virial {rhs:.6e} (walls {walls:.6e}), platen load {load:.3e} N");
+    println!(
+        "Σ V σ_yy = {lhs:.6e}, virial {rhs:.6e} (walls {walls:.6e}), platen load {load:.3e} N"
+    );
     assert!(load > 1e3, "the platens load the specimen: {load} N");
     assert!(
         rel(lhs, rhs) < 2e-3,

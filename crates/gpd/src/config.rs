@@ -3,7 +3,7 @@
 
 use saxum_core::effect::EffectParams;
 use saxum_core::scene::{MethodSpec, Validator};
-use saxum_core::specimen::Specimen;
+use saxum_core::specimen::{Specimen, SpecimenConfig};
 use saxum_core::Solver;
 use serde::{Deserialize, Serialize};
 
@@ -377,6 +377,18 @@ impl MethodSpec for GpdConfig {
     }
     fn validate(&self, v: &mut Validator, path: &str) {
         GpdConfig::validate(self, v, path)
+    }
+    /// GPD particles carry the cell volume of a regular lattice: the specimen must be a
+    /// `Lattice`.
+    fn validate_specimen(&self, specimen: &SpecimenConfig, v: &mut Validator) {
+        let kind = match specimen {
+            SpecimenConfig::Lattice { .. } => return,
+            SpecimenConfig::Packing { .. } => "Packing",
+            SpecimenConfig::Import { .. } => "Import",
+        };
+        v.check("specimen", false, || {
+            format!("the gpd method needs a Lattice specimen (particle volumes are lattice cells), got {kind}")
+        });
     }
     fn accepts(&self, effect: &dyn EffectParams) -> bool {
         crate::effects::accepts(effect)

@@ -33,6 +33,9 @@ pub trait MethodSpec: Debug + Clone + PartialEq + Serialize + DeserializeOwned {
     fn name(&self) -> &'static str;
     /// Checks the parameters; `path` is the field path of the method (`method`).
     fn validate(&self, v: &mut Validator, path: &str);
+    /// Checks that the method can be built on this kind of specimen (errors at `specimen`),
+    /// so that a scene that passes the check does not fail at setup on it.
+    fn validate_specimen(&self, _specimen: &SpecimenConfig, _v: &mut Validator) {}
     /// True when the method runs this effect: it registered the effect's type, or the effect
     /// is a body effect ([`crate::effect::EffectKind::Body`]).
     fn accepts(&self, effect: &dyn EffectParams) -> bool;
@@ -65,6 +68,9 @@ macro_rules! method_registry {
             }
             fn validate(&self, v: &mut $crate::scene::Validator, path: &str) {
                 match self { $( $name::$var(c) => c.validate(v, &format!("{path}.{}", stringify!($var))) ),* }
+            }
+            fn validate_specimen(&self, s: &$crate::specimen::SpecimenConfig, v: &mut $crate::scene::Validator) {
+                match self { $( $name::$var(c) => c.validate_specimen(s, v) ),* }
             }
             fn accepts(&self, e: &dyn $crate::effect::EffectParams) -> bool {
                 match self { $( $name::$var(c) => c.accepts(e) ),* }
@@ -358,6 +364,7 @@ impl<M: MethodSpec, E: EffectEntry> Scene<M, E> {
         v.positive("material.density", self.material.density);
         validate_specimen(&self.specimen, v);
         self.method.validate(v, "method");
+        self.method.validate_specimen(&self.specimen, v);
         self.loading.validate(v, "loading");
         for (k, e) in self.effects.iter().enumerate() {
             let p = format!("effects[{k}]");
