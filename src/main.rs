@@ -118,7 +118,7 @@ fn main() -> ExitCode {
                 progress: true,
                 verbose: true,
             };
-            run_scene(&loaded, &opts).map(|_| ())
+            run_scene(&loaded, &opts).and_then(|r| failed_run(&scene, &r))
         }),
         Cmd::Check { scenes, sets } => {
             let mut bad = 0;
@@ -174,6 +174,29 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// A run that stopped because it failed (non-finite state, a stress-path stage that never
+/// settled) is an error of the command, after its outputs are written.
+fn failed_run(scene: &Path, r: &saxum::run::RunResult) -> Result<(), String> {
+    use saxum::run::StopReason;
+    let s = &r.summary;
+    match s.stop {
+        StopReason::Unstable => Err(format!(
+            "{}: the run became unstable at step {} (t = {:.4e} s): the axial stress or strain is              not finite; the rows before it are in {}",
+            scene.display(),
+            s.steps,
+            s.time,
+            r.dir.display()
+        )),
+        StopReason::StageNotReached => Err(format!(
+            "{}: a stress-path stage did not settle within servo.max_stage_steps (step {}): the              specimen cannot hold the requested stresses; outputs in {}",
+            scene.display(),
+            s.steps,
+            r.dir.display()
+        )),
+        _ => Ok(()),
     }
 }
 

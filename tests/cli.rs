@@ -250,3 +250,48 @@ fn fit_reports_the_unified_envelope_of_dunham_dolomite() {
     assert!(!out.status.success());
     assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
 }
+
+/// A run that becomes unstable (an imported packing with two coincident spheres: their
+/// interaction has no normal) stops as `Unstable`, writes its folder, and exits non-zero with a
+/// message naming the step.
+#[test]
+fn an_unstable_run_exits_non_zero() {
+    let dir = tmp("unstable");
+    std::fs::create_dir_all(&dir).unwrap();
+    let packing = dir.join("dup.xyzr");
+    let out = saxum()
+        .arg("export")
+        .arg(root().join("tests/scenes/good/small-dem.ron"))
+        .arg(&packing)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = std::fs::read_to_string(&packing).unwrap();
+    let repeated = text.lines().nth(3).unwrap().to_string();
+    std::fs::write(&packing, format!("{text}{repeated}\n")).unwrap();
+    let scene = std::fs::read_to_string(root().join("tests/scenes/good/small-dem.ron"))
+        .unwrap()
+        .replace(
+            "Packing(shape: Box(size: (0.1, 0.2, 0.1)), count: 500, radius_ratio: 2.0)",
+            "Import(path: \"dup.xyzr\")",
+        );
+    let scene_path = dir.join("dup.ron");
+    std::fs::write(&scene_path, scene).unwrap();
+    let out = saxum()
+        .arg("run")
+        .arg(&scene_path)
+        .arg("--out")
+        .arg(dir.join("run"))
+        .args([
+            "--set",
+            "stop.max_steps=2000",
+            "--set",
+            "output.plots=false",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "exit 0 for an unstable run: {err}");
+    assert!(err.contains("unstable at step"), "{err}");
+    assert!(dir.join("run/summary.json").exists());
+}

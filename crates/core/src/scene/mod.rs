@@ -361,6 +361,13 @@ impl<M: MethodSpec, E: EffectEntry> Scene<M, E> {
         v.check("name", !self.name.trim().is_empty(), || {
             "must not be empty".into()
         });
+        // The name is the default run folder `runs/<name>`: one plain folder name.
+        let n = &self.name;
+        let plain =
+            !(n == "." || n == "..") && !n.chars().any(|c| c == '/' || c == '\\' || c.is_control());
+        v.check("name", plain, || {
+            format!("must be a single folder name (no `/`, `\\`, `.` or `..`), got {n:?}")
+        });
         v.positive("material.density", self.material.density);
         validate_specimen(&self.specimen, v);
         self.method.validate(v, "method");
