@@ -117,11 +117,34 @@ pub(super) fn locate(text: &str, field: &str) -> (usize, usize) {
     }
 }
 
-/// Byte offset of the first `name:` (as a whole word followed by a colon) at or after `from`.
+/// True when byte `at` lies inside a comment or a string of `text`.
+fn in_trivia(text: &str, at: usize) -> bool {
+    let b = text.as_bytes();
+    let mut i = 0;
+    while i < b.len() && i <= at {
+        let k = skip_trivia(b, i);
+        if k != i {
+            if at < k {
+                return true;
+            }
+            i = k;
+        } else {
+            i += 1;
+        }
+    }
+    false
+}
+
+/// Byte offset of the first `name:` (as a whole word followed by a colon, outside comments
+/// and strings) at or after `from`.
 fn find_field(text: &str, from: usize, name: &str) -> Option<usize> {
     let mut search = from;
     while let Some(off) = text[search..].find(name) {
         let s = search + off;
+        if in_trivia(text, s) {
+            search = s + name.len();
+            continue;
+        }
         let before_ok = s == 0
             || !text[..s]
                 .chars()
