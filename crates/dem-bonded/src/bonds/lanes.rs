@@ -2,8 +2,8 @@
 //! group of [`G`] lanes starting at lane `o` of a block, and a group's results back into
 //! rows. With AVX-512 a group is the whole block (8 lanes): the particle records are loaded
 //! whole (one 512-bit load per lane, then an 8×8 transpose) and the velocities with one
-//! hardware gather per component (on Intel both beat assembling each value from a scalar
-//! load and an insert: docs/validation.md, eighth landing). With AVX2 a group is 4 lanes
+//! hardware gather per component (on Intel both are faster than assembling each value from a
+//! scalar load and an insert; measured: docs/validation.md). With AVX2 a group is 4 lanes
 //! ([`pairs`]): two 256-bit loads per record and one masked load per velocity row, the
 //! differences taken on whole rows, then 4×4 transposes (Zen 3's hardware gathers are slower
 //! than plain loads).

@@ -6,8 +6,8 @@
 //! bond and contact springs of each particle, including the spin rows when rotation is on.
 //! With bonds longer than touching (γ_int ≈ 1.3–1.6) and small spheres bonded to large ones,
 //! the lever arms make the spin modes stiffer than the translational ones, so the P-wave step
-//! alone is not stable: at s = 0.5, without the cap, the smoke UCS loses 99% of its bonds at
-//! 0.2% strain and its result depends on s (docs/validation.md). The cap removes that.
+//! alone is not stable on these packings; the cap bounds the step by the stiffest mode
+//! (measured: docs/validation.md).
 //!
 //! [`Solver::stable_dt`]: saxum_core::Solver::stable_dt
 
