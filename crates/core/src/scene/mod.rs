@@ -259,6 +259,11 @@ pub fn load_with<M: MethodSpec, E: EffectEntry>(
         field: String::new(),
         message: format!("cannot read the scene file: {e}"),
     })?;
+    // Editors may write a UTF-8 byte-order mark; it is not part of the scene.
+    let text = match text.strip_prefix('\u{feff}') {
+        Some(t) => t.to_string(),
+        None => text,
+    };
     let mut scene = parse(&text, &file)?;
     if !sets.is_empty() {
         // Overrides of fields written in the file edit the text (any RON value, enums
