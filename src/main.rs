@@ -230,12 +230,10 @@ fn fit(inputs: &[PathBuf]) -> Result<(), String> {
     } else {
         run_points(inputs)?
     };
-    if data.len() < 2 {
-        return Err(format!(
-            "need at least 2 failure points, got {}",
-            data.len()
-        ));
+    for p in &data {
+        saxum_analysis::fit::check_point(p)?;
     }
+    saxum_analysis::fit::check_points(&data)?;
     let r = saxum_analysis::fit::fit_all(&data);
     println!("{} failure points (MPa, compression positive)", data.len());
     println!("criterion              b      sigma_c (MPa)  m / phi, c       RMS (MPa)");

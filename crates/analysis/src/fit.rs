@@ -76,15 +76,60 @@ pub fn parse_csv(text: &str) -> Result<Vec<TrueTriaxialPoint>, String> {
         }
         let v: Result<Vec<f64>, _> = l.split(',').map(|x| x.trim().parse::<f64>()).collect();
         match v {
-            Ok(v) if v.len() == 3 => out.push(TrueTriaxialPoint {
-                s3: v[0],
-                s2: v[1],
-                s1: v[2],
-            }),
+            Ok(v) if v.len() == 3 => {
+                let p = TrueTriaxialPoint {
+                    s3: v[0],
+                    s2: v[1],
+                    s1: v[2],
+                };
+                check_point(&p).map_err(|e| format!("line {}: {e}", n + 1))?;
+                out.push(p)
+            }
             _ => return Err(format!("line {}: expected three numbers, got `{l}`", n + 1)),
         }
     }
+    check_points(&out)?;
     Ok(out)
+}
+
+/// A failure point must be finite, σ1 the major stress (σ1 ≥ σ2 and σ1 ≥ σ3, compression
+/// positive) and σ1 > 0. σ2 slightly below σ3 is accepted: lab series at σ2 ≈ σ3 report it.
+pub fn check_point(p: &TrueTriaxialPoint) -> Result<(), String> {
+    let (s1, s2, s3) = (p.s1, p.s2, p.s3);
+    if !(s1.is_finite() && s2.is_finite() && s3.is_finite()) {
+        return Err(format!(
+            "non-finite stress (σ3, σ2, σ1) = ({s3}, {s2}, {s1})"
+        ));
+    }
+    if !(s1 >= s2 && s1 >= s3) {
+        return Err(format!(
+            "σ1 must be the major stress (σ1 ≥ σ2, σ1 ≥ σ3, compression positive), got \
+             (σ3, σ2, σ1) = ({s3}, {s2}, {s1})"
+        ));
+    }
+    if s1 <= 0.0 {
+        return Err(format!(
+            "σ1 at failure must be > 0 (compression positive), got {s1}"
+        ));
+    }
+    Ok(())
+}
+
+/// The envelope has three parameters: the data must hold at least three distinct confinements
+/// (σ3, σ2), or every fit is degenerate.
+pub fn check_points(data: &[TrueTriaxialPoint]) -> Result<(), String> {
+    let mut states: Vec<(f64, f64)> = data.iter().map(|p| (p.s3, p.s2)).collect();
+    states.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    states.dedup();
+    if states.len() < 3 {
+        return Err(format!(
+            "need failure points at 3 or more distinct confinements (σ3, σ2) to fit a \
+             three-parameter envelope, got {} point(s) at {} confinement(s)",
+            data.len(),
+            states.len()
+        ));
+    }
+    Ok(())
 }
 
 /// RMS misfit on σ1 of the nonlinear unified criterion.
@@ -270,5 +315,24 @@ pub fn fit_all(data: &[TrueTriaxialPoint]) -> FitReport {
         hoek_brown: fit_hoek_brown(data),
         linear_unified: fit_linear_unified(data),
         mohr_coulomb: fit_mohr_coulomb(data),
+    }
+}
+
+#[cfg(test)]
+mod checks {
+    use super::*;
+
+    #[test]
+    fn bad_failure_data_is_refused_with_its_line() {
+        let e = parse_csv("sigma3,sigma2,sigma1\n0,0,100\n5,5,NaN\n").unwrap_err();
+        assert!(e.contains("line 3") && e.contains("non-finite"), "{e}");
+        let e = parse_csv("0,0,100\n10,250,200\n").unwrap_err();
+        assert!(e.contains("line 2") && e.contains("major stress"), "{e}");
+        let e = parse_csv("-10,-10,-5\n").unwrap_err();
+        assert!(e.contains("must be > 0"), "{e}");
+        let four_same = "5,5,120\n5,5,120\n5,5,120\n5,5,120\n";
+        let e = parse_csv(four_same).unwrap_err();
+        assert!(e.contains("1 confinement"), "{e}");
+        assert_eq!(parse_csv("0,0,100\n5,5,140\n10,20,190\n").unwrap().len(), 3);
     }
 }
