@@ -82,6 +82,12 @@ fn set_overrides_reach_through_enum_variants() {
     ));
     let e = scene::load_with(&f, &["method.young=-1".into()]).unwrap_err();
     assert!(e.to_string().contains("method.Dem.young"), "{e}");
+    // One value per --set: a second field cannot ride along in the value.
+    let e = scene::load_with(&f, &["method.young=16e9, timestep_safety: 1.0".into()]).unwrap_err();
+    assert!(
+        e.to_string().contains("method.young") && e.to_string().contains("more than one RON value"),
+        "{e}"
+    );
     // An unknown field is inserted into the written struct and rejected there, with the
     // expected names listed.
     let e = scene::load_with(&f, &["method.nosuch=1".into()]).unwrap_err();

@@ -268,6 +268,17 @@ pub fn load_with<M: MethodSpec, E: EffectEntry>(
     if !sets.is_empty() {
         // Overrides of fields written in the file edit the text (any RON value, enums
         // included) and re-parse it; the others go through the serialised scene.
+        for set in sets {
+            if let Some((field, value)) = set.split_once('=') {
+                validate::single_value(value).map_err(|message| SceneError {
+                    file: format!("{file} (--set)"),
+                    line: 0,
+                    col: 0,
+                    field: field.trim().to_string(),
+                    message,
+                })?;
+            }
+        }
         let (edited, rest) = validate::apply_sets_text(&text, sets);
         if edited != text {
             scene = parse(&edited, &format!("{file} (with --set {})", sets.join(" ")))?;

@@ -329,6 +329,35 @@ fn struct_insert_point(text: &str, a: usize, b: usize) -> Option<usize> {
 /// intermediate structs, `damage: (softening: Linear(strain_ratio: 3.0))`). Returns the new
 /// text and the overrides that could not be placed (list indices, variants the file lacks),
 /// which go through the serialised scene.
+/// Checks that an override's value is one RON value: no `,` or `:` outside brackets and
+/// strings (`--set 'method.young=16e9, skin: 1.0'` would otherwise set a second field).
+/// Returns the message for the `--set` error.
+pub(super) fn single_value(value: &str) -> Result<(), String> {
+    let b = value.as_bytes();
+    let (mut i, mut depth) = (0usize, 0i32);
+    while i < b.len() {
+        let k = skip_trivia(b, i);
+        if k != i {
+            i = k;
+            continue;
+        }
+        match b[i] {
+            b'(' | b'[' | b'{' => depth += 1,
+            b')' | b']' | b'}' => depth -= 1,
+            b',' | b':' if depth == 0 => {
+                return Err(format!(
+                    "the value `{value}` is more than one RON value (a `{}` outside brackets); \
+                     give one --set per field",
+                    b[i] as char
+                ))
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    Ok(())
+}
+
 pub(super) fn apply_sets_text(text: &str, sets: &[String]) -> (String, Vec<String>) {
     let mut out = text.to_string();
     let mut rest = Vec::new();
