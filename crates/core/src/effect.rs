@@ -294,6 +294,64 @@ impl<S: BodyState + 'static> Effect<S> for OnBody {
     }
 }
 
+/// What a method does with one of its own effects when it builds a scene's list.
+pub enum Owned<S: ?Sized> {
+    /// Runs through the stage lists.
+    Staged(Box<dyn Effect<S>>),
+    /// Kept by the method (fused into a loop, compiled into a pass); placed as given.
+    Kept(Placement),
+}
+
+/// Why a scene's effect list cannot be built.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ListError {
+    /// The effect is listed twice.
+    Duplicate(&'static str),
+    /// A parameter is invalid: (field path, message).
+    Invalid(String, String),
+    /// The method does not run this effect.
+    Unsupported(&'static str),
+}
+
+/// Builds the effect list of a method with state `S`, in scene order: rejects duplicates,
+/// validates each entry (`effects[k]` paths), runs body effects on `S` through [`OnBody`],
+/// and hands method effects to `own`, which returns `None` for a type the method does not
+/// register. Returns the stage set and every active effect with its placement.
+pub fn build_list<S: BodyState + 'static>(
+    list: &[&dyn EffectParams],
+    mut own: impl FnMut(&dyn Any) -> Option<Owned<S>>,
+) -> Result<(EffectSet<S>, Vec<ActiveEffect>), ListError> {
+    if let Some(name) = duplicate(list) {
+        return Err(ListError::Duplicate(name));
+    }
+    let mut staged: Vec<Box<dyn Effect<S>>> = Vec::new();
+    let mut active = Vec::new();
+    for (k, e) in list.iter().enumerate() {
+        let mut v = Validator::default();
+        e.validate(&mut v, &format!("effects[{k}]"));
+        if let Some((field, message)) = v.errors.into_iter().next() {
+            return Err(ListError::Invalid(field, message));
+        }
+        let owned = match e.kind() {
+            EffectKind::Body(b) => Owned::Staged(Box::new(OnBody(b))),
+            EffectKind::Method(any) => own(any).ok_or(ListError::Unsupported(e.name()))?,
+        };
+        let placement = match owned {
+            Owned::Staged(fx) => {
+                let p = Placement::of(fx.stages(), fx.needs());
+                staged.push(fx);
+                p
+            }
+            Owned::Kept(p) => p,
+        };
+        active.push(ActiveEffect {
+            name: e.name(),
+            placement,
+        });
+    }
+    Ok((EffectSet::new(staged), active))
+}
+
 /// A shared scene entry, for programs, tests and benches that build a solver directly.
 pub type Entry = std::sync::Arc<dyn EffectParams>;
 

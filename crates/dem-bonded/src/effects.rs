@@ -22,7 +22,7 @@
 
 use crate::DemError;
 use rayon::prelude::*;
-use saxum_core::effect::{OnBody, Placement};
+use saxum_core::effect::{build_list, ListError, Owned, Placement};
 use saxum_core::effects::{chunked, CHUNK};
 use saxum_core::particles::flags;
 use saxum_core::scene::Validator;
@@ -389,45 +389,24 @@ pub fn accepts(e: &dyn EffectParams) -> bool {
 
 /// Builds the effects of a scene list (scene order; `effects[k]` in errors).
 pub fn build(list: &[&dyn EffectParams]) -> Result<Built, DemError> {
-    if let Some(name) = saxum_core::effect::duplicate(list) {
-        return Err(DemError::DuplicateEffect(name));
-    }
-    let mut staged: Vec<Box<dyn Effect<DemState>>> = Vec::new();
     let mut local = None;
-    let mut active = Vec::new();
-    for (k, e) in list.iter().enumerate() {
-        let mut v = Validator::default();
-        e.validate(&mut v, &format!("effects[{k}]"));
-        if let Some((field, message)) = v.errors.into_iter().next() {
-            return Err(DemError::Config { field, message });
-        }
-        let fx: Box<dyn Effect<DemState>> = match e.kind() {
-            EffectKind::Body(b) => Box::new(OnBody(b)),
-            EffectKind::Method(any) => match own(any) {
-                Some(Own::Rotation) => Box::new(Rotation),
-                Some(Own::LocalDamping(l)) => {
-                    let d = LocalDamper::new(l.lambda, l.form);
-                    active.push(ActiveEffect {
-                        name: e.name(),
-                        placement: Placement::Fused(d.stages(), "the second half kick"),
-                    });
-                    local = Some(d);
-                    continue;
-                }
-                None => return Err(DemError::UnsupportedEffect(e.name())),
-            },
-        };
-        active.push(ActiveEffect {
-            name: e.name(),
-            placement: Placement::of(fx.stages(), fx.needs()),
-        });
-        staged.push(fx);
-    }
-    Ok(Built {
-        set: EffectSet::new(staged),
-        local,
-        active,
+    let (set, active) = build_list::<DemState>(list, |any| {
+        Some(match own(any)? {
+            Own::Rotation => Owned::Staged(Box::new(Rotation)),
+            Own::LocalDamping(l) => {
+                let d = LocalDamper::new(l.lambda, l.form);
+                let p = Placement::Fused(d.stages(), "the second half kick");
+                local = Some(d);
+                Owned::Kept(p)
+            }
+        })
     })
+    .map_err(|e| match e {
+        ListError::Duplicate(n) => DemError::DuplicateEffect(n),
+        ListError::Invalid(field, message) => DemError::Config { field, message },
+        ListError::Unsupported(n) => DemError::UnsupportedEffect(n),
+    })?;
+    Ok(Built { set, local, active })
 }
 
 #[cfg(test)]

@@ -22,11 +22,9 @@
 
 use crate::state::GpdState;
 use crate::GpdError;
-use saxum_core::effect::{OnBody, Placement};
+use saxum_core::effect::{build_list, ListError, Owned, Placement};
 use saxum_core::scene::Validator;
-use saxum_core::{
-    ActiveEffect, BodyState, Effect, EffectKind, EffectParams, EffectSet, ParticleSet,
-};
+use saxum_core::{ActiveEffect, BodyState, EffectKind, EffectParams, EffectSet, ParticleSet};
 use serde::{Deserialize, Serialize};
 use std::any::Any;
 
@@ -156,37 +154,14 @@ pub struct Built {
 
 /// Builds the effects of a scene list (scene order).
 pub fn build(list: &[&dyn EffectParams]) -> Result<Built, GpdError> {
-    if let Some(name) = saxum_core::effect::duplicate(list) {
-        return Err(GpdError::Config(format!("effect {name} is listed twice")));
-    }
-    let mut staged: Vec<Box<dyn Effect<GpdState>>> = Vec::new();
     let mut pair = PairOptions::default();
-    let mut active = Vec::new();
-    for (k, e) in list.iter().enumerate() {
-        let mut v = Validator::default();
-        e.validate(&mut v, &format!("effects[{k}]"));
-        if let Some((f, m)) = v.errors.into_iter().next() {
-            return Err(GpdError::Config(format!("{f}: {m}")));
-        }
-        let placement = match e.kind() {
-            EffectKind::Body(b) => {
-                let p = Placement::of(b.stages(), b.needs());
-                staged.push(Box::new(OnBody(b)));
-                p
-            }
-            EffectKind::Method(any) => match own(any, &mut pair) {
-                Some(pass) => Placement::PairTerm(pass),
-                None => return Err(GpdError::UnsupportedEffect(e.name())),
-            },
-        };
-        active.push(ActiveEffect {
-            name: e.name(),
-            placement,
-        });
-    }
-    Ok(Built {
-        set: EffectSet::new(staged),
-        pair,
-        active,
+    let (set, active) = build_list::<GpdState>(list, |any| {
+        own(any, &mut pair).map(|passes| Owned::Kept(Placement::PairTerm(passes)))
     })
+    .map_err(|e| match e {
+        ListError::Duplicate(n) => GpdError::Config(format!("effect {n} is listed twice")),
+        ListError::Invalid(f, m) => GpdError::Config(format!("{f}: {m}")),
+        ListError::Unsupported(n) => GpdError::UnsupportedEffect(n),
+    })?;
+    Ok(Built { set, pair, active })
 }

@@ -380,7 +380,7 @@ impl<M: MethodSpec, E: EffectEntry> Scene<M, E> {
         // The name is the default run folder `runs/<name>`: one plain folder name.
         let n = &self.name;
         let plain =
-            !(n == "." || n == "..") && !n.chars().any(|c| c == '/' || c == '\\' || c.is_control());
+            !(n == "." || n == ".." || n.chars().any(|c| c == '/' || c == '\\' || c.is_control()));
         v.check("name", plain, || {
             format!("must be a single folder name (no `/`, `\\`, `.` or `..`), got {n:?}")
         });
