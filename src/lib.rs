@@ -12,6 +12,7 @@
 //! and writes the run folder (resolved scene, `curve.csv`, `cracks.csv`, `summary.json`,
 //! VTU snapshots, figures and report).
 
+pub mod compare;
 pub mod effects;
 pub mod run;
 pub mod scene;

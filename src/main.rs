@@ -34,6 +34,35 @@ enum Cmd {
         /// rayon threads (default: all cores). Results do not depend on it.
         #[arg(long)]
         threads: Option<usize>,
+        /// Run on the particles of this file instead of generating the scene's specimen
+        /// (`x y z r`, as `saxum compare` writes it: its `# saxum-specimen` lines keep the
+        /// shape and lattice spacing; it must match the scene's specimen).
+        #[arg(long, value_name = "FILE")]
+        specimen: Option<PathBuf>,
+    },
+    /// Run one specimen under two or more methods and write a side-by-side report: a compare
+    /// file (one specimen, one loading, method blocks), or two or more scene files that share
+    /// seed, specimen, material, loading and stop.
+    Compare {
+        /// A compare file, or two or more scene files.
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        /// Output folder (default: the file's output.dir, else runs/<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a value: a shared field (`loading.sigma2=40e6`) or one method block's
+        /// (`gpd.method.young=20e9`) of a compare file; every scene's field for scene files.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
+        /// rayon threads per run (default: the cores shared among the runs).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Runs at a time (default: as many as the cores allow).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Replace an earlier comparison in the output folder.
+        #[arg(long)]
+        overwrite: bool,
     },
     /// Validate a scene file without running it.
     Check {
@@ -111,15 +140,33 @@ fn main() -> ExitCode {
             out,
             sets,
             threads: t,
+            specimen,
         } => in_pool(t, || {
             let loaded = scene::load_with(&scene, &sets).map_err(|e| e.to_string())?;
+            let specimen = match specimen {
+                Some(f) => {
+                    let sp = saxum::compare::read_specimen(&f)?;
+                    saxum::compare::check_specimen(&loaded.scene.specimen, &sp, &f)?;
+                    Some(sp)
+                }
+                None => None,
+            };
             let opts = RunOptions {
                 out,
                 progress: true,
                 verbose: true,
+                specimen,
             };
             run_scene(&loaded, &opts).and_then(|r| failed_run(&scene, &r))
         }),
+        Cmd::Compare {
+            inputs,
+            out,
+            sets,
+            threads,
+            jobs,
+            overwrite,
+        } => compare(&inputs, out, &sets, threads, jobs, overwrite),
         Cmd::Check { scenes, sets } => {
             let mut bad = 0;
             for s in &scenes {
@@ -175,6 +222,35 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+fn compare(
+    inputs: &[PathBuf],
+    out: Option<PathBuf>,
+    sets: &[String],
+    threads: Option<usize>,
+    jobs: Option<usize>,
+    overwrite: bool,
+) -> Result<(), String> {
+    use saxum::compare::{plan_from_file, plan_from_scenes, run_compare, CompareOptions};
+    let plan = if inputs.len() == 1 {
+        plan_from_file(&inputs[0], sets)?
+    } else {
+        plan_from_scenes(inputs, sets)?
+    };
+    if threads == Some(0) || jobs == Some(0) {
+        return Err("--threads and --jobs must be >= 1".into());
+    }
+    let opts = CompareOptions {
+        out,
+        threads,
+        jobs,
+        overwrite,
+        verbose: true,
+    };
+    let r = in_pool(None, || run_compare(&plan, &opts))?;
+    println!("comparison      {}", r.report.display());
+    Ok(())
 }
 
 /// A run that stopped because it failed (non-finite state, a stress-path stage that never

@@ -32,6 +32,9 @@ pub struct RunOptions {
     pub progress: bool,
     /// Print the end-of-run report to stdout.
     pub verbose: bool,
+    /// Run on this specimen instead of generating the scene's (`saxum compare` generates
+    /// one specimen and runs every method on it: [`crate::compare::read_specimen`]).
+    pub specimen: Option<Specimen>,
 }
 
 /// Why a run stopped.
@@ -69,6 +72,17 @@ pub struct Performance {
     pub ns_per_bond_step: f64,
     /// Per-stage seconds from the solver's timers.
     pub stages: Vec<(String, f64)>,
+    /// Peak resident memory of the process (bytes; `VmHWM` of /proc/self/status), where the
+    /// system reports it.
+    pub peak_memory_bytes: Option<u64>,
+}
+
+/// Peak resident set size of this process (bytes), from `VmHWM` in /proc/self/status.
+pub fn peak_memory_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
 }
 
 /// The scalar results of a run (`summary.json`).
@@ -142,11 +156,19 @@ pub struct Simulation {
 
 /// Generates the specimen, builds the solver and the controller of a scene.
 pub fn prepare(loaded: &LoadedScene) -> Result<Simulation, String> {
+    prepare_on(loaded, None)
+}
+
+/// As [`prepare`], on the given specimen when there is one (else the scene's, generated).
+pub fn prepare_on(loaded: &LoadedScene, given: Option<Specimen>) -> Result<Simulation, String> {
     let t0 = Instant::now();
     let scene = &loaded.scene;
     let file = loaded.path.display();
-    let specimen = specimen::generate(&scene.specimen, scene.seed, &loaded.base_dir)
-        .map_err(|e| format!("{file}: specimen: {e}"))?;
+    let specimen = match given {
+        Some(s) => s,
+        None => specimen::generate(&scene.specimen, scene.seed, &loaded.base_dir)
+            .map_err(|e| format!("{file}: specimen: {e}"))?,
+    };
     let mut solver = build_solver(scene, &specimen).map_err(|e| format!("{file}: {e}"))?;
     let (controller, boundary) = Controller::new(
         &scene.loading,
@@ -265,7 +287,7 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
     };
     wr("scene.ron", scene.to_ron().as_bytes())?;
 
-    let mut sim = prepare(loaded)?;
+    let mut sim = prepare_on(loaded, opts.specimen.clone())?;
     let dt = sim.solver.stable_dt();
     if !(dt.is_finite() && dt > 0.0) {
         return Err(format!(
@@ -368,6 +390,7 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
                 .entries()
                 .map(|(s, t, _)| (s.to_string(), t))
                 .collect(),
+            peak_memory_bytes: peak_memory_bytes(),
         },
     };
     let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;

@@ -24,6 +24,9 @@ use saxum_core::Vec3;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
+mod compare;
+pub use compare::{compare_figures, CompareRun};
+
 use crate::curve::CurveAnalysis;
 use crate::localization::LocalizationOnset;
 use crate::AnalysisError;
@@ -511,24 +514,34 @@ pub fn viridis(t: f64) -> RGBColor {
     )
 }
 
+/// Colour range of a field: from the minimum to the 99th percentile (so a few outliers do
+/// not wash the map out), over all the given value sets (a shared scale for side-by-side maps).
+pub fn colour_range<'a>(sets: impl IntoIterator<Item = &'a [f64]>) -> (f64, f64) {
+    let mut s: Vec<f64> = sets
+        .into_iter()
+        .flat_map(|v| v.iter().copied())
+        .filter(|x| x.is_finite())
+        .collect();
+    if s.len() <= 20 {
+        return range(s.iter().copied(), 0.0);
+    }
+    s.sort_by(|a, b| a.total_cmp(b));
+    let lo = s[0];
+    (lo, s[((s.len() - 1) as f64 * 0.99) as usize].max(lo + 1e-300))
+}
+
 fn draw_map<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     m: &MidplaneMap,
     title: &str,
     label: &str,
+    scale: Option<(f64, f64)>,
 ) -> R {
     root.fill(&WHITE).map_err(e)?;
     let names = ["x", "y", "z"];
     let (hx0, hx1) = range(m.xy.iter().map(|p| p.0), 0.03);
     let (vy0, vy1) = range(m.xy.iter().map(|p| p.1), 0.03);
-    let (mut lo, mut hi) = range(m.values.iter().copied(), 0.0);
-    // Robust colour range: clip at the 99th percentile so a few outliers do not wash it out.
-    if m.values.len() > 20 {
-        let mut s = m.values.clone();
-        s.sort_by(|a, b| a.total_cmp(b));
-        lo = s[0];
-        hi = s[((s.len() - 1) as f64 * 0.99) as usize].max(lo + 1e-300);
-    }
+    let (lo, hi) = scale.unwrap_or_else(|| colour_range([m.values.as_slice()]));
     let (w, h) = root.dim_in_pixel();
     let title_h = 90u32;
     let bar_w = 330u32;
@@ -666,8 +679,8 @@ pub fn midplane_figure(
     both(
         stem,
         SIZE,
-        |r| draw_map(r, map, title, label),
-        |r| draw_map(r, map, title, label),
+        |r| draw_map(r, map, title, label, None),
+        |r| draw_map(r, map, title, label, None),
     )
 }
 

@@ -90,6 +90,56 @@ pub struct ReportSummary {
     pub analysis_json: PathBuf,
     /// Problems met on the way.
     pub warnings: Vec<String>,
+    /// The mid-plane fields behind the map figures (not written to `analysis.json`).
+    #[serde(skip)]
+    pub maps: Vec<FieldMap>,
+}
+
+/// A scalar field on the particles and the mid-plane it is drawn on.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FieldMap {
+    /// Figure name: `strain_final_midplane`, `strain_onset_midplane`, `damage_midplane`
+    /// (normal to σ3) or `damage_midplane_s1s3` (normal to σ2).
+    pub name: String,
+    /// What the field is, with its steps.
+    pub title: String,
+    /// Particle positions the field is drawn at (m).
+    pub pos: Vec<Vec3>,
+    /// Particle radii (m).
+    pub radius: Vec<f64>,
+    /// Field values (NaN: not computed, e.g. surface particles for strains).
+    pub values: Vec<f64>,
+    /// Axis normal to the drawn plane.
+    pub normal: usize,
+    /// Vertical axis of the map (σ1's axis).
+    pub v_axis: usize,
+}
+
+impl FieldMap {
+    /// The particles within 1.5 mean radii of the mid-plane (5% of the extent without radii),
+    /// projected on it.
+    pub fn section(&self) -> plot::MidplaneMap {
+        let (lo, hi) = bbox(&self.pos);
+        let n = self.normal;
+        let mid = 0.5 * (lo[n] + hi[n]);
+        let mean_r = if self.radius.is_empty() {
+            0.0
+        } else {
+            self.radius.iter().sum::<f64>() / self.radius.len() as f64
+        };
+        let half = if mean_r > 0.0 {
+            1.5 * mean_r
+        } else {
+            0.05 * (hi[n] - lo[n])
+        };
+        plot::midplane_section(&self.pos, &self.radius, &self.values, n, self.v_axis, mid, half)
+    }
+
+    /// The mid-plane coordinate (m).
+    pub fn plane(&self) -> f64 {
+        let (lo, hi) = bbox(&self.pos);
+        0.5 * (lo[self.normal] + hi[self.normal])
+    }
 }
 
 /// Writes the report of a run folder with default options.
@@ -372,6 +422,19 @@ pub fn report_with(run_dir: &Path, opts: &ReportOptions) -> Result<ReportSummary
         warnings.push("only one snapshot: no incremental strain fields".into());
     }
 
+    let field_maps: Vec<FieldMap> = maps
+        .into_iter()
+        .map(|(name, title, pos, radius, values, normal)| FieldMap {
+            name,
+            title,
+            pos,
+            radius,
+            values,
+            normal: normal.unwrap_or(lateral3),
+            v_axis: sigma1_axis,
+        })
+        .collect();
+
     // Figures.
     let fig = run_dir.join("figures");
     let mut figures = Vec::new();
@@ -400,32 +463,21 @@ pub fn report_with(run_dir: &Path, opts: &ReportOptions) -> Result<ReportSummary
                 &fig.join("localization_index"),
             ));
         }
-        for (name, title, pos, radius, values, normal) in &maps {
-            let normal = normal.unwrap_or(lateral3);
-            let (lo, hi) = bbox(pos);
-            let mid = 0.5 * (lo[normal] + hi[normal]);
-            let mean_r = if radius.is_empty() {
-                0.0
-            } else {
-                radius.iter().sum::<f64>() / radius.len() as f64
-            };
-            let half = if mean_r > 0.0 {
-                1.5 * mean_r
-            } else {
-                0.05 * (hi[normal] - lo[normal])
-            };
-            let m = plot::midplane_section(pos, radius, values, normal, sigma1_axis, mid, half);
+        for f in &field_maps {
+            let m = f.section();
             const AX: [&str; 3] = ["x", "y", "z"];
             let title = format!(
-                "{title}; mid-plane {} = {mid:.4} m",
-                AX.get(normal).copied().unwrap_or("?")
+                "{}; mid-plane {} = {:.4} m",
+                f.title,
+                AX.get(f.normal).copied().unwrap_or("?"),
+                f.plane()
             );
-            let label = if name.starts_with("damage") {
+            let label = if f.name.starts_with("damage") {
                 "damage D"
             } else {
                 "ε_dev"
             };
-            go(plot::midplane_figure(&m, &title, label, &fig.join(name)));
+            go(plot::midplane_figure(&m, &title, label, &fig.join(&f.name)));
         }
     }
 
@@ -439,6 +491,7 @@ pub fn report_with(run_dir: &Path, opts: &ReportOptions) -> Result<ReportSummary
         report_md: report_md.clone(),
         analysis_json: analysis_json.clone(),
         warnings,
+        maps: field_maps,
     };
     let md = markdown(&summary_out, &run_name, method.as_deref());
     write_atomic(&report_md, md.as_bytes()).map_err(|e| AnalysisError::io(&report_md, e))?;

@@ -41,6 +41,14 @@ pub(super) fn deserialize<M: MethodSpec, E: EffectEntry>(
     text: &str,
     file: &str,
 ) -> Result<Scene<M, E>, SceneError> {
+    deserialize_as(text, file)
+}
+
+/// Deserialises RON text into `T` with located errors (line, column, field path).
+pub(super) fn deserialize_as<T: serde::de::DeserializeOwned>(
+    text: &str,
+    file: &str,
+) -> Result<T, SceneError> {
     // Scenes may write `Some(x)` or just `x` for optional values.
     let options =
         ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
@@ -55,7 +63,7 @@ pub(super) fn deserialize<M: MethodSpec, E: EffectEntry>(
     let mut track = serde_path_to_error::Track::new();
     let result = {
         let tracked = serde_path_to_error::Deserializer::new(&mut de, &mut track);
-        <Scene<M, E> as serde::Deserialize>::deserialize(tracked)
+        <T as serde::Deserialize>::deserialize(tracked)
     };
     match result {
         Ok(scene) => {
