@@ -745,8 +745,9 @@ fn write_report(
     );
     md.push_str(
         "Conventions: compression positive, SI units (stresses in MPa, moduli in GPa). \
-         DEM cracks are broken bonds; GPD cracks are particles whose damage starts (tensile or \
-         shear). Damage maps show the DEM broken-bond fraction per particle and the GPD \
+         DEM cracks are broken bonds; GPD cracks are broken pairs (both particles of a \
+         pair within the kernel support damaged past `crack_damage`), each tagged tensile or \
+         shear. Damage maps show the DEM broken-bond fraction per particle and the GPD \
          damage D; strain maps the cumulative deviatoric strain of the same strain code.\n\n",
     );
     let _ = write!(md, "| quantity |");
