@@ -633,8 +633,14 @@ fn draw_map<DB: DrawingBackend>(
         BLACK.stroke_width(2),
     )))
     .map_err(e)?;
+    // Text on `root` is placed relative to its own origin.
     let (bx, by) = bar.get_base_pixel();
-    root.draw(&Text::new(label.to_string(), (bx, by - 60), (FAMILY, DESC)))
+    let (rx, ry) = root.get_base_pixel();
+    root.draw(&Text::new(
+        label.to_string(),
+        (bx - rx, by - ry - 60),
+        (FAMILY, DESC),
+    ))
         .map_err(e)?;
     Ok(())
 }

@@ -180,7 +180,12 @@ fn map_grid(runs: &[CompareRun]) -> MapGrid {
                 .map(|r| {
                     let m = r.maps.iter().find(|m| m.name == *name);
                     let t = m.map(|m| m.title.clone()).unwrap_or_default();
-                    (format!("{}: {t}", r.label), m.map(FieldMap::section))
+                    let head = if t.is_empty() {
+                        r.label.to_string()
+                    } else {
+                        format!("{}: {t}", r.label)
+                    };
+                    (head, m.map(FieldMap::section))
                 })
                 .collect();
             let scale = colour_range(
@@ -205,7 +210,7 @@ fn draw_maps<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, grid: &MapGrid) 
                 _ => {
                     cell.fill(&WHITE).map_err(e)?;
                     cell.draw(&Text::new(
-                        format!("{head}: no {title} field"),
+                        format!("{head}: no {title} map (none in the run: no snapshots, or the field is zero everywhere)"),
                         (40, 80),
                         (FAMILY, DESC),
                     ))
