@@ -10,8 +10,10 @@
 //! This crate is the facade and the command-line driver: it builds a solver from a scene
 //! ([`build_solver`]), runs it against the loading crate's controller ([`run::run_scene`]),
 //! and writes the run folder (resolved scene, `curve.csv`, `cracks.csv`, `summary.json`,
-//! VTU snapshots, figures and report).
+//! VTU snapshots, figures and report), with checkpoints to resume an interrupted run
+//! ([`checkpoint`]).
 
+pub mod checkpoint;
 pub mod effects;
 pub mod run;
 pub mod scene;

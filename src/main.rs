@@ -1,6 +1,7 @@
-//! The `saxum` command line: `run`, `check`, `info` and `report`.
+//! The `saxum` command line: `run`, `resume`, `check`, `info`, `export`, `report` and `fit`.
 
 use clap::{Parser, Subcommand};
+use saxum::checkpoint::CheckpointEvery;
 use saxum::run::{prepare, run_scene, RunOptions};
 use saxum::scene;
 use saxum_core::scene::MethodSpec;
@@ -34,6 +35,22 @@ enum Cmd {
         /// rayon threads (default: all cores). Results do not depend on it.
         #[arg(long)]
         threads: Option<usize>,
+        /// Write RUN/checkpoint.bin every N steps (5000) or wall time (30s, 10m, 2h); 0: only
+        /// on SIGINT/SIGTERM. Resume with `saxum resume RUN`.
+        #[arg(long, value_name = "N|TIME", default_value = "10m")]
+        checkpoint_every: CheckpointEvery,
+    },
+    /// Continue an interrupted run from RUN/checkpoint.bin (scene from RUN/scene.ron): the
+    /// outputs are byte-identical to those of the run never stopped.
+    Resume {
+        /// Run folder.
+        dir: PathBuf,
+        /// rayon threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// As for `run`.
+        #[arg(long, value_name = "N|TIME", default_value = "10m")]
+        checkpoint_every: CheckpointEvery,
     },
     /// Validate a scene file without running it.
     Check {
@@ -105,20 +122,43 @@ fn in_pool<T: Send>(
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if matches!(cli.cmd, Cmd::Run { .. } | Cmd::Resume { .. }) {
+        if let Err(e) = saxum::checkpoint::install_signal_handlers() {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    }
     let result = match cli.cmd {
         Cmd::Run {
             scene,
             out,
             sets,
             threads: t,
+            checkpoint_every,
         } => in_pool(t, || {
             let loaded = scene::load_with(&scene, &sets).map_err(|e| e.to_string())?;
             let opts = RunOptions {
                 out,
                 progress: true,
                 verbose: true,
+                checkpoint_every,
+                ..Default::default()
             };
             run_scene(&loaded, &opts).and_then(|r| failed_run(&scene, &r))
+        }),
+        Cmd::Resume {
+            dir,
+            threads: t,
+            checkpoint_every,
+        } => in_pool(t, || {
+            let opts = RunOptions {
+                progress: true,
+                verbose: true,
+                checkpoint_every,
+                ..Default::default()
+            };
+            saxum::checkpoint::resume(&dir, &opts)
+                .and_then(|r| failed_run(&dir.join("scene.ron"), &r))
         }),
         Cmd::Check { scenes, sets } => {
             let mut bad = 0;
@@ -172,13 +212,17 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::FAILURE
+            // Killed by a signal, as the shells report it: 128 + the signal number.
+            match saxum::checkpoint::pending_signal() {
+                Some(sig) => ExitCode::from((128 + sig).clamp(1, 255) as u8),
+                None => ExitCode::FAILURE,
+            }
         }
     }
 }
 
 /// A run that stopped because it failed (non-finite state, a stress-path stage that never
-/// settled) is an error of the command, after its outputs are written.
+/// settled) or was interrupted is an error of the command, after its outputs are written.
 fn failed_run(scene: &Path, r: &saxum::run::RunResult) -> Result<(), String> {
     use saxum::run::StopReason;
     let s = &r.summary;
@@ -194,6 +238,15 @@ fn failed_run(scene: &Path, r: &saxum::run::RunResult) -> Result<(), String> {
             "{}: a stress-path stage did not settle within servo.max_stage_steps (step {}): the              specimen cannot hold the requested stresses; outputs in {}",
             scene.display(),
             s.steps,
+            r.dir.display()
+        )),
+        StopReason::Interrupted => Err(format!(
+            "{}: interrupted at step {} (t = {:.4e} s); the state is in {}, continue with \
+             `saxum resume {}`",
+            scene.display(),
+            s.steps,
+            s.time,
+            r.dir.join(saxum::checkpoint::FILE).display(),
             r.dir.display()
         )),
         _ => Ok(()),

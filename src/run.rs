@@ -6,10 +6,11 @@
 //! post-peak drop to a fraction of the peak, maximum steps or time) is checked every step on
 //! the controller's axial stress and strain, during axial loading (phase 1) only.
 //!
-//! Every file of the run folder is written atomically (temp + rename); `curve.csv` and
-//! `cracks.csv` are rewritten whole at checkpoints, so a killed run leaves complete files of
-//! the last checkpoint.
+//! Every file of the run folder is written atomically (temp + rename); while the run goes on
+//! `curve.csv` and `cracks.csv` grow by whole lines, and checkpoints are written on schedule
+//! and on SIGINT/SIGTERM ([`crate::checkpoint`]).
 
+use crate::checkpoint::{CheckpointEvery, Checkpointer};
 use crate::scene::LoadedScene;
 use crate::{build_solver, modulus_hint};
 use saxum_core::crack::CrackCounts;
@@ -18,7 +19,7 @@ use saxum_core::record::{cracks_csv, curve_csv, CurveRow};
 use saxum_core::specimen::{self, Specimen};
 use saxum_core::{Boundary, Solver};
 use saxum_loading::Controller;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -32,6 +33,13 @@ pub struct RunOptions {
     pub progress: bool,
     /// Print the end-of-run report to stdout.
     pub verbose: bool,
+    /// When to write `checkpoint.bin` (besides on interruption).
+    pub checkpoint_every: CheckpointEvery,
+    /// Continue from the folder's checkpoint ([`crate::checkpoint::resume`] sets it).
+    pub resume: bool,
+    /// Stop as if interrupted after this step (checkpoint written, stop `Interrupted`): for
+    /// drivers that split a run into jobs, and for tests.
+    pub interrupt_after: Option<u64>,
 }
 
 /// Why a run stopped.
@@ -50,6 +58,9 @@ pub enum StopReason {
     /// A stress-path stage (consolidation, σ2 raise) did not settle within
     /// `servo.max_stage_steps`: the specimen cannot hold the requested stresses.
     StageNotReached,
+    /// SIGINT or SIGTERM (or [`RunOptions::interrupt_after`]): the state is in
+    /// `checkpoint.bin`, `saxum resume` continues the run.
+    Interrupted,
 }
 
 /// Timing figures of a run.
@@ -194,7 +205,7 @@ pub fn advance(sim: &mut Simulation, dt: f64) {
 }
 
 /// Tracks the peak and decides when to stop.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct StopState {
     /// Largest axial stress seen in phase 1.
     pub peak: f64,
@@ -263,7 +274,13 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
         let p = dir.join(name);
         write_atomic(&p, bytes).map_err(|e| format!("{}: {e}", p.display()))
     };
-    wr("scene.ron", scene.to_ron().as_bytes())?;
+    let scene_ron = if opts.resume {
+        loaded.text.clone()
+    } else {
+        let ron = scene.to_ron();
+        wr("scene.ron", ron.as_bytes())?;
+        ron
+    };
 
     let mut sim = prepare(loaded)?;
     let dt = sim.solver.stable_dt();
@@ -279,9 +296,13 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
     let stop_cfg = scene.stop.clone();
     let every = scene.output.curve_every;
     let mut snap = Snapshots::new(&dir, scene, sim.solver.as_ref())?;
+    let mut ck = Checkpointer::new(&dir, loaded, scene_ron, opts)?;
+    if opts.resume {
+        ck.restore(&mut sim, &mut curve, &mut stop_state, &mut snap)?;
+    }
+    ck.start(&sim, &curve)?;
     let progress = Progress::new(opts.progress, &stop_cfg);
     let t_loop = Instant::now();
-    let mut last_flush = Instant::now();
     let reason = loop {
         let dt = sim.solver.stable_dt();
         advance(&mut sim, dt);
@@ -304,12 +325,11 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
         if steps % 256 == 0 || r.is_some() {
             let c = CrackCounts::of(sim.solver.cracks());
             progress.update(steps, sim.solver.time(), strain, stress, c.total());
-            if last_flush.elapsed().as_secs_f64() > 20.0 {
-                wr("curve.csv", &curve_csv(&curve))?;
-                last_flush = Instant::now();
-            }
         }
         if let Some(r) = r {
+            break r;
+        }
+        if let Some(r) = ck.after_step(&sim, &curve, &stop_state, &snap)? {
             break r;
         }
     };
@@ -320,7 +340,10 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
     if scene.output.cracks {
         wr("cracks.csv", &cracks_csv(sim.solver.cracks()))?;
     }
-    snap.finish(&sim)?;
+    let interrupted = reason == StopReason::Interrupted;
+    if !interrupted {
+        snap.finish(&sim)?;
+    }
     let steps = sim.solver.steps();
     let stats = sim.solver.stats();
     let (final_stress, final_strain) = sim.controller.axial(&sim.boundary);
@@ -372,7 +395,8 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
     };
     let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
     wr("summary.json", json.as_bytes())?;
-    if scene.output.plots {
+    ck.finish(reason)?;
+    if scene.output.plots && !interrupted {
         if let Err(e) = saxum_analysis::report::report(&dir) {
             eprintln!("warning: report for {} failed: {e}", dir.display());
         }
@@ -431,8 +455,8 @@ fn print_end_report(s: &Summary, timers: &saxum_core::StageTimers, dir: &Path) {
 pub struct Snapshots {
     every: Option<u64>,
     strain_every: Option<u64>,
-    writer: saxum_analysis::vtu::SnapshotWriter,
-    prev_pos: Vec<saxum_core::Vec3>,
+    pub(crate) writer: saxum_analysis::vtu::SnapshotWriter,
+    pub(crate) prev_pos: Vec<saxum_core::Vec3>,
     strain_opts: saxum_analysis::strain::StrainOptions,
 }
 

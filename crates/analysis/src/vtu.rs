@@ -30,7 +30,7 @@ use std::path::{Path, PathBuf};
 use crate::AnalysisError;
 
 /// Encoding of the inline data arrays.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum Encoding {
     /// Human-readable numbers.
     Ascii,
@@ -302,7 +302,7 @@ pub fn write_bonds_vtu(path: &Path, f: &BondFrame, enc: Encoding) -> Result<(), 
 }
 
 /// One entry of a PVD collection.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PvdEntry {
     /// Time value shown by ParaView (s).
     pub time: f64,
@@ -328,8 +328,12 @@ pub fn write_pvd(path: &Path, entries: &[PvdEntry]) -> Result<(), AnalysisError>
 
 /// Writes the snapshots of a run into `RUN/vtu/` and keeps both PVD files current (rewritten
 /// atomically after every frame, so a killed run leaves a valid series).
-#[derive(Debug, Clone)]
+///
+/// Serialised for checkpoints with its encoding and the frames listed so far; the folder is
+/// not (a restored writer is placed with [`SnapshotWriter::in_run_dir`]).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct SnapshotWriter {
+    #[serde(skip)]
     dir: PathBuf,
     encoding: Encoding,
     particles: Vec<PvdEntry>,
@@ -350,6 +354,12 @@ impl SnapshotWriter {
     /// Sets the encoding.
     pub fn with_encoding(mut self, enc: Encoding) -> Self {
         self.encoding = enc;
+        self
+    }
+
+    /// The same writer (encoding, frames listed so far) writing into `run_dir/vtu/`.
+    pub fn in_run_dir(mut self, run_dir: &Path) -> Self {
+        self.dir = run_dir.join("vtu");
         self
     }
 

@@ -29,6 +29,7 @@
 //! [`stress::to_rock`].
 
 pub mod boundary;
+pub mod checkpoint;
 pub mod crack;
 pub mod effect;
 pub mod effects;

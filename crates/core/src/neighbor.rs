@@ -13,9 +13,10 @@
 
 use crate::Vec3;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 /// Pair cutoff rule.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Cutoff {
     /// `scale · (r_i + r_j)`.
     RadiusSum(f64),
@@ -24,7 +25,11 @@ pub enum Cutoff {
 }
 
 /// A Verlet neighbour list over a cell grid.
-#[derive(Debug, Clone)]
+///
+/// Serialised (checkpoints) with its rows and the positions of the last build, so a restored
+/// list decides its next rebuild, and lists its neighbours, exactly as the original; the cell
+/// grid and the row buffers are scratch of a rebuild and are not serialised.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct VerletList {
     /// Cutoff rule.
     pub cutoff: Cutoff,
@@ -38,11 +43,15 @@ pub struct VerletList {
     pub nbr: Vec<u32>,
     ref_pos: Vec<Vec3>,
     builds: u64,
+    #[serde(skip)]
     cell_start: Vec<u32>,
+    #[serde(skip)]
     cell_items: Vec<u32>,
+    #[serde(skip)]
     cell_fill: Vec<u32>,
     /// Per-task row buffers of the rebuild (concatenated rows, row lengths), kept between
     /// rebuilds so that a rebuild does not allocate once they have grown.
+    #[serde(skip)]
     scratch: Vec<(Vec<u32>, Vec<u32>)>,
 }
 

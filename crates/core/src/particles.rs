@@ -14,6 +14,7 @@
 //! Units: positions m, velocities m/s, forces N, torques N·m, radii m, masses kg, inertia kg·m².
 
 use crate::Vec3;
+use serde::{Deserialize, Serialize};
 
 /// Particle flag bits stored in [`ParticleSet::flags`].
 pub mod flags {
@@ -28,7 +29,7 @@ pub mod flags {
 }
 
 /// All particles of a simulation, one flat array per quantity.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct ParticleSet {
     /// Original particle id of each internal slot.
     pub id: Vec<u32>,

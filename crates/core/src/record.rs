@@ -7,10 +7,11 @@
 //! cross-sections normal to σ1, σ2, σ3 (m²), computed from the wall positions.
 
 use crate::crack::{CrackEvent, CrackMode};
+use serde::{Deserialize, Serialize};
 use std::io::Write;
 
 /// One row of `curve.csv`.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct CurveRow {
     /// Step.
     pub step: u64,

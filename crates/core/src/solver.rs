@@ -99,4 +99,15 @@ pub trait Solver: Send {
     fn timers(&self) -> &StageTimers;
     /// The active effects in scene order, each with where it runs in the step.
     fn active_effects(&self) -> Vec<crate::ActiveEffect>;
+    /// The complete evolving state (particles, interactions and their histories, neighbour
+    /// lists with their reference positions, cracks, clock, damping accounts, cached time
+    /// step), serialised: restored into a solver built from the same scene with
+    /// [`restore_state`](Self::restore_state), the run continues bit for bit as if never
+    /// stopped. What is built from the scene alone (law, effects, criteria) is not included;
+    /// timers are not state.
+    fn save_state(&self) -> Result<Vec<u8>, String>;
+    /// Replaces the evolving state by one from [`save_state`](Self::save_state) of a solver of
+    /// the same scene and method. An error (bytes of another method or particle count, or
+    /// corrupt) leaves the solver unusable for the run.
+    fn restore_state(&mut self, bytes: &[u8]) -> Result<(), String>;
 }

@@ -50,7 +50,7 @@ pub(crate) fn inverse_per_component(x: &[f64], particle_flags: &[u8], out: &mut 
 }
 
 /// The solver state that effects act on.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct DemState {
     /// The particles.
     pub particles: ParticleSet,

@@ -27,7 +27,7 @@ const B_SIDE: u32 = 1 << 31;
 /// The per-particle lists of an interaction set in CSR form: particle `i`'s entries are
 /// `ent[start[i]..start[i + 1]]`, its interactions as `a`, then as `b` (ascending interaction
 /// index each; `b` entries carry the top bit).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Csr {
     start: Vec<u32>,
     ent: Vec<u32>,

@@ -97,7 +97,7 @@ pub struct Eval {
 }
 
 /// Micro-parameters of the law, derived once from the scene.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Law {
     /// Y (Pa).
     pub young: f64,

@@ -66,7 +66,7 @@ pub fn linear_softening_damage(ratio: f64, residual: f64, kappa: f64) -> f64 {
 }
 
 /// The damage law of one simulation.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DamageLaw {
     /// Residual strength coefficient λ.
     pub residual: f64,

@@ -14,7 +14,7 @@ use crate::config::KernelKind;
 use saxum_core::Vec3;
 
 /// A kernel of a given smoothing length and dimension (2 or 3).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Kernel {
     /// Kernel family.
     pub kind: KernelKind,

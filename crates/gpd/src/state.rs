@@ -5,7 +5,7 @@
 use saxum_core::{Mat3, ParticleSet, Vec3};
 
 /// Per-particle material constants.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Props {
     /// Young's modulus E_i (Pa), after heterogeneity.
     pub young: f64,
@@ -22,7 +22,7 @@ pub struct Props {
 }
 
 /// Per-particle evolving material state.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MatState {
     /// Density ρ (kg/m³).
     pub rho: f64,
@@ -42,6 +42,7 @@ pub struct MatState {
 }
 
 /// The state that effects act on: particles plus the GPD fields.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct GpdState {
     /// Particles (slot order).
     pub particles: ParticleSet,

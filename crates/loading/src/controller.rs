@@ -9,11 +9,16 @@ use saxum_core::{Boundary, Vec3};
 
 /// The loading controller of one test: builds the walls and grips, drives them step by step
 /// and turns their measurements into curve rows. See the crate docs for the conventions.
-#[derive(Debug, Clone)]
+///
+/// Serialised for checkpoints with its stage, servo and ramp state (the fit buffers and the
+/// static name are not; [`Controller::restore`] keeps those of the receiving controller).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Controller {
     /// Reused buffers of the robust lateral-strain fit (no allocation per recorded row).
+    #[serde(skip)]
     pub(crate) fit_scratch: std::cell::RefCell<FitScratch>,
     pub(crate) kind: Kind,
+    #[serde(skip)]
     pub(crate) name: &'static str,
     /// Coordinate axes of σ1, σ2, σ3.
     pub(crate) axes: [usize; 3],
@@ -207,5 +212,16 @@ impl Controller {
             Kind::Free => "no walls, free specimen".to_string(),
         };
         format!("{}: {body}; {conv}", self.name)
+    }
+}
+
+impl Controller {
+    /// Takes over the evolving state of `saved` (a controller of the same scene, deserialised
+    /// from a checkpoint: stage, settle and stage counters, ramp and stage start times), keeping
+    /// this controller's name and fit buffers, which are not serialised.
+    pub fn restore(&mut self, mut saved: Controller) {
+        saved.name = self.name;
+        saved.fit_scratch = std::mem::take(&mut self.fit_scratch);
+        *self = saved;
     }
 }

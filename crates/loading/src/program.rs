@@ -7,7 +7,7 @@ use crate::Controller;
 use std::f64::consts::PI;
 
 /// Stage of the loading program.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Stage {
     /// Hydrostatic consolidation (all servo axes to the same stress); Hydrostatic tests stay here.
     Consolidation,
@@ -32,7 +32,7 @@ pub(crate) enum Mode {
 
 /// The kind of test and its parameters: what the controller dispatches on, through the
 /// questions of its methods.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub(crate) enum Kind {
     /// Uniaxial compression: one axis at the rate, free lateral surfaces.
     Uniaxial,

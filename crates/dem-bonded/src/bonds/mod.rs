@@ -66,7 +66,7 @@ pub fn fill_records(pos: &[Vec3], radius: &[f64], angvel: &[Vec3], out: &mut Vec
 pub const DEAD: u8 = 7;
 
 /// `W` bonds, field by field.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 #[repr(C, align(64))]
 pub struct Block {
     /// First sphere (slot).
@@ -98,7 +98,7 @@ pub struct Block {
 /// lever arms `l_a`, `l_b` (m) and `t = n × F_s` (N; zero without rotation), so that the
 /// torques are `l_a·t` on `a` and `l_b·t` on `b`. The per-particle sums of
 /// [`crate::incidence`] read a row with two 256-bit loads.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[repr(C, align(64))]
 pub struct Row(pub [f64; 8]);
 
@@ -123,7 +123,7 @@ const DEAD_BLOCK: Block = Block {
 
 /// All bonds of a specimen, in blocks (bond `k` is lane `k % W` of block `k / W`), and their
 /// results (row `k`). The lanes of the last block after the last bond are padding lanes.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Bonds {
     /// The bond state.
     pub blocks: Vec<Block>,

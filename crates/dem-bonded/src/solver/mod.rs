@@ -46,9 +46,11 @@ use saxum_core::{
     ActiveEffect, Boundary, CrackEvent, EffectParams, EffectSet, Energies, Mat3, Needs,
     ParticleSet, Solver, SolverStats, Stage, StageTimers, Vec3,
 };
+use serde::{Deserialize, Serialize};
 use std::borrow::Borrow;
 use std::time::Instant;
 
+mod checkpoint;
 mod contacts;
 mod cracks;
 mod forces;
@@ -60,12 +62,20 @@ mod walls;
 pub use timestep::DT_REFRESH_STEPS;
 
 /// The bonded-particle DEM solver.
+///
+/// Serialised whole for checkpoints (`checkpoint`), except what is built from the scene alone
+/// (`#[serde(skip)]`: the effects, the local damper, their list) and the timers; a field of
+/// evolving state needs only to be serialisable.
+#[derive(Serialize, Deserialize)]
 pub struct DemSolver {
     state: DemState,
+    #[serde(skip)]
     effects: EffectSet<DemState>,
     /// Cundall local damping, applied fused with the second half kick (not in `effects`).
+    #[serde(skip)]
     local_damping: Option<LocalDamper>,
     /// The effects in scene order.
+    #[serde(skip)]
     active: Vec<ActiveEffect>,
     law: Law,
     density: f64,
@@ -87,6 +97,7 @@ pub struct DemSolver {
     cracks: Vec<CrackEvent>,
     time: f64,
     steps: u64,
+    #[serde(skip)]
     timers: StageTimers,
     gamma: f64,
     coordination: f64,
@@ -521,6 +532,14 @@ impl Solver for DemSolver {
 
     fn active_effects(&self) -> Vec<ActiveEffect> {
         self.active.clone()
+    }
+
+    fn save_state(&self) -> Result<Vec<u8>, String> {
+        self.save()
+    }
+
+    fn restore_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        self.restore(bytes)
     }
 }
 

@@ -37,6 +37,7 @@
 //! grow only when more images are needed).
 
 mod art_stress;
+mod checkpoint;
 mod correction;
 mod cracks;
 mod images;
@@ -68,20 +69,30 @@ use terms::{ArtStress, MomentumTerm, Viscosity};
 
 /// Where the wall contact face of a particle lies (from
 /// [`GpdBoundaryConfig`](crate::config::GpdBoundaryConfig)).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 enum WallFace {
     Mirror,
     HalfCell,
 }
 
 /// The GPD solver.
+///
+/// Serialised whole for checkpoints (`checkpoint`), except what is built from the scene alone
+/// and holds no evolving state (`#[serde(skip)]`: the effects and their list, the pair
+/// options, the strength criterion, the image-search buffers) and the timers; a field of
+/// evolving state needs only to be serialisable.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct GpdSolver {
     st: GpdState,
+    #[serde(skip)]
     effects: EffectSet<GpdState>,
     /// The active effects in scene order, with where they run.
+    #[serde(skip)]
     active: Vec<ActiveEffect>,
     kernel: Kernel,
+    #[serde(skip)]
     opts: PairOptions,
+    #[serde(skip)]
     crit: Option<Box<dyn StrengthCriterion>>,
     law: DamageLaw,
     poisson: f64,
@@ -97,6 +108,7 @@ pub struct GpdSolver {
     gpair: Vec<(u32, u32, u32)>,
     ggrad: Vec<Vec3>,
     /// Per-chunk buffers of the parallel image-pair search.
+    #[serde(skip)]
     gbuf: Vec<ImageBuf>,
     /// Neighbour-list rebuilds so far.
     list_epoch: u64,
@@ -131,6 +143,7 @@ pub struct GpdSolver {
     wall_contacts: usize,
     time: f64,
     steps: u64,
+    #[serde(skip)]
     timers: StageTimers,
 }
 
@@ -353,6 +366,14 @@ impl Solver for GpdSolver {
     }
     fn active_effects(&self) -> Vec<ActiveEffect> {
         self.active.clone()
+    }
+
+    fn save_state(&self) -> Result<Vec<u8>, String> {
+        self.save()
+    }
+
+    fn restore_state(&mut self, bytes: &[u8]) -> Result<(), String> {
+        self.restore(bytes)
     }
 }
 

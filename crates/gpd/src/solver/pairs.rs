@@ -157,7 +157,7 @@ fn for_each_row<F: Fn(usize, &mut [Slot], &mut [f64]) + Sync>(
 }
 
 /// One pair slot of a particle's row.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub(super) struct Slot {
     /// ∇_iW_ij.
     pub(super) g: Vec3,
