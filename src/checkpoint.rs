@@ -313,8 +313,11 @@ impl Checkpointer {
                 p.display()
             );
         }
-        let base_dir = std::path::absolute(&loaded.base_dir)
-            .map_err(|e| format!("{}: {e}", loaded.base_dir.display()))?;
+        let base = match loaded.base_dir.as_os_str().is_empty() {
+            true => Path::new("."),
+            false => loaded.base_dir.as_path(),
+        };
+        let base_dir = std::path::absolute(base).map_err(|e| format!("{}: {e}", base.display()))?;
         Ok(Checkpointer {
             dir: dir.to_path_buf(),
             every: opts.checkpoint_every,

@@ -2,11 +2,12 @@
 //!
 //! The whole [`GpdSolver`] is serialised (serde derive) except its `#[serde(skip)]` fields,
 //! which a solver built from the same scene already holds: the effects and their list, the
-//! pair options, the strength criterion, the image-search buffers, and the timers. Everything
+//! pair options, the strength criterion, and the timers. Everything
 //! that decides the next steps is included, bit for bit: particles, per-particle properties
 //! and material state (damage, stresses, stretches), the Verlet list with the positions of its
 //! last build, the pair rows of the support and the kernel-gradient cache with its reference
-//! positions and epoch, the wall images and their key, the crack log, time and step count.
+//! positions and epoch, the wall images, their candidates and key, the crack log, time and
+//! step count.
 
 use super::GpdSolver;
 use saxum_core::checkpoint::{decode, encode, StateTag};
@@ -34,7 +35,6 @@ impl GpdSolver {
         s.active = std::mem::take(&mut self.active);
         s.opts = self.opts;
         s.crit = self.crit.take();
-        s.gbuf = std::mem::take(&mut self.gbuf);
         s.timers = std::mem::take(&mut self.timers);
         *self = s;
         Ok(())

@@ -172,8 +172,9 @@ pub(super) const NONE: u8 = u8::MAX;
 /// Particles per parallel chunk of the image-pair search.
 const IMAGE_CHUNK: usize = 256;
 
-/// Reused per-chunk buffers of the image-pair search.
-#[derive(Debug, Default, Clone)]
+/// Per-chunk buffers of the image-pair search; `cands` (and `ccounts`) keep the image
+/// candidates between rebuilds of the key (`gkey`), so they are state of the solver.
+#[derive(Debug, Default, Clone, serde::Serialize, serde::Deserialize)]
 pub(super) struct ImageBuf {
     cands: Vec<(u32, u32, u32)>,
     ccounts: Vec<u32>,

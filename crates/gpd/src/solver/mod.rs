@@ -79,7 +79,7 @@ enum WallFace {
 ///
 /// Serialised whole for checkpoints (`checkpoint`), except what is built from the scene alone
 /// and holds no evolving state (`#[serde(skip)]`: the effects and their list, the pair
-/// options, the strength criterion, the image-search buffers) and the timers; a field of
+/// options, the strength criterion) and the timers; a field of
 /// evolving state needs only to be serialisable.
 #[derive(serde::Serialize, serde::Deserialize)]
 pub struct GpdSolver {
@@ -107,8 +107,7 @@ pub struct GpdSolver {
     gstart: Vec<u32>,
     gpair: Vec<(u32, u32, u32)>,
     ggrad: Vec<Vec3>,
-    /// Per-chunk buffers of the parallel image-pair search.
-    #[serde(skip)]
+    /// Per-chunk buffers of the parallel image-pair search (with the image candidates).
     gbuf: Vec<ImageBuf>,
     /// Neighbour-list rebuilds so far.
     list_epoch: u64,
