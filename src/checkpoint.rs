@@ -313,9 +313,10 @@ impl Checkpointer {
                 p.display()
             );
         }
-        let base = match loaded.base_dir.as_os_str().is_empty() {
-            true => Path::new("."),
-            false => loaded.base_dir.as_path(),
+        let base = if loaded.base_dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            loaded.base_dir.as_path()
         };
         let base_dir = std::path::absolute(base).map_err(|e| format!("{}: {e}", base.display()))?;
         Ok(Checkpointer {

@@ -449,7 +449,8 @@ fn print_end_report(s: &Summary, timers: &saxum_core::StageTimers, dir: &Path) {
 /// VTU snapshots of the run (particles and bonds), as PVD time series under `vtu/`.
 ///
 /// A frame is written at step 1, every `snapshot_every` and every `strain_every` steps, and at
-/// the end. Each frame carries, besides the solver state, the deviatoric and volumetric strain
+/// the end (not at an interruption, so a resumed run writes the frames of one never stopped).
+/// Each frame carries, besides the solver state, the deviatoric and volumetric strain
 /// from the reference configuration and the incremental deviatoric strain since the previous
 /// frame (weighted least squares over neighbours, `saxum_analysis::strain`).
 pub struct Snapshots {

@@ -309,3 +309,57 @@ fn resume_refuses_what_does_not_belong_to_the_folder() {
     assert!(e.contains(FILE) && e.contains("finished"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Cost of a checkpoint of the main scene (`configs/andesite-ucs-dem.ron`, 10,000 spheres),
+/// after 300 steps: size of the solver state and of `checkpoint.bin`, time to serialise, to
+/// write and fsync, and to restore. Figures in docs/validation.md. Run with
+/// `cargo test --release --test checkpoint -- --ignored --nocapture`.
+#[test]
+#[ignore = "10,000 spheres: a measurement, not a check"]
+fn main_scene_checkpoint_cost() {
+    let loaded = scene::load_with(
+        &root().join("configs/andesite-ucs-dem.ron"),
+        &["output.plots=false".to_string()],
+    )
+    .unwrap();
+    let dir = tmp("main-scene");
+    let r = in_pool(1, || {
+        run_scene(
+            &loaded,
+            &RunOptions {
+                out: Some(dir.clone()),
+                interrupt_after: Some(300),
+                ..Default::default()
+            },
+        )
+    })
+    .unwrap();
+    assert_eq!(r.summary.stop, StopReason::Interrupted);
+    let file = std::fs::metadata(dir.join(FILE)).unwrap().len();
+    let mut sim = saxum::run::prepare(&loaded).unwrap();
+    for _ in 0..300 {
+        let dt = sim.solver.stable_dt();
+        saxum::run::advance(&mut sim, dt);
+    }
+    let t = Instant::now();
+    let state = sim.solver.save_state().unwrap();
+    let t_save = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    saxum_core::io::write_atomic(&dir.join("state.bin"), &state).unwrap();
+    let t_write = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    sim.solver.restore_state(&state).unwrap();
+    let t_restore = t.elapsed().as_secs_f64();
+    println!(
+        "{} spheres, {} bonds: checkpoint.bin {:.2} MB (solver state {:.2} MB); serialise \
+         {:.3} s, write+fsync {:.3} s, restore {:.3} s",
+        r.summary.particles,
+        r.summary.bonds_initial,
+        file as f64 / 1e6,
+        state.len() as f64 / 1e6,
+        t_save,
+        t_write,
+        t_restore
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
