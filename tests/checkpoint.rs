@@ -220,6 +220,63 @@ fn gpd_run_interrupted_twice_and_resumed_is_byte_identical() {
     let _ = std::fs::remove_dir_all(&reference);
 }
 
+/// The DEM case on the binary, as `saxum run SCENE --out DIR --threads 1 <args>`.
+fn dem_command(dir: &Path, args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_saxum"));
+    c.arg("run")
+        .arg(root().join("tests/scenes/good/small-dem.ron"))
+        .arg("--out")
+        .arg(dir)
+        .args(["--threads", "1"])
+        .args(args);
+    for s in DEM_SETS {
+        c.args(["--set", s]);
+    }
+    c
+}
+
+/// Waits until `path` exists.
+fn wait_for(path: &Path) {
+    let t0 = Instant::now();
+    while !path.exists() {
+        assert!(t0.elapsed() < Duration::from_secs(120), "no {}", path.display());
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// `kill -9` after the first periodic checkpoint (`--checkpoint-every 200` steps): the lines
+/// and frames written after it are superseded on resume, which completes to the outputs of the
+/// run never stopped.
+#[test]
+fn kill_9_after_a_periodic_checkpoint_resumes_identically() {
+    let reference = dem_reference();
+    let dir = tmp("dem-kill9");
+    let mut child = dem_command(&dir, &["--checkpoint-every", "200"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_for(&dir.join(FILE));
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    assert!(!status.success(), "killed before the end");
+    assert!(!dir.join("summary.json").exists());
+    let curve = std::fs::read(dir.join("curve.csv")).unwrap();
+    assert!(curve.ends_with(b"\n"));
+    let out = Command::new(env!("CARGO_BIN_EXE_saxum"))
+        .arg("resume")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same_outputs(reference, &dir);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The real binary under SIGTERM: exits 143 after writing the checkpoint, complete curve.csv
 /// and summary.json (stop Interrupted); the temporary file a `kill -9` leaves is removed on
 /// resume; `saxum resume` completes to the outputs of the run never stopped.
@@ -227,25 +284,13 @@ fn gpd_run_interrupted_twice_and_resumed_is_byte_identical() {
 fn sigterm_writes_a_checkpoint_and_resume_completes_identically() {
     let reference = dem_reference();
     let dir = tmp("dem-sigterm");
-    let mut args = vec!["run".to_string()];
-    args.push(root().join("tests/scenes/good/small-dem.ron").display().to_string());
-    args.extend(["--out".to_string(), dir.display().to_string()]);
-    args.extend(["--threads".into(), "1".into()]);
-    for s in DEM_SETS {
-        args.extend(["--set".to_string(), s.to_string()]);
-    }
-    let child = Command::new(env!("CARGO_BIN_EXE_saxum"))
-        .args(&args)
+    let child = dem_command(&dir, &[])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
     // curve.csv appears when the time loop starts (its first row).
-    let t0 = Instant::now();
-    while !dir.join("curve.csv").exists() {
-        assert!(t0.elapsed() < Duration::from_secs(120), "no curve.csv");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait_for(&dir.join("curve.csv"));
     let kill = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status()
