@@ -91,6 +91,10 @@ impl Needs {
 }
 
 /// One physics term or numerical treatment acting on solver state `S`.
+///
+/// An effect holds its parameters and scratch buffers only: what evolves from step to step
+/// (an energy account, a history) lives in `S`, which checkpoints serialise
+/// ([`crate::Solver::save_state`]); a resumed run rebuilds the effects from the scene.
 pub trait Effect<S: ?Sized>: Send {
     /// Short name (as written in the scene), for reports and timers.
     fn name(&self) -> &'static str;
