@@ -5,7 +5,7 @@
 //! `RUN/checkpoint.bin`, written atomically ([`write_atomic_with`]): the magic `SAXUMCKP`,
 //! a [`Header`] (format version, the writing binary's version, the run's `scene.ron` text, the
 //! folder that relative paths of the scene resolve against, the step), the run state of the
-//! driver ([`Body`]: controller, walls and grips, stop rule state, curve rows so far, the
+//! driver (controller, walls and grips, stop rule state, curve rows so far, the
 //! snapshot series), then the solver's own state ([`saxum_core::Solver::save_state`]) to the
 //! end of the file. All parts are postcard (compact binary; floats as their IEEE bits), so the
 //! restored state is the same bits and a resumed run writes the same bytes (curve, cracks,
