@@ -16,6 +16,11 @@
 //! `min_neighbours` neighbours or when Σ w Δx Δxᵀ is degenerate (smallest / largest eigenvalue
 //! below `1 / max_condition`), e.g. neighbours on one plane.
 //!
+//! Non-finite input never panics: a particle whose reference position or displacement is
+//! not finite (NaN, ±inf) or whose reference coordinates exceed [`MAX_COORD`] in magnitude is
+//! left out of the neighbour index, is nobody's neighbour and is itself invalid; coincident
+//! reference positions (zero distance) are skipped as neighbours.
+//!
 //! ## Conventions
 //! The strain tensor is the small strain in **rock convention, shortening positive**:
 //! ε = −sym(G). Volumetric strain εv = tr ε (compaction positive, as in `curve.csv`), the
@@ -97,8 +102,18 @@ impl StrainField {
     }
 }
 
+/// Largest reference coordinate magnitude (m) a particle may have to enter the fit: beyond
+/// it squared distances overflow.
+pub const MAX_COORD: f64 = 1e150;
+
+/// Whether particle data can enter the fit (finite, coordinates within [`MAX_COORD`]).
+fn usable(x: &Vec3, u: &Vec3) -> bool {
+    x.iter().all(|c| c.is_finite() && c.abs() <= MAX_COORD) && u.iter().all(|c| c.is_finite())
+}
+
 /// Fits the displacement gradient of every particle from reference positions and
-/// displacements (same order, same length).
+/// displacements (same order, same length). Particles with non-finite data are invalid
+/// (module doc); the function never panics on the values.
 pub fn displacement_gradient(
     reference: &[Vec3],
     disp: &[Vec3],
@@ -109,7 +124,12 @@ pub fn displacement_gradient(
         disp.len(),
         "positions and displacements differ in length"
     );
-    let index = PointIndex::new(reference);
+    // The index holds the usable particles only; `kept[k]` is the particle of index item k.
+    let kept: Vec<usize> = (0..reference.len())
+        .filter(|&i| usable(&reference[i], &disp[i]))
+        .collect();
+    let pts: Vec<Vec3> = kept.iter().map(|&i| reference[i]).collect();
+    let index = PointIndex::new(&pts);
     let nan = Mat3::repeat(f64::NAN);
     let r = opts.radius;
     let res: Vec<(Mat3, u32, bool)> = (0..reference.len())
@@ -117,10 +137,13 @@ pub fn displacement_gradient(
         .map(|i| {
             let xi = reference[i];
             let ui = disp[i];
+            if !usable(&xi, &ui) || !r.is_finite() {
+                return (nan, 0, false);
+            }
             let mut a = Mat3::zeros();
             let mut b = Mat3::zeros();
             let mut n = 0u32;
-            for j in index.within(&xi, r) {
+            for j in index.within(&xi, r).into_iter().map(|k| kept[k]) {
                 if j == i {
                     continue;
                 }
@@ -282,5 +305,33 @@ pub(crate) mod tests {
             &StrainOptions::with_radius(1.0),
         );
         assert!(!f.valid[0]);
+    }
+
+    /// A NaN position, an infinite displacement and two coincident particles (the state of
+    /// a blown-up run) give invalid particles, never a panic; the others keep their fit.
+    #[test]
+    fn non_finite_and_coincident_particles_are_invalid_not_a_panic() {
+        let (mut pos, radii) = cloud(800, [1.0, 1.0, 1.0], 3);
+        let g = Mat3::identity() * 1e-3;
+        let mut disp: Vec<Vec3> = pos.iter().map(|x| g * x).collect();
+        pos[1] = pos[0];
+        pos[2] = Vec3::new(f64::NAN, 0.5, 0.5);
+        disp[3] = Vec3::new(f64::INFINITY, 0.0, 0.0);
+        pos[4] = Vec3::repeat(1e300);
+        let o = StrainOptions::for_radii(&radii);
+        let f = displacement_gradient(&pos, &disp, &o);
+        assert!(!f.valid[2] && !f.valid[3] && !f.valid[4]);
+        assert!(f.valid_count() > 600, "{}", f.valid_count());
+        for i in 0..pos.len() {
+            if f.valid[i] {
+                assert!(f.grad[i].iter().all(|x| x.is_finite()), "particle {i}");
+            }
+        }
+        // Every position NaN (a whole frame after a blow-up).
+        let nan = vec![Vec3::repeat(f64::NAN); 50];
+        let f = incremental_strain(&nan, &pos[..50], &o);
+        assert_eq!(f.valid_count(), 0);
+        let f = incremental_strain(&pos[..50], &nan, &o);
+        assert_eq!(f.valid_count(), 0);
     }
 }
