@@ -20,6 +20,9 @@
 //!   nonlinear unified), shared by the continuum method and the criterion fits;
 //! * [`timers`] — per-stage wall-clock timers reported at the end of a run;
 //! * [`record`] — `curve.csv` rows and the crack log;
+//! * [`energy`] — the work of the walls and grips for the energy balance;
+//! * [`guard`] — run-time checks of the state (non-finite values, runaway energy, particles
+//!   far out of the specimen);
 //! * [`io`] — atomic file output (temp file + rename).
 //!
 //! ## Units and sign convention
@@ -32,6 +35,8 @@ pub mod boundary;
 pub mod crack;
 pub mod effect;
 pub mod effects;
+pub mod energy;
+pub mod guard;
 pub mod integrate;
 pub mod io;
 pub mod kdtree;

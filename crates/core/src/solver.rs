@@ -10,15 +10,41 @@
 use crate::{Boundary, CrackEvent, Mat3, ParticleSet, StageTimers, Vec3};
 use serde::{Deserialize, Serialize};
 
-/// Energy account of a run (J).
+/// Energy account of a run (J), each term accounted by the solver where it arises (none is
+/// the remainder of the others), so that the balance
+///
+/// W_platens + W_body = K + U + D_damping + D_friction + D_fracture + D_viscosity
+///
+/// ([`Energies::dissipated`], [`crate::energy::BoundaryWork`] for W_platens) is a check of
+/// the solver, not an identity. A term a method has no mechanism for stays 0.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Energies {
     /// Kinetic energy, translational and rotational.
     pub kinetic: f64,
     /// Elastic energy stored in bonds, contacts or the continuum.
     pub strain: f64,
-    /// Energy removed by damping so far.
+    /// Energy removed by damping so far (local and viscous damping).
     pub damped: f64,
+    /// Energy dissipated by Coulomb slip so far (wall friction; contacts where the method
+    /// tracks it).
+    #[serde(default)]
+    pub friction: f64,
+    /// Elastic energy released by bond breakage or damage so far.
+    #[serde(default)]
+    pub fracture: f64,
+    /// Energy dissipated by artificial viscosity so far.
+    #[serde(default)]
+    pub viscosity: f64,
+    /// Work done on the particles by body forces (gravity, body force) so far.
+    #[serde(default)]
+    pub body_work: f64,
+}
+
+impl Energies {
+    /// Total dissipated energy D = damping + friction + fracture + viscosity (J).
+    pub fn dissipated(&self) -> f64 {
+        self.damped + self.friction + self.fracture + self.viscosity
+    }
 }
 
 /// Sizes of a solver's interaction structures.
