@@ -196,6 +196,13 @@ fn failed_run(scene: &Path, r: &saxum::run::RunResult) -> Result<(), String> {
             s.steps,
             r.dir.display()
         )),
+        StopReason::Diverged => Err(format!(
+            "{}: the run diverged: {}; the last state that passed the check is in {} \
+             (curve.csv rows, summary.json, the last VTU frame)",
+            scene.display(),
+            s.guard.as_ref().map_or("a guard failed", |t| t.message.as_str()),
+            r.dir.display()
+        )),
         _ => Ok(()),
     }
 }

@@ -13,6 +13,8 @@
 use crate::scene::LoadedScene;
 use crate::{build_solver, modulus_hint};
 use saxum_core::crack::CrackCounts;
+use saxum_core::energy::BoundaryWork;
+use saxum_core::guard::{Guard, GuardLimits, Trip};
 use saxum_core::io::write_atomic;
 use saxum_core::record::{cracks_csv, curve_csv, CurveRow};
 use saxum_core::specimen::{self, Specimen};
@@ -50,6 +52,10 @@ pub enum StopReason {
     /// A stress-path stage (consolidation, σ2 raise) did not settle within
     /// `servo.max_stage_steps`: the specimen cannot hold the requested stresses.
     StageNotReached,
+    /// A run-time guard failed ([`saxum_core::guard`]: a non-finite particle state, a particle
+    /// far out of the specimen, runaway energy); `summary.json`'s `guard` names the step, the
+    /// particle and the quantity, and the outputs hold the last state that passed.
+    Diverged,
 }
 
 /// Timing figures of a run.
@@ -102,6 +108,9 @@ pub struct Summary {
     pub time: f64,
     /// Why it stopped.
     pub stop: StopReason,
+    /// The failed guard check of a `Diverged` run (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub guard: Option<saxum_core::guard::Trip>,
     /// Peak axial stress σ1 (Pa, compression positive; tensile strength for tension tests).
     pub peak_stress: f64,
     /// Axial strain at the peak.
@@ -138,6 +147,10 @@ pub struct Simulation {
     pub boundary: Boundary,
     /// Setup wall time (s).
     pub setup_s: f64,
+    /// Work of the walls and grips so far.
+    pub work: BoundaryWork,
+    /// Run-time checks of the state.
+    pub guard: Guard,
 }
 
 /// Generates the specimen, builds the solver and the controller of a scene.
@@ -156,12 +169,17 @@ pub fn prepare(loaded: &LoadedScene) -> Result<Simulation, String> {
         modulus_hint(scene),
     )
     .map_err(|e| format!("{file}: loading: {e}"))?;
+    let work = BoundaryWork::new(&boundary, solver.particles());
+    let (lo, hi) = solver.particles().bounds();
+    let guard = Guard::new(GuardLimits::default(), lo, hi, &solver.energies());
     Ok(Simulation {
         specimen,
         solver,
         controller,
         boundary,
         setup_s: t0.elapsed().as_secs_f64(),
+        work,
+        guard,
     })
 }
 
@@ -178,10 +196,15 @@ pub fn record_row(sim: &Simulation) -> CurveRow {
     let c = CrackCounts::of(s.cracks());
     row.cracks_tensile = c.tensile;
     row.cracks_shear = c.shear;
-    let e = s.energies();
-    row.kinetic = e.kinetic;
-    row.strain_energy = e.strain;
+    row.set_energies(&s.energies(), sim.work.work, sim.guard.initial_energy());
     row
+}
+
+/// Runs the guard on the current state ([`saxum_core::guard`]); the failed check, if any.
+pub fn check_guard(sim: &Simulation) -> Option<Trip> {
+    let s = &sim.solver;
+    sim.guard
+        .check(s.steps(), s.time(), s.particles(), &s.energies(), sim.work.work)
 }
 
 /// Advances one step: control (velocities from the last measurements), wall motion, solver
@@ -191,6 +214,7 @@ pub fn advance(sim: &mut Simulation, dt: f64) {
     sim.controller.control(&mut sim.boundary, dt, time);
     sim.boundary.advance(dt);
     sim.solver.step(dt, &mut sim.boundary);
+    sim.work.after_step(&sim.boundary);
 }
 
 /// Tracks the peak and decides when to stop.
@@ -282,6 +306,8 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
     let progress = Progress::new(opts.progress, &stop_cfg);
     let t_loop = Instant::now();
     let mut last_flush = Instant::now();
+    let mut trip = None;
+    let mut good_axial = sim.controller.axial(&sim.boundary);
     let reason = loop {
         let dt = sim.solver.stable_dt();
         advance(&mut sim, dt);
@@ -297,7 +323,17 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
                     .stalled()
                     .then_some(StopReason::StageNotReached)
             });
-        if steps % every == 0 || r.is_some() {
+        // The guard checks every state that is recorded or written (curve rows, frames).
+        let record = steps % every == 0 || r.is_some();
+        if record || snap.due(steps) {
+            trip = check_guard(&sim);
+            if trip.is_some() {
+                break StopReason::Diverged;
+            }
+            snap.keep(&sim);
+            good_axial = (stress, strain);
+        }
+        if record {
             curve.push(record_row(&sim));
         }
         snap.maybe(&sim, steps, r.is_some())?;
@@ -320,10 +356,15 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
     if scene.output.cracks {
         wr("cracks.csv", &cracks_csv(sim.solver.cracks()))?;
     }
-    snap.finish(&sim)?;
+    snap.finish(&sim, trip.is_some())?;
     let steps = sim.solver.steps();
     let stats = sim.solver.stats();
-    let (final_stress, final_strain) = sim.controller.axial(&sim.boundary);
+    // A diverged run reports the last state that passed the guard.
+    let (final_stress, final_strain) = if trip.is_some() {
+        good_axial
+    } else {
+        sim.controller.axial(&sim.boundary)
+    };
     let per_step_s = loop_s / steps.max(1) as f64;
     let links = if stats0.bonds_initial > 0 {
         stats0.bonds_initial
@@ -350,6 +391,7 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
         steps,
         time: sim.solver.time(),
         stop: reason,
+        guard: trip,
         peak_stress: stop_state.peak,
         peak_strain: stop_state.peak_strain,
         final_stress,
@@ -429,6 +471,10 @@ fn print_end_report(s: &Summary, timers: &saxum_core::StageTimers, dir: &Path) {
 /// from the reference configuration and the incremental deviatoric strain since the previous
 /// frame (weighted least squares over neighbours, `saxum_analysis::strain`).
 pub struct Snapshots {
+    /// Frames of the last state that passed the guard (kept while snapshots are on).
+    good: Option<Frames>,
+    /// Reference positions, original id order.
+    reference: Vec<saxum_core::Vec3>,
     every: Option<u64>,
     strain_every: Option<u64>,
     writer: saxum_analysis::vtu::SnapshotWriter,
@@ -438,7 +484,11 @@ pub struct Snapshots {
 
 impl Snapshots {
     fn new(dir: &Path, scene: &crate::scene::Scene, s: &dyn Solver) -> Result<Self, String> {
+        let mut reference = Vec::new();
+        s.particles().to_id_order(&s.particles().pos0, &mut reference);
         Ok(Snapshots {
+            good: None,
+            reference,
             every: scene.output.snapshot_every,
             strain_every: scene.output.strain_every,
             writer: saxum_analysis::vtu::SnapshotWriter::new(dir),
@@ -463,10 +513,20 @@ impl Snapshots {
         Ok(())
     }
 
+    /// Keeps the frames of the current state, which passed the guard.
+    fn keep(&mut self, sim: &Simulation) {
+        if self.enabled() {
+            self.good = Some(frames_of(sim));
+        }
+    }
+
     fn write(&mut self, sim: &Simulation) -> Result<(), String> {
-        let (mut frame, bonds) = frames_of(sim);
+        self.write_frames(frames_of(sim))
+    }
+
+    fn write_frames(&mut self, (mut frame, bonds): Frames) -> Result<(), String> {
         let cum = saxum_analysis::strain::displacement_gradient(
-            &original_order(sim, &sim.solver.particles().pos0),
+            &self.reference,
             &frame.displacement,
             &self.strain_opts,
         );
@@ -488,11 +548,19 @@ impl Snapshots {
             .map_err(|e| format!("{}: {e}", self.writer.dir().display()))
     }
 
-    fn finish(&mut self, sim: &Simulation) -> Result<(), String> {
-        if self.enabled() {
-            self.write(sim)?;
+    /// Writes the final frame: the current state, or after a guard stop (`diverged`) the
+    /// last state that passed the guard.
+    fn finish(&mut self, sim: &Simulation, diverged: bool) -> Result<(), String> {
+        if !self.enabled() {
+            return Ok(());
         }
-        Ok(())
+        if !diverged {
+            return self.write(sim);
+        }
+        match self.good.take() {
+            Some(f) => self.write_frames(f),
+            None => Ok(()),
+        }
     }
 }
 
@@ -502,14 +570,15 @@ fn original_order<T: Copy>(sim: &Simulation, internal: &[T]) -> Vec<T> {
     out
 }
 
-/// Builds the particle and bond frames of the current state: particles in original id order,
-/// stress in rock convention (compression positive), bonds between original ids.
-pub fn frames_of(
-    sim: &Simulation,
-) -> (
+/// A particle frame and its bond frame.
+pub type Frames = (
     saxum_analysis::vtu::ParticleFrame,
     saxum_analysis::vtu::BondFrame,
-) {
+);
+
+/// Builds the particle and bond frames of the current state: particles in original id order,
+/// stress in rock convention (compression positive), bonds between original ids.
+pub fn frames_of(sim: &Simulation) -> Frames {
     use saxum_analysis::vtu::{BondFrame, ParticleFrame};
     let s = sim.solver.as_ref();
     let p = s.particles();

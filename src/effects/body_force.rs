@@ -37,8 +37,9 @@ impl Effect<dyn BodyState> for BodyForce {
     fn stages(&self) -> StageMask {
         StageMask::of(Stage::Force)
     }
-    fn apply(&mut self, _stage: Stage, s: &mut (dyn BodyState + 'static), _dt: f64) {
+    fn apply(&mut self, _stage: Stage, s: &mut (dyn BodyState + 'static), dt: f64) {
         let per_mass = Vec3::from(self.b) / s.density();
+        saxum_core::effects::gravity::body_work(s, per_mass, dt);
         let p = s.particles_mut();
         for (f, m) in p.force.iter_mut().zip(&p.mass) {
             *f += per_mass * *m;

@@ -194,6 +194,8 @@ pub trait BodyState {
     fn density(&self) -> f64;
     /// Adds energy removed by a dissipative effect (J).
     fn add_damped(&mut self, energy: f64);
+    /// Adds work done on the particles by a body force (J).
+    fn add_body_work(&mut self, energy: f64);
 }
 
 /// An effect written once for every method, on the common body state.

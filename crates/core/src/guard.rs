@@ -5,9 +5,10 @@
 //! 1. **Non-finite particle state**: a position, velocity or spin component that is NaN or
 //!    ±inf.
 //! 2. **A particle far out of the specimen**: a centre farther than `bounds_factor × L`
-//!    outside the initial bounding box of the specimen (per axis), L its largest edge. A
-//!    fragment that flies off at the speed of the platens travels far less than L during a
-//!    test; a particle that does has been ejected by an instability.
+//!    (default 10 L) outside the initial bounding box of the specimen (per axis), L its
+//!    largest edge. A sphere freed at failure can fly off at metres per second (one of the
+//!    500-sphere test specimen, 0.1 × 0.2 × 0.1 m, is 0.2 m out by ε1 = 0.6 %), so the
+//!    margin is wide; a particle beyond it has been thrown out by an instability.
 //! 3. **Non-finite energies** (kinetic, strain, dissipated, work).
 //! 4. **Runaway energy**: energy appears that nothing supplied,
 //!
@@ -35,7 +36,7 @@ pub struct GuardLimits {
     pub kinetic_factor: f64,
     /// Absolute allowance (J) of the runaway check (default 1e-6 J).
     pub energy_floor: f64,
-    /// Distance outside the initial bounding box, in units of its largest edge (default 1).
+    /// Distance outside the initial bounding box, in units of its largest edge (default 10).
     pub bounds_factor: f64,
 }
 
@@ -44,7 +45,7 @@ impl Default for GuardLimits {
         GuardLimits {
             kinetic_factor: 100.0,
             energy_floor: 1e-6,
-            bounds_factor: 1.0,
+            bounds_factor: 10.0,
         }
     }
 }
@@ -102,6 +103,11 @@ impl Guard {
             margin: limits.bounds_factor * if edge.is_finite() { edge } else { 0.0 },
             e0: e0.kinetic + e0.strain,
         }
+    }
+
+    /// Kinetic plus strain energy at the start, K_0 + U_0 (J).
+    pub fn initial_energy(&self) -> f64 {
+        self.e0
     }
 
     fn fault(&self, p: &ParticleSet, i: usize) -> Option<Fault> {
@@ -212,7 +218,11 @@ mod tests {
 
     fn guard(p: &ParticleSet) -> Guard {
         let (lo, hi) = p.bounds();
-        Guard::new(GuardLimits::default(), lo, hi, &Energies::default())
+        let limits = GuardLimits {
+            bounds_factor: 1.0,
+            ..Default::default()
+        };
+        Guard::new(limits, lo, hi, &Energies::default())
     }
 
     #[test]

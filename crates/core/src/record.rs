@@ -5,6 +5,16 @@
 //! as the loading defines them (`axes`). Wall columns are per coordinate axis x, y, z, low and
 //! high face: position (m) and compressive normal load (N). Areas are the current
 //! cross-sections normal to σ1, σ2, σ3 (m²), computed from the wall positions.
+//!
+//! The energy columns (J) close the balance
+//!
+//! `work + body_work = (kinetic + strain_energy − E0) + dissipated + energy_error`,
+//!
+//! `dissipated = damped + friction + fracture + viscosity`, with E0 the kinetic plus strain
+//! energy of the first row: `work` is the work of the walls and grips
+//! ([`crate::energy::BoundaryWork`]), `body_work` that of gravity and body forces, and each
+//! dissipation term is accounted by the solver where it arises ([`crate::Energies`]), so
+//! `energy_error` measures the solver's energy error (tolerance in docs/validation.md).
 
 use crate::crack::{CrackEvent, CrackMode};
 use std::io::Write;
@@ -40,12 +50,35 @@ pub struct CurveRow {
     pub axes: [usize; 3],
     /// Loading phase code (0 = consolidation / stress path, 1 = axial loading).
     pub phase: u8,
+    /// Work done by the walls and grips so far (J).
+    pub work: f64,
+    /// Work done by body forces (gravity, body force) so far (J).
+    pub body_work: f64,
+    /// Dissipated energy so far, the sum of the four kinds below (J).
+    pub dissipated: f64,
+    /// Energy removed by damping (J).
+    pub damped: f64,
+    /// Energy dissipated by frictional slip (J).
+    pub friction: f64,
+    /// Elastic energy released by bond breakage or damage (J).
+    pub fracture: f64,
+    /// Energy dissipated by artificial viscosity (J).
+    pub viscosity: f64,
+    /// Balance error `work + body_work − (kinetic + strain_energy − E0 + dissipated)` (J).
+    pub energy_error: f64,
 }
 
 const HEADER: &str = "step,time,eps1,eps2,eps3,eps_v,sig1,sig2,sig3,cracks_tensile,cracks_shear,\
 kinetic,strain_energy,wall_x_lo,wall_x_hi,wall_y_lo,wall_y_hi,wall_z_lo,wall_z_hi,\
 force_x_lo,force_x_hi,force_y_lo,force_y_hi,force_z_lo,force_z_hi,area1,area2,area3,\
-axis1,axis2,axis3,phase";
+axis1,axis2,axis3,phase,work,body_work,dissipated,damped,friction,fracture,viscosity,\
+energy_error";
+
+/// Columns of a `curve.csv` written before the energy columns were appended (read as such,
+/// with the energy columns 0).
+const COLUMNS_BASE: usize = 32;
+/// Columns of `curve.csv`.
+const COLUMNS: usize = 40;
 
 impl CurveRow {
     /// The CSV header line (no newline).
@@ -76,18 +109,38 @@ impl CurveRow {
         {
             write!(out, ",{:e}", x)?;
         }
-        writeln!(
+        write!(
             out,
             ",{},{},{},{}",
             self.axes[0], self.axes[1], self.axes[2], self.phase
-        )
+        )?;
+        for x in self.energy_columns() {
+            write!(out, ",{:e}", x)?;
+        }
+        writeln!(out)
+    }
+
+    fn energy_columns(&self) -> [f64; 8] {
+        [
+            self.work,
+            self.body_work,
+            self.dissipated,
+            self.damped,
+            self.friction,
+            self.fracture,
+            self.viscosity,
+            self.energy_error,
+        ]
     }
 
     /// Parses one CSV line written by [`write_csv`](Self::write_csv).
     pub fn parse_csv(line: &str) -> Result<CurveRow, String> {
         let f: Vec<&str> = line.trim().split(',').collect();
-        if f.len() != 32 {
-            return Err(format!("expected 32 columns, found {}", f.len()));
+        if f.len() != COLUMNS && f.len() != COLUMNS_BASE {
+            return Err(format!(
+                "expected {COLUMNS} (or {COLUMNS_BASE}) columns, found {}",
+                f.len()
+            ));
         }
         let num = |k: usize| -> Result<f64, String> {
             f[k].trim()
@@ -120,7 +173,36 @@ impl CurveRow {
             r.wall_force[k] = num(19 + k)?;
         }
         r.phase = int(31)? as u8;
+        if f.len() == COLUMNS {
+            let e: Vec<f64> = (COLUMNS_BASE..COLUMNS).map(num).collect::<Result<_, _>>()?;
+            [
+                r.work,
+                r.body_work,
+                r.dissipated,
+                r.damped,
+                r.friction,
+                r.fracture,
+                r.viscosity,
+                r.energy_error,
+            ] = [e[0], e[1], e[2], e[3], e[4], e[5], e[6], e[7]];
+        }
         Ok(r)
+    }
+
+    /// Fills the energy columns from the solver's account `e`, the work of the walls and
+    /// grips `work` and the initial kinetic plus strain energy `e0` (J).
+    pub fn set_energies(&mut self, e: &crate::Energies, work: f64, e0: f64) {
+        self.kinetic = e.kinetic;
+        self.strain_energy = e.strain;
+        self.work = work;
+        self.body_work = e.body_work;
+        self.damped = e.damped;
+        self.friction = e.friction;
+        self.fracture = e.fracture;
+        self.viscosity = e.viscosity;
+        self.dissipated = e.dissipated();
+        self.energy_error =
+            work + e.body_work - (e.kinetic + e.strain - e0 + self.dissipated);
     }
 
     /// Deviatoric stress σ1 − σ3 (Pa).
@@ -238,10 +320,28 @@ mod tests {
             area: [1.0, 2.0, 2.0],
             axes: [1, 0, 2],
             phase: 1,
+            work: 20.0,
+            body_work: -0.5,
+            dissipated: 7.0,
+            damped: 4.0,
+            friction: 1.5,
+            fracture: 1.0,
+            viscosity: 0.5,
+            energy_error: 0.25,
         };
         let text = String::from_utf8(curve_csv(&[r, r])).unwrap();
+        assert_eq!(text.lines().nth(1).unwrap().split(',').count(), COLUMNS);
         let back = read_curve(&text).unwrap();
         assert_eq!(back.len(), 2);
+        assert_eq!(back[0].energy_columns(), r.energy_columns());
+        // A curve written without the energy columns still reads.
+        let old: String = text
+            .lines()
+            .map(|l| l.split(',').take(COLUMNS_BASE).collect::<Vec<_>>().join(",") + "\n")
+            .collect();
+        let back = read_curve(&old).unwrap();
+        assert_eq!(back[1].sig, r.sig);
+        assert_eq!(back[1].work, 0.0);
         assert_eq!(back[0].sig, r.sig);
         assert_eq!(back[0].axes, r.axes);
         assert!(back[0].wall_pos[4].is_nan());

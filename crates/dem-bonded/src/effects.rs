@@ -56,6 +56,8 @@ pub struct DemState {
     pub particles: ParticleSet,
     /// Energy removed by damping so far (J).
     pub damped: f64,
+    /// Work of body forces so far (J).
+    pub body_work: f64,
     /// Reference angular frequency of the lowest specimen mode (rad/s), for viscous damping.
     pub omega_ref: f64,
     /// Density of the spheres (kg/m³).
@@ -77,6 +79,9 @@ impl BodyState for DemState {
     }
     fn add_damped(&mut self, energy: f64) {
         self.damped += energy;
+    }
+    fn add_body_work(&mut self, energy: f64) {
+        self.body_work += energy;
     }
 }
 
@@ -444,6 +449,7 @@ mod tests {
         let mut a = DemState {
             particles: p,
             damped: 0.0,
+            body_work: 0.0,
             omega_ref: 1.0,
             density: 2500.0,
         };
@@ -496,6 +502,7 @@ mod tests {
         let st = DemState {
             particles: p,
             damped: 0.0,
+            body_work: 0.0,
             omega_ref: 1.0,
             density: 2500.0,
         };

@@ -116,6 +116,9 @@ impl BodyState for GpdState {
     fn add_damped(&mut self, energy: f64) {
         self.damped += energy;
     }
+    fn add_body_work(&mut self, energy: f64) {
+        self.body_work += energy;
+    }
 }
 
 /// GPD's own effects (the types this method registers), as pair-option edits.

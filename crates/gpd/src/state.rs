@@ -63,4 +63,6 @@ pub struct GpdState {
     pub omega_ref: f64,
     /// Energy removed by damping so far (J).
     pub damped: f64,
+    /// Work of body forces so far (J).
+    pub body_work: f64,
 }

@@ -1,5 +1,5 @@
-//! Uniform gravity: a body force `F_i += m_i·g` on every particle (stage `Force`). Its work is
-//! not part of the energy account.
+//! Uniform gravity: a body force `F_i += m_i·g` on every particle (stage `Force`). Its work
+//! enters the energy account ([`body_work`]).
 
 use crate::effect::{BodyState, Effect, EffectKind, EffectParams, Stage, StageMask};
 use crate::scene::Validator;
@@ -32,6 +32,19 @@ impl EffectParams for Gravity {
     }
 }
 
+/// Adds to the state the work of a uniform acceleration `a` (m/s²) over the step just
+/// drifted: at stage `Force` each particle moved by `v_i·dt` (v the mid-step velocity), so
+/// `W = dt · a·Σ m_i v_i` (J), summed in slot order.
+pub fn body_work(s: &mut (dyn BodyState + 'static), a: Vec3, dt: f64) {
+    let p = s.particles();
+    let momentum = p
+        .vel
+        .iter()
+        .zip(&p.mass)
+        .fold(Vec3::zeros(), |acc, (v, m)| acc + v * *m);
+    s.add_body_work(dt * a.dot(&momentum));
+}
+
 impl Effect<dyn BodyState> for Gravity {
     fn name(&self) -> &'static str {
         "Gravity"
@@ -39,8 +52,9 @@ impl Effect<dyn BodyState> for Gravity {
     fn stages(&self) -> StageMask {
         StageMask::of(Stage::Force)
     }
-    fn apply(&mut self, _stage: Stage, s: &mut (dyn BodyState + 'static), _dt: f64) {
+    fn apply(&mut self, _stage: Stage, s: &mut (dyn BodyState + 'static), dt: f64) {
         let g = Vec3::from(self.g);
+        body_work(s, g, dt);
         let p = s.particles_mut();
         let mass = &p.mass;
         p.force

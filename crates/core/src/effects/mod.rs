@@ -8,7 +8,7 @@
 //! run-time [`Effect`](crate::Effect). Energy sums run over fixed particle chunks
 //! ([`chunked`]) summed in chunk order, so the account does not depend on the thread count.
 
-mod gravity;
+pub mod gravity;
 mod viscous;
 
 pub use gravity::Gravity;

@@ -215,13 +215,26 @@ fn eval_block<const ROT: bool, const AR: bool>(
         let f = [blk.fs[0][l], blk.fs[1][l], blk.fs[2][l]];
         let s2 = dot(f, f);
         let n = Vec3::new(blk.nrm[0][l], blk.nrm[1][l], blk.nrm[2][l]);
+        let ks = ratio * blk.kn[l];
         if blk.fmin[l] < 0.0 {
             // An intact bond that breaks.
             let tens = tensile_break(fnrm, blk.ft[l]);
+            let trial = fnrm * fnrm / (2.0 * blk.kn[l]) + s2 / (2.0 * ks);
             fix_break::<ROT>(blk, &mut out[l], l, tens, n, fnrm, lim, s2, tan_res);
+            let kept = if blk.d_eq[l] == OPEN {
+                0.0
+            } else {
+                fnrm * fnrm / (2.0 * blk.kn[l]) + lim * lim / (2.0 * ks)
+            };
+            blk.released += trial - kept;
             broke += 1;
         } else {
             // A frictional lane sliding at its Coulomb limit.
+            blk.slip += if lim > 0.0 {
+                lim * (s2.sqrt() - lim) / ks
+            } else {
+                s2 / (2.0 * ks)
+            };
             let sc = if lim > 0.0 { lim / s2.sqrt() } else { 0.0 };
             let fs = Vec3::new(f[0], f[1], f[2]) * sc;
             finish::<ROT>(blk, &mut out[l], l, fs, n, fnrm);

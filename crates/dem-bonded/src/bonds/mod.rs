@@ -91,6 +91,14 @@ pub struct Block {
     pub nrm: [[f64; W]; 3],
     /// State code ([`crate::law::INTACT`], [`BROKEN_TENSILE`], ..., [`DEAD`]).
     pub state: [u8; W],
+    /// Energy dissipated by Coulomb slip of the block's lanes so far (J), summed in lane
+    /// order: `F_lim·(|F_s,trial| − F_lim)/k_s` per sliding lane and step (the limit times the
+    /// slip), `|F_s,trial|²/(2k_s)` where the limit is 0 (an open contact's spring released).
+    pub slip: f64,
+    /// Elastic energy released by the block's bond breaks so far (J): the energy
+    /// `F_n²/(2k_n) + |F_s|²/(2k_s)` of the trial state of the breaking step minus that of
+    /// the state it keeps (0 when erased).
+    pub released: f64,
 }
 
 /// The results of one interaction in the last evaluation, one cache line:
@@ -119,6 +127,8 @@ const DEAD_BLOCK: Block = Block {
     fs: [[0.0; W]; 3],
     nrm: [[0.0; W]; 3],
     state: [DEAD; W],
+    slip: 0.0,
+    released: 0.0,
 };
 
 /// All bonds of a specimen, in blocks (bond `k` is lane `k % W` of block `k / W`), and their
@@ -222,6 +232,14 @@ impl Bonds {
             state: blk.state[l],
             tan: blk.tanp[l],
         }
+    }
+
+    /// Energy dissipated by slip and released by breaks in all blocks so far (J), summed in
+    /// block order: `(slip, released)`.
+    pub fn dissipation(&self) -> (f64, f64) {
+        self.blocks
+            .iter()
+            .fold((0.0, 0.0), |(s, r), b| (s + b.slip, r + b.released))
     }
 
     /// Spheres `(a, b)` of bond `k`.

@@ -71,6 +71,8 @@ impl DemSolver {
         // The per-particle lists of the contacts (pushed in ascending `a`).
         let n = p.len();
         self.cont_csr = Csr::of(n, list.iter().map(|it| (it.a, it.b)));
+        // The slip of the contacts being replaced stays in the account.
+        self.contact_slip += self.conts.dissipation().0;
         self.conts = Bonds::contacts(&list, &cpar, n);
         self.wall_stale = true;
     }

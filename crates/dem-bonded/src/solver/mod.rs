@@ -101,6 +101,8 @@ pub struct DemSolver {
     skin: f64,
     wall_energy: f64,
     friction_work: f64,
+    /// Slip dissipation of the contact lists replaced at rebuilds (J).
+    contact_slip: f64,
     /// Contact-list rebuilds so far (the stable step is recomputed after each).
     rebuilds: u64,
     /// Cached stable step: (value, step it was computed at, rebuilds then).
@@ -245,6 +247,7 @@ impl DemSolver {
             state: DemState {
                 particles: p,
                 damped: 0.0,
+                body_work: 0.0,
                 omega_ref,
                 density,
             },
@@ -278,6 +281,7 @@ impl DemSolver {
             skin: cfg.skin * rmin,
             wall_energy: 0.0,
             friction_work: 0.0,
+            contact_slip: 0.0,
             rebuilds: 0,
             dt_cache: std::cell::Cell::new(None),
             inv_m: Vec::new(),
@@ -384,8 +388,8 @@ impl DemSolver {
         self.inter_force(k).0.fs
     }
 
-    /// Energy dissipated by Coulomb slip is not tracked per contact; this returns the energy
-    /// dissipated by wall friction so far (J).
+    /// Energy dissipated by wall friction so far (J) (the slip of bonds and contacts is in
+    /// [`Solver::energies`]'s `friction`).
     pub fn wall_friction_work(&self) -> f64 {
         self.friction_work
     }
@@ -491,10 +495,16 @@ impl Solver for DemSolver {
         for k in 0..self.conts.len() {
             strain += strain_energy(&self.conts.get(k), &p.pos, &p.radius, &self.law);
         }
+        let (bond_slip, released) = self.bonds.dissipation();
+        let (cont_slip, _) = self.conts.dissipation();
         Energies {
             kinetic: p.kinetic_energy(),
             strain,
             damped: self.state.damped,
+            friction: self.friction_work + self.contact_slip + bond_slip + cont_slip,
+            fracture: released,
+            viscosity: 0.0,
+            body_work: self.state.body_work,
         }
     }
 

@@ -335,6 +335,8 @@ impl Solver for GpdSolver {
             kinetic: self.st.particles.kinetic_energy(),
             strain,
             damped: self.st.damped,
+            body_work: self.st.body_work,
+            ..Energies::default()
         }
     }
     fn stats(&self) -> SolverStats {

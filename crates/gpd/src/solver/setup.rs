@@ -117,6 +117,7 @@ impl GpdSolver {
             dim,
             omega_ref,
             damped: 0.0,
+            body_work: 0.0,
         };
         let h = cfg.h_over_dx * dx;
         let kernel = Kernel::new(cfg.kernel, h, dim);
