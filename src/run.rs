@@ -307,7 +307,9 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
     let t_loop = Instant::now();
     let mut last_flush = Instant::now();
     let mut trip = None;
+    // The axial stress and strain and the peak of the last state that passed the guard.
     let mut good_axial = sim.controller.axial(&sim.boundary);
+    let mut good_stop = stop_state.clone();
     let reason = loop {
         let dt = sim.solver.stable_dt();
         advance(&mut sim, dt);
@@ -328,10 +330,12 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
         if record || snap.due(steps) {
             trip = check_guard(&sim);
             if trip.is_some() {
+                stop_state = good_stop;
                 break StopReason::Diverged;
             }
             snap.keep(&sim);
             good_axial = (stress, strain);
+            good_stop = stop_state.clone();
         }
         if record {
             curve.push(record_row(&sim));
