@@ -10,13 +10,44 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("saxum-stab-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A small GPD uniaxial test with Mohr–Coulomb damage (250 particles).
+const SMALL_GPD: &str = r#"Scene(
+    name: "small-gpd",
+    seed: 1,
+    specimen: Lattice(shape: Box(size: (0.05, 0.1, 0.05)), kind: SimpleCubic, spacing: 0.01),
+    material: (density: 2700.0),
+    method: Gpd((young: 30e9, poisson: 0.25,
+        criterion: Some(MohrCoulomb(cohesion: 30e6, friction_deg: 30.0, tensile_strength: 5e6)))),
+    loading: Uniaxial(axis: Y, rate: Velocity(0.5)),
+    effects: [ArtificialViscosity(alpha: 1.0, beta: 1.0)],
+    stop: (max_strain: 0.02, post_peak_fraction: 0.5, max_steps: 20000),
+    output: (curve_every: 50, plots: false),
+)"#;
+
 fn run(name: &str, sets: &[&str]) -> RunResult {
+    run_file(&root().join("tests/scenes/good/small-dem.ron"), name, sets)
+}
+
+fn run_gpd(name: &str, sets: &[&str]) -> RunResult {
+    let dir = tmp(&format!("{name}-scene"));
+    let path = dir.join("gpd.ron");
+    std::fs::write(&path, SMALL_GPD).unwrap();
+    run_file(&path, name, sets)
+}
+
+fn run_file(path: &std::path::Path, name: &str, sets: &[&str]) -> RunResult {
     let mut v: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     v.push("output.plots=false".into());
     v.push("output.cracks=false".into());
-    let loaded = scene::load_with(&root().join("tests/scenes/good/small-dem.ron"), &v).unwrap();
-    let dir = std::env::temp_dir().join(format!("saxum-stab-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let loaded = scene::load_with(path, &v).unwrap();
+    let dir = tmp(name);
     run_scene(
         &loaded,
         &RunOptions {
@@ -28,7 +59,9 @@ fn run(name: &str, sets: &[&str]) -> RunResult {
 }
 
 /// No NaN, a stop that is not a failure, and energy bounded by the work supplied: the stored
-/// energy never exceeds 1.05 × the work of the platens (+ 1 mJ).
+/// energy never exceeds 1.25 × the work of the platens (+ 1 mJ). The margin covers the work
+/// of GPD's artificial stress, which is not in the account (9 % of W in the tension case:
+/// docs/validation.md); a blow-up exceeds it by orders of magnitude.
 fn assert_stable(r: &RunResult, what: &str) {
     assert!(
         !matches!(
@@ -51,7 +84,7 @@ fn assert_stable(r: &RunResult, what: &str) {
         assert!(all.all(|x| x.is_finite()), "{what}: non-finite row {}", row.step);
         let stored = row.kinetic + row.strain_energy;
         assert!(
-            stored <= 1.05 * (row.work + row.body_work).abs() + 1e-3,
+            stored <= 1.25 * (row.work + row.body_work).abs() + 1e-3,
             "{what}: step {}: stored {stored:.4e} J > work {:.4e} J",
             row.step,
             row.work
@@ -158,4 +191,80 @@ fn dem_post_peak_to_20_percent_strain() {
     );
     assert_stable(&r, "post-peak 20 %");
     assert_eq!(r.summary.stop, StopReason::MaxStrain);
+}
+
+/// GPD in direct tension with the Monaghan–Gray artificial stress (the tensile-instability
+/// remedy), to the post-peak stop.
+#[test]
+fn gpd_tension_with_artificial_stress() {
+    let r = run_gpd(
+        "gpd-tension",
+        &[
+            "loading=DirectTension(axis: Y, rate: Velocity(0.05), grip: 0.01, ramp_time: 1e-4)",
+            "effects=[ArtificialViscosity(alpha: 1.0, beta: 1.0), ArtificialStress(epsilon: 0.3, n: 4.0)]",
+            "stop.max_strain=0.01",
+        ],
+    );
+    assert_stable(&r, "GPD tension");
+    assert_eq!(r.summary.stop, StopReason::PostPeakDrop);
+    assert!(r.summary.peak_stress > 1e6, "{}", r.summary.peak_stress);
+}
+
+/// GPD at σ3 = 150 MPa: a confining stress of five times the uniaxial strength.
+#[test]
+fn gpd_triaxial_at_150_mpa() {
+    let r = run_gpd(
+        "gpd-150",
+        &[
+            "loading=Triaxial(axis: Y, rate: Velocity(0.5), confining: 150e6)",
+            "loading.servo.ramp_time=2e-4",
+            "stop.max_strain=0.006",
+        ],
+    );
+    assert_stable(&r, "GPD σ3 = 150 MPa");
+    let last = r.curve.last().unwrap();
+    assert!((last.sig[2] - 150e6).abs() < 0.05 * 150e6, "σ3 = {}", last.sig[2]);
+    assert!(r.summary.peak_stress > 150e6);
+}
+
+/// An imported packing whose spheres overlap (every radius 1.3×, one sphere 3× among small
+/// ones): the bonds are made at the initial distances, so the overlaps are stress-free and
+/// the specimen is relaxed, not blown apart.
+#[test]
+fn dem_overlapping_and_large_among_small_spheres_relax() {
+    let dir = tmp("overlap");
+    let packing = dir.join("p.xyzr");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_saxum"))
+        .arg("export")
+        .arg(root().join("tests/scenes/good/small-dem.ron"))
+        .arg(&packing)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = std::fs::read_to_string(&packing).unwrap();
+    let mut lines = Vec::new();
+    let mut k = 0;
+    for l in text.lines() {
+        let f: Vec<f64> = l.split_whitespace().filter_map(|x| x.parse().ok()).collect();
+        if l.starts_with('#') || f.len() != 4 {
+            lines.push(l.to_string());
+            continue;
+        }
+        let scale = if k == 250 { 3.0 } else { 1.3 };
+        lines.push(format!("{} {} {} {}", f[0], f[1], f[2], f[3] * scale));
+        k += 1;
+    }
+    std::fs::write(&packing, lines.join("\n") + "\n").unwrap();
+    let scene = std::fs::read_to_string(root().join("tests/scenes/good/small-dem.ron"))
+        .unwrap()
+        .replace(
+            "Packing(shape: Box(size: (0.1, 0.2, 0.1)), count: 500, radius_ratio: 2.0)",
+            "Import(path: \"p.xyzr\")",
+        );
+    let path = dir.join("overlap.ron");
+    std::fs::write(&path, scene).unwrap();
+    let r = run_file(&path, "overlap-run", &["stop.max_strain=0.004"]);
+    assert_stable(&r, "overlapping spheres");
+    // Relaxed: no kinetic energy at the start of loading beyond what the platens supplied.
+    assert!(r.curve[1].kinetic <= r.curve[1].work.abs() + 1e-6, "{:?}", r.curve[1]);
 }
