@@ -268,3 +268,33 @@ fn dem_overlapping_and_large_among_small_spheres_relax() {
     // Relaxed: no kinetic energy at the start of loading beyond what the platens supplied.
     assert!(r.curve[1].kinetic <= r.curve[1].work.abs() + 1e-6, "{:?}", r.curve[1]);
 }
+
+/// GPD energy balance, elastic (no criterion) and cracking (Mohr–Coulomb damage), with
+/// viscous damping: |error| ≤ 1 % of W (measured 2.6e-4 elastic, 1.5e-3 cracking). The
+/// artificial viscosity is left out: its dissipation is not in the account.
+#[test]
+fn gpd_energy_balance_elastic_and_cracking() {
+    let elastic = run_gpd(
+        "gpd-balance-elastic",
+        &[
+            "effects=[ViscousDamping(ratio: 0.05)]",
+            "method.criterion=None",
+            "stop.max_strain=0.004",
+        ],
+    );
+    let cracking = run_gpd(
+        "gpd-balance-cracking",
+        &["effects=[ViscousDamping(ratio: 0.05)]", "stop.max_strain=0.006"],
+    );
+    for (r, what) in [(&elastic, "elastic"), (&cracking, "cracking")] {
+        assert_stable(r, what);
+        let worst = worst_balance(&r.curve);
+        assert!(worst < BALANCE_TOL, "{what}: balance error {worst:.3e} of W");
+        let last = r.curve.last().unwrap();
+        assert!(last.damped > BALANCE_TOL * last.work, "{what}: {last:?}");
+    }
+    assert_eq!(elastic.curve.last().unwrap().fracture, 0.0);
+    let last = cracking.curve.last().unwrap();
+    assert!(last.cracks_tensile + last.cracks_shear > 0);
+    assert!(last.fracture > 0.5 * last.work, "{last:?}");
+}

@@ -65,4 +65,8 @@ pub struct GpdState {
     pub damped: f64,
     /// Work of body forces so far (J).
     pub body_work: f64,
+    /// Energy released by damage so far (J).
+    pub fracture: f64,
+    /// Damage per slot at the end of the last step (for the released energy).
+    pub dmg_prev: Vec<f64>,
 }

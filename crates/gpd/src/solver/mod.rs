@@ -39,6 +39,7 @@
 mod art_stress;
 mod correction;
 mod cracks;
+mod energy;
 mod images;
 mod material;
 mod momentum;
@@ -336,6 +337,7 @@ impl Solver for GpdSolver {
             strain,
             damped: self.st.damped,
             body_work: self.st.body_work,
+            fracture: self.st.fracture,
             ..Energies::default()
         }
     }
@@ -406,6 +408,7 @@ impl Stages for GpdSolver {
         if self.crit.is_some() {
             let t0 = std::time::Instant::now();
             self.log_cracks();
+            self.account_damage();
             self.timers.add("cracks", t0.elapsed());
         }
     }

@@ -118,6 +118,8 @@ impl GpdSolver {
             omega_ref,
             damped: 0.0,
             body_work: 0.0,
+            fracture: 0.0,
+            dmg_prev: Vec::new(),
         };
         let h = cfg.h_over_dx * dx;
         let kernel = Kernel::new(cfg.kernel, h, dim);
