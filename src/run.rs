@@ -185,6 +185,11 @@ pub fn prepare(loaded: &LoadedScene) -> Result<Simulation, String> {
 
 /// Fills a curve row from the solver and the controller.
 pub fn record_row(sim: &Simulation) -> CurveRow {
+    record_row_with(sim, &sim.solver.energies())
+}
+
+/// [`record_row`] with the solver's energies `e` of the current state already computed.
+pub fn record_row_with(sim: &Simulation, e: &saxum_core::Energies) -> CurveRow {
     let s = &sim.solver;
     let mut row = CurveRow {
         step: s.steps(),
@@ -196,15 +201,20 @@ pub fn record_row(sim: &Simulation) -> CurveRow {
     let c = CrackCounts::of(s.cracks());
     row.cracks_tensile = c.tensile;
     row.cracks_shear = c.shear;
-    row.set_energies(&s.energies(), sim.work.work, sim.guard.initial_energy());
+    row.set_energies(e, sim.work.work, sim.guard.initial_energy());
     row
 }
 
 /// Runs the guard on the current state ([`saxum_core::guard`]); the failed check, if any.
 pub fn check_guard(sim: &Simulation) -> Option<Trip> {
+    check_guard_with(sim, &sim.solver.energies())
+}
+
+/// [`check_guard`] with the solver's energies `e` of the current state already computed.
+pub fn check_guard_with(sim: &Simulation, e: &saxum_core::Energies) -> Option<Trip> {
     let s = &sim.solver;
     sim.guard
-        .check(s.steps(), s.time(), s.particles(), &s.energies(), sim.work.work)
+        .check(s.steps(), s.time(), s.particles(), e, sim.work.work)
 }
 
 /// Advances one step: control (velocities from the last measurements), wall motion, solver
@@ -328,7 +338,8 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
         // The guard checks every state that is recorded or written (curve rows, frames).
         let record = steps % every == 0 || r.is_some();
         if record || snap.due(steps) {
-            trip = check_guard(&sim);
+            let e = sim.solver.energies();
+            trip = check_guard_with(&sim, &e);
             if trip.is_some() {
                 stop_state = good_stop;
                 break StopReason::Diverged;
@@ -336,9 +347,9 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
             snap.keep(&sim);
             good_axial = (stress, strain);
             good_stop = stop_state.clone();
-        }
-        if record {
-            curve.push(record_row(&sim));
+            if record {
+                curve.push(record_row_with(&sim, &e));
+            }
         }
         snap.maybe(&sim, steps, r.is_some())?;
         if steps % 256 == 0 || r.is_some() {
@@ -489,7 +500,8 @@ pub struct Snapshots {
 impl Snapshots {
     fn new(dir: &Path, scene: &crate::scene::Scene, s: &dyn Solver) -> Result<Self, String> {
         let mut reference = Vec::new();
-        s.particles().to_id_order(&s.particles().pos0, &mut reference);
+        s.particles()
+            .to_id_order(&s.particles().pos0, &mut reference);
         Ok(Snapshots {
             good: None,
             reference,

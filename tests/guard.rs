@@ -102,7 +102,10 @@ fn dem_with_viscous_damping_100_stops_diverged_with_last_good_frame() {
         .trim_end_matches("\"/>")
         .to_string();
     let vtu = std::fs::read_to_string(dir.join("vtu").join(&last)).unwrap();
-    assert!(!vtu.contains("NaN") && !vtu.contains("inf"), "{last} holds non-finite values");
+    assert!(
+        !vtu.contains("NaN") && !vtu.contains("inf"),
+        "{last} holds non-finite values"
+    );
 }
 
 /// Issue 22 point 2: a GPD scene with `ViscousDamping(ratio: 1e9)` used to stop as
@@ -131,7 +134,10 @@ fn the_driver_guard_names_the_original_id_of_a_nan_particle() {
     let mut sim = prepare(&loaded).unwrap();
     assert_eq!(check_guard(&sim), None);
     let slot = sim.solver.particles().slot_of(57);
-    assert_ne!(slot, 57, "the particles are spatially sorted: slot and id differ");
+    assert_ne!(
+        slot, 57,
+        "the particles are spatially sorted: slot and id differ"
+    );
     sim.solver.particles_mut().vel[slot].x = f64::NAN;
     let t = check_guard(&sim).expect("a NaN velocity trips the guard");
     assert_eq!(t.particle, Some(57));
@@ -162,14 +168,21 @@ fn coincident_spheres_under_free_loading_never_panic_nor_exit_zero() {
             "Packing(shape: Box(size: (0.1, 0.2, 0.1)), count: 500, radius_ratio: 2.0)",
             "Import(path: \"dup.xyzr\")",
         )
-        .replace("loading: Uniaxial(axis: Y, rate: Velocity(0.025))", "loading: Free");
+        .replace(
+            "loading: Uniaxial(axis: Y, rate: Velocity(0.025))",
+            "loading: Free",
+        );
     let scene_path = dir.join("dup.ron");
     std::fs::write(&scene_path, scene).unwrap();
     let run = dir.join("run");
     let out = run_cli(
         &scene_path,
         &run,
-        &["stop.max_steps=500", "output.plots=false", "output.snapshot_every=100"],
+        &[
+            "stop.max_steps=500",
+            "output.plots=false",
+            "output.snapshot_every=100",
+        ],
     );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "exit 0: {err}");
@@ -181,14 +194,20 @@ fn coincident_spheres_under_free_loading_never_panic_nor_exit_zero() {
         assert_eq!(s["stop"], "Diverged", "{s}");
         assert!(s["guard"]["particle"].is_u64(), "{s}");
     } else {
-        assert!(err.contains("dup.xyzr"), "refused without naming the file: {err}");
+        assert!(
+            err.contains("dup.xyzr"),
+            "refused without naming the file: {err}"
+        );
     }
 }
 
 /// A normal run passes every check (the guard does not trip on real results).
 #[test]
 fn a_normal_run_is_not_stopped_by_the_guard() {
-    let sets = vec!["output.plots=false".to_string(), "stop.max_strain=0.002".to_string()];
+    let sets = vec![
+        "output.plots=false".to_string(),
+        "stop.max_strain=0.002".to_string(),
+    ];
     let loaded = scene::load_with(&small_dem(), &sets).unwrap();
     let dir = tmp("normal");
     let r = run_scene(

@@ -81,7 +81,11 @@ fn assert_stable(r: &RunResult, what: &str) {
             row.energy_error,
         ];
         let mut all = row.sig.iter().chain(&row.eps).chain(&energies);
-        assert!(all.all(|x| x.is_finite()), "{what}: non-finite row {}", row.step);
+        assert!(
+            all.all(|x| x.is_finite()),
+            "{what}: non-finite row {}",
+            row.step
+        );
         let stored = row.kinetic + row.strain_energy;
         assert!(
             stored <= 1.25 * (row.work + row.body_work).abs() + 1e-3,
@@ -138,7 +142,10 @@ fn dem_energy_balance_elastic_run() {
 fn dem_energy_balance_cracking_run() {
     let r = run(
         "balance-cracking",
-        &["method.shear_increment=ContactPoint", "stop.max_strain=0.006"],
+        &[
+            "method.shear_increment=ContactPoint",
+            "stop.max_strain=0.006",
+        ],
     );
     assert_stable(&r, "cracking");
     let last = r.curve.last().unwrap();
@@ -225,7 +232,11 @@ fn gpd_triaxial_at_150_mpa() {
     );
     assert_stable(&r, "GPD σ3 = 150 MPa");
     let last = r.curve.last().unwrap();
-    assert!((last.sig[2] - 150e6).abs() < 0.05 * 150e6, "σ3 = {}", last.sig[2]);
+    assert!(
+        (last.sig[2] - 150e6).abs() < 0.05 * 150e6,
+        "σ3 = {}",
+        last.sig[2]
+    );
     assert!(r.summary.peak_stress > 150e6);
 }
 
@@ -247,7 +258,10 @@ fn dem_overlapping_and_large_among_small_spheres_relax() {
     let mut lines = Vec::new();
     let mut k = 0;
     for l in text.lines() {
-        let f: Vec<f64> = l.split_whitespace().filter_map(|x| x.parse().ok()).collect();
+        let f: Vec<f64> = l
+            .split_whitespace()
+            .filter_map(|x| x.parse().ok())
+            .collect();
         if l.starts_with('#') || f.len() != 4 {
             lines.push(l.to_string());
             continue;
@@ -268,7 +282,11 @@ fn dem_overlapping_and_large_among_small_spheres_relax() {
     let r = run_file(&path, "overlap-run", &["stop.max_strain=0.004"]);
     assert_stable(&r, "overlapping spheres");
     // Relaxed: no kinetic energy at the start of loading beyond what the platens supplied.
-    assert!(r.curve[1].kinetic <= r.curve[1].work.abs() + 1e-6, "{:?}", r.curve[1]);
+    assert!(
+        r.curve[1].kinetic <= r.curve[1].work.abs() + 1e-6,
+        "{:?}",
+        r.curve[1]
+    );
 }
 
 /// GPD energy balance, elastic (no criterion) and cracking (Mohr–Coulomb damage), with
@@ -286,12 +304,18 @@ fn gpd_energy_balance_elastic_and_cracking() {
     );
     let cracking = run_gpd(
         "gpd-balance-cracking",
-        &["effects=[ViscousDamping(ratio: 0.2)]", "stop.max_strain=0.006"],
+        &[
+            "effects=[ViscousDamping(ratio: 0.2)]",
+            "stop.max_strain=0.006",
+        ],
     );
     for (r, what) in [(&elastic, "elastic"), (&cracking, "cracking")] {
         assert_stable(r, what);
         let worst = worst_balance(&r.curve);
-        assert!(worst < BALANCE_TOL, "{what}: balance error {worst:.3e} of W");
+        assert!(
+            worst < BALANCE_TOL,
+            "{what}: balance error {worst:.3e} of W"
+        );
         let last = r.curve.last().unwrap();
         assert!(last.damped > BALANCE_TOL * last.work, "{what}: {last:?}");
     }

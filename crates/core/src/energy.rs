@@ -110,6 +110,10 @@ mod tests {
             w.after_step(&b);
         }
         let expect = 0.5 * k * 1e-6;
-        assert!((w.work - expect).abs() < 1e-9 * expect, "{} vs {expect}", w.work);
+        assert!(
+            (w.work - expect).abs() < 1e-9 * expect,
+            "{} vs {expect}",
+            w.work
+        );
     }
 }

@@ -154,7 +154,9 @@ impl Guard {
         };
         if let Some((id, f)) = worst {
             return Some(match f {
-                Fault::NonFinite(q, x) => trip(Some(id), q, x, None, format!("particle {id} {q} is {x}")),
+                Fault::NonFinite(q, x) => {
+                    trip(Some(id), q, x, None, format!("particle {id} {q} is {x}"))
+                }
                 Fault::Outside(d) => trip(
                     Some(id),
                     "distance outside the specimen",
@@ -283,13 +285,20 @@ mod tests {
         let t = g.check(11, 1e-5, &p, &e, 3.2).unwrap();
         assert_eq!(t.quantity, "kinetic energy");
         assert_eq!(t.particle, None);
-        assert!(t.message.starts_with("step 11: kinetic + strain energy"), "{}", t.message);
+        assert!(
+            t.message.starts_with("step 11: kinetic + strain energy"),
+            "{}",
+            t.message
+        );
         // The same energy supplied by the platens is a result, not a blow-up.
         assert_eq!(g.check(11, 1e-5, &p, &e, 8e8), None);
         // Body-force work counts as supplied.
         e.body_work = 8e8;
         assert_eq!(g.check(11, 1e-5, &p, &e, 0.0), None);
         e.strain = f64::NAN;
-        assert_eq!(g.check(11, 1e-5, &p, &e, 0.0).unwrap().quantity, "strain energy");
+        assert_eq!(
+            g.check(11, 1e-5, &p, &e, 0.0).unwrap().quantity,
+            "strain energy"
+        );
     }
 }

@@ -201,8 +201,7 @@ impl CurveRow {
         self.fracture = e.fracture;
         self.viscosity = e.viscosity;
         self.dissipated = e.dissipated();
-        self.energy_error =
-            work + e.body_work - (e.kinetic + e.strain - e0 + self.dissipated);
+        self.energy_error = work + e.body_work - (e.kinetic + e.strain - e0 + self.dissipated);
     }
 
     /// Deviatoric stress σ1 − σ3 (Pa).
@@ -337,7 +336,13 @@ mod tests {
         // A curve written without the energy columns still reads.
         let old: String = text
             .lines()
-            .map(|l| l.split(',').take(COLUMNS_BASE).collect::<Vec<_>>().join(",") + "\n")
+            .map(|l| {
+                l.split(',')
+                    .take(COLUMNS_BASE)
+                    .collect::<Vec<_>>()
+                    .join(",")
+                    + "\n"
+            })
             .collect();
         let back = read_curve(&old).unwrap();
         assert_eq!(back[1].sig, r.sig);
