@@ -252,8 +252,8 @@ fn fit_reports_the_unified_envelope_of_dunham_dolomite() {
 }
 
 /// A run that becomes unstable (an imported packing with two coincident spheres: their
-/// interaction has no normal) stops as `Unstable`, writes its folder, and exits non-zero with a
-/// message naming the step.
+/// interaction has no normal) stops as `Diverged`, writes its folder, and exits non-zero with a
+/// message naming the step and the particle.
 #[test]
 fn an_unstable_run_exits_non_zero() {
     let dir = tmp("unstable");
@@ -292,6 +292,7 @@ fn an_unstable_run_exits_non_zero() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "exit 0 for an unstable run: {err}");
-    assert!(err.contains("unstable at step"), "{err}");
+    // The run-time guard sees the NaN particle state first (stop `Diverged`).
+    assert!(err.contains("diverged: step") && err.contains("particle"), "{err}");
     assert!(dir.join("run/summary.json").exists());
 }

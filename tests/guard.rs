@@ -96,8 +96,8 @@ fn dem_with_viscous_damping_100_stops_diverged_with_last_good_frame() {
     let pvd = std::fs::read_to_string(dir.join("vtu/particles.pvd")).unwrap();
     let last = pvd
         .lines()
-        .filter_map(|l| l.split("file=\"").nth(1))
-        .last()
+        .rev()
+        .find_map(|l| l.split("file=\"").nth(1))
         .unwrap()
         .trim_end_matches("\"/>")
         .to_string();
