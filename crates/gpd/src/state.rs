@@ -64,4 +64,10 @@ pub struct GpdState {
     pub omega_ref: f64,
     /// Energy removed by damping so far (J).
     pub damped: f64,
+    /// Work of body forces so far (J).
+    pub body_work: f64,
+    /// Energy released by damage so far (J).
+    pub fracture: f64,
+    /// Damage per slot at the end of the last step (for the released energy).
+    pub dmg_prev: Vec<f64>,
 }

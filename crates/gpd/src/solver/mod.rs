@@ -40,6 +40,7 @@ mod art_stress;
 mod checkpoint;
 mod correction;
 mod cracks;
+mod energy;
 mod images;
 mod material;
 mod momentum;
@@ -347,6 +348,9 @@ impl Solver for GpdSolver {
             kinetic: self.st.particles.kinetic_energy(),
             strain,
             damped: self.st.damped,
+            body_work: self.st.body_work,
+            fracture: self.st.fracture,
+            ..Energies::default()
         }
     }
     fn stats(&self) -> SolverStats {
@@ -424,6 +428,7 @@ impl Stages for GpdSolver {
         if self.crit.is_some() {
             let t0 = std::time::Instant::now();
             self.log_cracks();
+            self.account_damage();
             self.timers.add("cracks", t0.elapsed());
         }
     }

@@ -117,6 +117,9 @@ impl GpdSolver {
             dim,
             omega_ref,
             damped: 0.0,
+            body_work: 0.0,
+            fracture: 0.0,
+            dmg_prev: Vec::new(),
         };
         let h = cfg.h_over_dx * dx;
         let kernel = Kernel::new(cfg.kernel, h, dim);
