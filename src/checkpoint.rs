@@ -34,6 +34,7 @@
 use crate::run::{RunOptions, RunResult, Simulation, Snapshots, StopReason, StopState};
 use crate::scene::LoadedScene;
 use saxum_analysis::vtu::SnapshotWriter;
+use saxum_core::energy::BoundaryWork;
 use saxum_core::io::{remove_stale_temps, write_atomic, write_atomic_with};
 use saxum_core::record::{cracks_csv, curve_csv, CurveRow};
 use saxum_core::{Boundary, Vec3};
@@ -52,7 +53,7 @@ const MAGIC: &[u8; 8] = b"SAXUMCKP";
 
 /// Version of the checkpoint layout: raised with any change of a serialised state struct, so
 /// a checkpoint of another layout is refused by its number before it is misread.
-pub const FORMAT: u32 = 1;
+pub const FORMAT: u32 = 2;
 
 /// Wall time between appends of new lines to `curve.csv` and `cracks.csv`.
 pub const FLUSH_EVERY: Duration = Duration::from_secs(10);
@@ -177,6 +178,7 @@ pub struct Header {
 struct BodyRef<'a> {
     controller: &'a Controller,
     boundary: &'a Boundary,
+    work: &'a BoundaryWork,
     stop: &'a StopState,
     curve: &'a [CurveRow],
     snapshots: &'a SnapshotWriter,
@@ -188,6 +190,7 @@ struct BodyRef<'a> {
 struct Body {
     controller: Controller,
     boundary: Boundary,
+    work: BoundaryWork,
     stop: StopState,
     curve: Vec<CurveRow>,
     snapshots: SnapshotWriter,
@@ -374,6 +377,7 @@ impl Checkpointer {
         }
         sim.controller.restore(body.controller);
         sim.boundary = body.boundary;
+        sim.work = body.work;
         *stop = body.stop;
         *curve = body.curve;
         snap.writer = body.snapshots.in_run_dir(&self.dir);
@@ -442,6 +446,7 @@ impl Checkpointer {
         let body = postcard::to_stdvec(&BodyRef {
             controller: &sim.controller,
             boundary: &sim.boundary,
+            work: &sim.work,
             stop,
             curve,
             snapshots: &snap.writer,
