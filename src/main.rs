@@ -34,6 +34,11 @@ enum Cmd {
         /// rayon threads (default: all cores). Results do not depend on it.
         #[arg(long)]
         threads: Option<usize>,
+        /// Replace an earlier run in the output folder: the files Saxum writes there
+        /// (curve.csv, cracks.csv, summary.json, scene.ron, report.md, analysis.json, vtu/
+        /// frames, figures) are removed first; other files are kept.
+        #[arg(long)]
+        overwrite: bool,
     },
     /// Validate a scene file without running it.
     Check {
@@ -94,13 +99,33 @@ fn in_pool<T: Send>(
 ) -> Result<T, String> {
     let mut b = rayon::ThreadPoolBuilder::new().stack_size(64 << 20);
     if let Some(n) = n {
-        if n == 0 {
-            return Err("--threads must be >= 1".into());
-        }
+        check_threads(n, std::thread::available_parallelism().map_or(1, |c| c.get()))?;
         b = b.num_threads(n);
     }
-    let pool = b.build().map_err(|e| e.to_string())?;
+    let pool = b.build().map_err(|e| match n {
+        Some(n) => format!("--threads {n}: cannot start the thread pool: {e}"),
+        None => format!("cannot start the thread pool: {e}"),
+    })?;
     pool.install(f)
+}
+
+/// Most threads per core `--threads` accepts: more only adds switching (results do not
+/// depend on the count), and thousands of 64 MiB worker stacks exhaust the process limits.
+const MAX_THREADS_PER_CORE: usize = 4;
+
+/// Checks a `--threads` value against the machine's `cores`.
+fn check_threads(n: usize, cores: usize) -> Result<(), String> {
+    let max = MAX_THREADS_PER_CORE * cores.max(1);
+    if n == 0 {
+        return Err("--threads must be >= 1, got 0".into());
+    }
+    if n > max {
+        return Err(format!(
+            "--threads {n}: more than {MAX_THREADS_PER_CORE} × the {cores} cores of this \
+             machine ({max}); results do not depend on the thread count, so use at most {max}"
+        ));
+    }
+    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -111,12 +136,14 @@ fn main() -> ExitCode {
             out,
             sets,
             threads: t,
+            overwrite,
         } => in_pool(t, || {
             let loaded = scene::load_with(&scene, &sets).map_err(|e| e.to_string())?;
             let opts = RunOptions {
                 out,
                 progress: true,
                 verbose: true,
+                overwrite,
             };
             run_scene(&loaded, &opts).and_then(|r| failed_run(&scene, &r))
         }),

@@ -32,6 +32,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// Print the end-of-run report to stdout.
     pub verbose: bool,
+    /// Replace an earlier run in the output folder (its known outputs are removed first).
+    pub overwrite: bool,
 }
 
 /// Why a run stopped.
@@ -258,6 +260,7 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
     let t_start = Instant::now();
     let scene = &loaded.scene;
     let dir = scene.output_dir(opts.out.as_deref());
+    claim_run_dir(&dir, opts.overwrite)?;
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let wr = |name: &str, bytes: &[u8]| -> Result<(), String> {
         let p = dir.join(name);
@@ -385,6 +388,87 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
         summary,
         curve,
     })
+}
+
+/// Files of a run folder that Saxum writes (top level).
+const RUN_FILES: &[&str] = &[
+    "scene.ron",
+    "curve.csv",
+    "cracks.csv",
+    "summary.json",
+    "report.md",
+    "analysis.json",
+];
+
+/// True for a file name Saxum writes in `sub` (`""` for the run folder itself, `vtu`,
+/// `figures`), including the hidden temporary files of an interrupted atomic write
+/// (`.NAME.PID.tmp`).
+fn is_run_output(sub: &str, name: &str) -> bool {
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    let known = |n: &str| match sub {
+        "" => RUN_FILES.contains(&n),
+        "vtu" => {
+            n == "particles.pvd"
+                || n == "bonds.pvd"
+                || ["particles_", "bonds_"].iter().any(|p| {
+                    n.strip_prefix(p)
+                        .and_then(|r| r.strip_suffix(".vtu"))
+                        .is_some_and(digits)
+                })
+        }
+        "figures" => n.ends_with(".png") || n.ends_with(".svg"),
+        _ => false,
+    };
+    if known(name) {
+        return true;
+    }
+    // `.NAME.PID.tmp` (saxum_core::io) or `.NAME.PID.tmp.png` (plots).
+    let tmp = name
+        .strip_prefix('.')
+        .and_then(|n| n.strip_suffix(".tmp").or_else(|| n.strip_suffix(".tmp.png")));
+    tmp.and_then(|n| n.rsplit_once('.'))
+        .is_some_and(|(n, pid)| digits(pid) && known(n))
+}
+
+/// Makes `dir` ready for a new run. A folder that holds an earlier run (`summary.json` or
+/// `curve.csv`) is refused unless `overwrite`; with it, the files Saxum writes there (the
+/// [`RUN_FILES`], VTU frames and series under `vtu/`, figures under `figures/`, temporary
+/// files of an interrupted write) are removed first, so no frame of the earlier run stays
+/// beside the new ones. Any other file in the folder is left alone.
+pub fn claim_run_dir(dir: &Path, overwrite: bool) -> Result<(), String> {
+    let earlier = ["summary.json", "curve.csv"]
+        .iter()
+        .any(|f| dir.join(f).exists());
+    if !earlier {
+        return Ok(());
+    }
+    if !overwrite {
+        return Err(format!(
+            "{}: the folder holds an earlier run (summary.json or curve.csv); pass --overwrite \
+             to replace it, choose another folder with --out, or resume it (saxum resume {})",
+            dir.display(),
+            dir.display()
+        ));
+    }
+    for sub in ["", "vtu", "figures"] {
+        let d = dir.join(sub);
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if e.file_type().is_ok_and(|t| t.is_file()) && is_run_output(sub, &name) {
+                std::fs::remove_file(e.path()).map_err(|err| {
+                    format!("{}: cannot remove the earlier run's file: {err}", e.path().display())
+                })?;
+            }
+        }
+        if !sub.is_empty() {
+            // Only removes the folder when nothing else is left in it.
+            let _ = std::fs::remove_dir(&d);
+        }
+    }
+    Ok(())
 }
 
 fn print_end_report(s: &Summary, timers: &saxum_core::StageTimers, dir: &Path) {

@@ -159,7 +159,7 @@ def main():
     sdir = os.path.join(out, "saxum")
     t0 = time.time()
     if not args.analyse_only:
-        subprocess.run([sx, "run", args.scene, "--out", sdir, "--threads", "1"] +
+        subprocess.run([sx, "run", args.scene, "--out", sdir, "--threads", "1", "--overwrite"] +
                        sum((["--set", s] for s in sets), []), check=True,
                        stdout=open(os.path.join(out, "saxum.log"), "w"),
                        stderr=subprocess.STDOUT)

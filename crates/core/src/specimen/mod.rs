@@ -336,7 +336,7 @@ pub enum SpecimenError {
         found: String,
     },
     /// A row holds NaN or an infinity.
-    #[error("{path}:{line}: non-finite value in `{found}`")]
+    #[error("{path}:{line}: non-finite value in `{found}` (every value must be a finite number)")]
     NonFinite {
         /// File path.
         path: String,
@@ -360,6 +360,96 @@ pub enum SpecimenError {
     EmptyFile {
         /// File path.
         path: String,
+    },
+    /// The file holds a single sphere.
+    #[error("{path}:{line}: the file holds one sphere; a specimen needs at least 2")]
+    TooFew {
+        /// File path.
+        path: String,
+        /// Line of the sphere.
+        line: usize,
+    },
+    /// A sphere lies far from the others (see [`xyzr`](self::read_xyzr) for the rule).
+    #[error(
+        "{path}:{line}: the sphere at ({x}, {y}, {z}) lies {dist:.4e} m from the median \
+         centre ({mx:.4e}, {my:.4e}, {mz:.4e}) of the packing, more than {factor} × its \
+         robust size {size:.4e} m: a stray sphere (a unit or column error?)"
+    )]
+    FarAway {
+        /// File path.
+        path: String,
+        /// Line of the sphere.
+        line: usize,
+        /// Its centre.
+        x: f64,
+        /// Its centre.
+        y: f64,
+        /// Its centre.
+        z: f64,
+        /// Distance from the median centre (m).
+        dist: f64,
+        /// Median centre.
+        mx: f64,
+        /// Median centre.
+        my: f64,
+        /// Median centre.
+        mz: f64,
+        /// The robust size (m).
+        size: f64,
+        /// The allowed multiple of the robust size.
+        factor: f64,
+    },
+    /// Two spheres share their centre.
+    #[error(
+        "{path}:{line_a} and line {line_b}: the spheres have the same centre ({x}, {y}, {z}) \
+         (distance {dist:e} m, radii {ra} and {rb} m): a repeated or concentric sphere has no \
+         contact normal"
+    )]
+    Coincident {
+        /// File path.
+        path: String,
+        /// Line of the first sphere.
+        line_a: usize,
+        /// Line of the second sphere.
+        line_b: usize,
+        /// The first sphere's centre.
+        x: f64,
+        /// The first sphere's centre.
+        y: f64,
+        /// The first sphere's centre.
+        z: f64,
+        /// Centre distance (m).
+        dist: f64,
+        /// First radius (m).
+        ra: f64,
+        /// Second radius (m).
+        rb: f64,
+    },
+    /// Two spheres overlap by more than the accepted fraction of the smaller radius.
+    #[error(
+        "{path}:{line_a} and line {line_b}: the spheres overlap by {overlap:.4e} m, more than \
+         {fraction} of the smaller radius {rmin:e} m (centre distance {dist:.4e} m, radii {ra} \
+         and {rb} m): a packing overlaps by a small fraction of a radius"
+    )]
+    HeavyOverlap {
+        /// File path.
+        path: String,
+        /// Line of the first sphere.
+        line_a: usize,
+        /// Line of the second sphere.
+        line_b: usize,
+        /// Overlap ri + rj − d (m).
+        overlap: f64,
+        /// The accepted fraction.
+        fraction: f64,
+        /// The smaller radius (m).
+        rmin: f64,
+        /// Centre distance (m).
+        dist: f64,
+        /// First radius (m).
+        ra: f64,
+        /// Second radius (m).
+        rb: f64,
     },
     /// Generation produced an unusable specimen (e.g. an empty lattice).
     #[error("specimen generation failed: {0}")]

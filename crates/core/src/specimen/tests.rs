@@ -237,7 +237,7 @@ fn xyzr_round_trip() {
     let src = dir.join("in.txt");
     std::fs::write(
         &src,
-        "# exported by yade\n#format x_y_z_r\n\n0 0 0 0.5\n 1.5,2.25 ,-3e-2, 1e-3 # trailing\n\t0.1\t0.2\t0.3\t0.4\n",
+        "# exported by yade\n#format x_y_z_r\n\n0 0 0 0.5\n 1.5,2.25 ,-3e-2, 1e-3 # trailing\n\t1.1\t0.2\t0.3\t0.4\n",
     )
     .unwrap();
     let s = read_xyzr(&src).unwrap();
@@ -317,6 +317,78 @@ fn xyzr_errors_name_file_and_line() {
         msg.contains("missing.txt") && msg.contains("cannot read"),
         "{msg}"
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Packings that cannot be simulated are refused with the file, the line(s) and the values:
+/// one sphere, a repeated line, concentric spheres, a stray sphere at 1e30 m, a heavy
+/// overlap; a small overlap (as compaction leaves) is accepted.
+#[test]
+fn xyzr_refuses_unsimulable_packings() {
+    let dir = temp_dir("unsim");
+    let base = "0 0 0 0.5\n1 0 0 0.5\n0 1 0 0.5\n1 1 0 0.5\n";
+    let cases = [
+        ("one.txt", "# c\n\n0 0 0 1\n".to_string(), "one.txt:3: the file holds one sphere"),
+        (
+            "repeated.txt",
+            format!("{base}0 1 0 0.5\n"),
+            "repeated.txt:3 and line 5: the spheres have the same centre (0, 1, 0)",
+        ),
+        (
+            "concentric.txt",
+            format!("{base}#\n1 0 0 0.25\n"),
+            "concentric.txt:2 and line 6: the spheres have the same centre",
+        ),
+        (
+            "stray.txt",
+            format!("{base}1e30 0 0 0.5\n"),
+            "stray.txt:5: the sphere at (1000000000000000000000000000000, 0, 0) lies",
+        ),
+        (
+            "overlap.txt",
+            format!("{base}0.4 0 0 0.5\n"),
+            "overlap.txt:1 and line 5: the spheres overlap by 6.0000e-1 m, more than 0.5",
+        ),
+    ];
+    for (name, text, what) in cases {
+        let p = dir.join(name);
+        std::fs::write(&p, &text).unwrap();
+        let msg = read_xyzr(&p).unwrap_err().to_string();
+        assert!(msg.contains(what), "{name}: {msg}");
+    }
+    // A slight overlap (2% of a radius) and a thin slab pass.
+    let p = dir.join("ok.txt");
+    std::fs::write(&p, format!("{base}0.5 0.5 0.7 0.01\n2 0 0 0.51\n")).unwrap();
+    assert_eq!(read_xyzr(&p).unwrap().len(), 6);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A 100,000-sphere packing file (a jittered cubic arrangement with touching spheres) reads
+/// and passes every check; the time is printed (the pair checks use the k-d tree).
+#[test]
+fn xyzr_checks_a_large_file() {
+    let dir = temp_dir("large");
+    let n = 46; // 46³ = 97,336 spheres
+    let mut text = String::new();
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                let jit = |m: u64| 0.01 * (crate::rng::unit(5, m, (i * n * n + j * n + k) as u64, 0) - 0.5);
+                text += &format!("{} {} {} 0.5\n", i as f64 + jit(0), j as f64 + jit(1), k as f64 + jit(2));
+            }
+        }
+    }
+    let p = dir.join("large.xyzr");
+    std::fs::write(&p, &text).unwrap();
+    let t = Instant::now();
+    let s = read_xyzr(&p).unwrap();
+    eprintln!("read and checked {} spheres in {:.3} s", s.len(), t.elapsed().as_secs_f64());
+    assert_eq!(s.len(), n * n * n);
+    // The same file with one repeated line deep inside is refused, naming both lines.
+    let dup = text.lines().nth(50_000).unwrap().to_string();
+    std::fs::write(&p, format!("{text}{dup}\n")).unwrap();
+    let msg = read_xyzr(&p).unwrap_err().to_string();
+    assert!(msg.contains(&format!("large.xyzr:50001 and line {}", n * n * n + 1)), "{msg}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
