@@ -2,7 +2,7 @@
 
 use saxum_core::effect::EffectParams;
 use saxum_core::scene::{MethodSpec, Validator};
-use saxum_core::specimen::Specimen;
+use saxum_core::specimen::{Preview, Specimen};
 use saxum_core::Solver;
 use serde::{Deserialize, Serialize};
 
@@ -110,6 +110,29 @@ impl MethodSpec for DemConfig {
     }
     fn validate(&self, v: &mut Validator, path: &str) {
         DemConfig::validate(self, v, path)
+    }
+    /// A target coordination needs `N ≤ n − 1` (every pair bonded) and, on an imported
+    /// packing, is solved as at setup ([`crate::setup::detect_bonds`]), so an unreachable one
+    /// is refused before the run.
+    fn validate_geometry(&self, g: &Preview, v: &mut Validator, path: &str) {
+        let Interaction::Coordination(target) = self.interaction else {
+            return;
+        };
+        let f = format!("{path}.interaction");
+        let most = g.count.saturating_sub(1) as f64;
+        v.check(&f, target <= most, || {
+            format!(
+                "a mean coordination of {target} needs more than {} spheres (at most n − 1 = \
+                 {most} bonds per sphere with every pair bonded), got Coordination({target})",
+                g.count
+            )
+        });
+        if let (Some(sp), true) = (&g.spheres, v.errors.is_empty()) {
+            if let Err(e) = crate::setup::detect_bonds(&sp.centers, &sp.radii, self.interaction)
+            {
+                v.check(&f, false, || e.to_string());
+            }
+        }
     }
     fn accepts(&self, effect: &dyn EffectParams) -> bool {
         crate::effects::accepts(effect)

@@ -2,11 +2,11 @@
 //! its axes, rates and servo settings, the walls on the faces of the specimen and, for direct
 //! tension, the grip layers flagged on the particles.
 
-use crate::controller::{others, AXIS_NAME};
+use crate::controller::others;
 use crate::program::{Kind, Mode, Stage};
 use crate::Controller;
 use saxum_core::particles::flags;
-use saxum_core::scene::{Axis, LoadingConfig, Rate, ServoConfig, Validator};
+use saxum_core::scene::{find_disc_axis, Axis, LoadingConfig, Rate, ServoConfig, Validator};
 use saxum_core::{Boundary, Grip, ParticleSet, Side, Vec3, Wall};
 use thiserror::Error;
 
@@ -75,33 +75,6 @@ fn speed_of(rate: Rate, length: f64) -> f64 {
         Rate::Velocity(v) => v,
         Rate::StrainRate(r) => 0.5 * r * length,
     }
-}
-
-/// Checks that the particles form a disc with axis `c` in the plane normal to it.
-fn disc_check(p: &ParticleSet, lo: &Vec3, hi: &Vec3, c: usize) -> Result<(), String> {
-    let [a, b] = others(c);
-    let (ea, eb) = (hi[a] - lo[a], hi[b] - lo[b]);
-    if (ea - eb).abs() > 0.05 * ea.max(eb) {
-        return Err(format!(
-            "cross-section normal to {} is {ea} m × {eb} m, not round",
-            AXIS_NAME[c]
-        ));
-    }
-    let r_ext = 0.5 * ea.max(eb);
-    let (ca, cb) = (0.5 * (lo[a] + hi[a]), 0.5 * (lo[b] + hi[b]));
-    let mut worst = 0.0f64;
-    for (x, r) in p.pos.iter().zip(&p.radius) {
-        let d = ((x[a] - ca).powi(2) + (x[b] - cb).powi(2)).sqrt() + r;
-        worst = worst.max(d);
-    }
-    if worst > 1.05 * r_ext {
-        return Err(format!(
-            "particles reach {worst} m from the {} axis, beyond the disc radius {r_ext} m \
-             (the corners of the box are filled)",
-            AXIS_NAME[c]
-        ));
-    }
-    Ok(())
 }
 
 impl Controller {
@@ -236,32 +209,15 @@ impl Controller {
                 platen_friction,
             } => {
                 let a = axis.index();
-                let d = match disc_axis {
-                    Some(d) => {
-                        disc_check(particles, &bbox_min, &bbox_max, d.index())
-                            .map_err(LoadingError::NotCylinder)?;
-                        d.index()
-                    }
-                    None => {
-                        let mut found = None;
-                        let mut why = Vec::new();
-                        // Try the thinner candidate first (a disc is usually thin).
-                        let mut cand = others(a);
-                        if l0[cand[1]] < l0[cand[0]] {
-                            cand.swap(0, 1);
-                        }
-                        for k in cand {
-                            match disc_check(particles, &bbox_min, &bbox_max, k) {
-                                Ok(()) => {
-                                    found = Some(k);
-                                    break;
-                                }
-                                Err(e) => why.push(e),
-                            }
-                        }
-                        found.ok_or_else(|| LoadingError::NotCylinder(why.join("; ")))?
-                    }
-                };
+                let d = find_disc_axis(
+                    &particles.pos,
+                    &particles.radius,
+                    &bbox_min,
+                    &bbox_max,
+                    a,
+                    disc_axis.map(Axis::index),
+                )
+                .map_err(LoadingError::NotCylinder)?;
                 c.kind = Kind::Brazilian { disc_axis: d };
                 c.axes = lateral(a);
                 c.friction = *platen_friction;

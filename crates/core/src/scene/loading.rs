@@ -346,3 +346,78 @@ impl LoadingConfig {
         }
     }
 }
+
+const AXIS_NAME: [&str; 3] = ["x", "y", "z"];
+
+/// The two coordinate axes other than `a`, in increasing order.
+fn other_axes(a: usize) -> [usize; 2] {
+    match a {
+        0 => [1, 2],
+        1 => [0, 2],
+        _ => [0, 1],
+    }
+}
+
+/// Checks that spheres (`centers`, `radii`, surface bounds `lo`..`hi`) form a disc with axis
+/// `c`: a round cross-section normal to it (within 5%) and no sphere beyond 1.05 × the
+/// disc radius from the axis (a box fills its corners).
+pub fn disc_check(
+    centers: &[crate::Vec3],
+    radii: &[f64],
+    lo: &crate::Vec3,
+    hi: &crate::Vec3,
+    c: usize,
+) -> Result<(), String> {
+    let [a, b] = other_axes(c);
+    let (ea, eb) = (hi[a] - lo[a], hi[b] - lo[b]);
+    if (ea - eb).abs() > 0.05 * ea.max(eb) {
+        return Err(format!(
+            "cross-section normal to {} is {ea} m × {eb} m, not round",
+            AXIS_NAME[c]
+        ));
+    }
+    let r_ext = 0.5 * ea.max(eb);
+    let (ca, cb) = (0.5 * (lo[a] + hi[a]), 0.5 * (lo[b] + hi[b]));
+    let mut worst = 0.0f64;
+    for (x, r) in centers.iter().zip(radii) {
+        let d = ((x[a] - ca).powi(2) + (x[b] - cb).powi(2)).sqrt() + r;
+        worst = worst.max(d);
+    }
+    if worst > 1.05 * r_ext {
+        return Err(format!(
+            "particles reach {worst} m from the {} axis, beyond the disc radius {r_ext} m \
+             (the corners of the box are filled)",
+            AXIS_NAME[c]
+        ));
+    }
+    Ok(())
+}
+
+/// The disc axis of a Brazilian test on `axis`: `given` if the spheres form a disc about it,
+/// else the first of the two other axes (the thinner extent first, a disc being usually thin)
+/// about which they do.
+pub fn find_disc_axis(
+    centers: &[crate::Vec3],
+    radii: &[f64],
+    lo: &crate::Vec3,
+    hi: &crate::Vec3,
+    axis: usize,
+    given: Option<usize>,
+) -> Result<usize, String> {
+    if let Some(d) = given {
+        return disc_check(centers, radii, lo, hi, d).map(|()| d);
+    }
+    let mut cand = other_axes(axis);
+    let l0 = hi - lo;
+    if l0[cand[1]] < l0[cand[0]] {
+        cand.swap(0, 1);
+    }
+    let mut why = Vec::new();
+    for k in cand {
+        match disc_check(centers, radii, lo, hi, k) {
+            Ok(()) => return Ok(k),
+            Err(e) => why.push(e),
+        }
+    }
+    Err(why.join("; "))
+}

@@ -14,11 +14,11 @@ mod loading;
 pub mod registry;
 mod validate;
 
-pub use loading::{Axis, LoadingConfig, Rate, ServoConfig};
+pub use loading::{disc_check, find_disc_axis, Axis, LoadingConfig, Rate, ServoConfig};
 pub use validate::Validator;
 
 use crate::effect::EffectParams;
-use crate::specimen::{Specimen, SpecimenConfig};
+use crate::specimen::{Preview, Specimen, SpecimenConfig};
 use crate::Solver;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -36,6 +36,9 @@ pub trait MethodSpec: Debug + Clone + PartialEq + Serialize + DeserializeOwned {
     /// Checks that the method can be built on this kind of specimen (errors at `specimen`),
     /// so that a scene that passes the check does not fail at setup on it.
     fn validate_specimen(&self, _specimen: &SpecimenConfig, _v: &mut Validator) {}
+    /// Checks that the method can be built on the previewed specimen (its count, bounds,
+    /// radii, and the spheres of an import); `path` is the field path of the method.
+    fn validate_geometry(&self, _g: &Preview, _v: &mut Validator, _path: &str) {}
     /// True when the method runs this effect: it registered the effect's type, or the effect
     /// is a body effect ([`crate::effect::EffectKind::Body`]).
     fn accepts(&self, effect: &dyn EffectParams) -> bool;
@@ -71,6 +74,9 @@ macro_rules! method_registry {
             }
             fn validate_specimen(&self, s: &$crate::specimen::SpecimenConfig, v: &mut $crate::scene::Validator) {
                 match self { $( $name::$var(c) => c.validate_specimen(s, v) ),* }
+            }
+            fn validate_geometry(&self, g: &$crate::specimen::Preview, v: &mut $crate::scene::Validator, path: &str) {
+                match self { $( $name::$var(c) => c.validate_geometry(g, v, &format!("{path}.{}", stringify!($var))) ),* }
             }
             fn accepts(&self, e: &dyn $crate::effect::EffectParams) -> bool {
                 match self { $( $name::$var(c) => c.accepts(e) ),* }
@@ -112,7 +118,12 @@ pub struct Scene<M, E> {
     pub seed: u64,
     /// The specimen.
     pub specimen: SpecimenConfig,
-    /// Material properties shared by every method.
+    /// Smallest accepted density (kg/m³).
+pub const MIN_DENSITY: f64 = 1e-3;
+/// Largest accepted density (kg/m³): a rock's density scaled by up to 1e11 (mass scaling).
+pub const MAX_DENSITY: f64 = 1e15;
+
+/// Material properties shared by every method.
     pub material: MaterialConfig,
     /// The particle method and its parameters.
     pub method: M,
@@ -291,12 +302,53 @@ pub fn load_with<M: MethodSpec, E: EffectEntry>(
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."));
+    let (edited, _) = validate::apply_sets_text(&text, sets);
+    check_geometry(&scene, &base_dir, &edited, &file)?;
     Ok(LoadedScene {
         scene,
         path: path.to_path_buf(),
         base_dir,
         text,
     })
+}
+
+/// Previews the specimen of a parsed scene (reading an import from `base_dir`) and runs the
+/// checks that depend on it ([`Scene::validate_geometry`]); errors are located in `text`.
+pub fn check_geometry<M: MethodSpec, E: EffectEntry>(
+    scene: &Scene<M, E>,
+    base_dir: &Path,
+    text: &str,
+    file: &str,
+) -> Result<(), SceneError> {
+    let located = |field: String, message: String| {
+        let (line, col) = validate::locate(text, &field);
+        SceneError {
+            file: file.to_string(),
+            line,
+            col,
+            field,
+            message,
+        }
+    };
+    let g = crate::specimen::preview(&scene.specimen, base_dir).map_err(|e| {
+        let field = match &e {
+            crate::specimen::SpecimenError::InvalidConfig { field, .. } => {
+                format!("specimen.{}.{field}", variant_of(&scene.specimen))
+            }
+            _ => specimen_field(&scene.specimen).to_string(),
+        };
+        let message = match e {
+            crate::specimen::SpecimenError::InvalidConfig { reason, .. } => reason,
+            e => e.to_string(),
+        };
+        located(field, message)
+    })?;
+    let mut v = Validator::default();
+    scene.validate_geometry(&g, &mut v);
+    match v.errors.into_iter().next() {
+        Some((field, message)) => Err(located(field, message)),
+        None => Ok(()),
+    }
 }
 
 /// Parses and validates scene text; `file` names it in errors.
@@ -369,6 +421,33 @@ fn validate_specimen(s: &SpecimenConfig, v: &mut Validator) {
             });
         }
     }
+    // The limits generation applies beyond the ones above (particle count, spacing against
+    // the shape, finite volume).
+    if v.errors.is_empty() {
+        if let Err(crate::specimen::SpecimenError::InvalidConfig { field, reason }) =
+            crate::specimen::validate(s)
+        {
+            v.check(&format!("specimen.{}.{field}", variant_of(s)), false, || reason);
+        }
+    }
+}
+
+fn variant_of(s: &SpecimenConfig) -> &'static str {
+    match s {
+        SpecimenConfig::Packing { .. } => "Packing",
+        SpecimenConfig::Lattice { .. } => "Lattice",
+        SpecimenConfig::Import { .. } => "Import",
+    }
+}
+
+/// Field of the specimen a geometric error is reported at: the import path, the lattice
+/// spacing, or the packing count.
+fn specimen_field(s: &SpecimenConfig) -> &'static str {
+    match s {
+        SpecimenConfig::Packing { .. } => "specimen.Packing.count",
+        SpecimenConfig::Lattice { .. } => "specimen.Lattice.spacing",
+        SpecimenConfig::Import { .. } => "specimen.Import.path",
+    }
 }
 
 impl<M: MethodSpec, E: EffectEntry> Scene<M, E> {
@@ -384,7 +463,18 @@ impl<M: MethodSpec, E: EffectEntry> Scene<M, E> {
         v.check("name", plain, || {
             format!("must be a single folder name (no `/`, `\\`, `.` or `..`), got {n:?}")
         });
-        v.positive("material.density", self.material.density);
+        let rho = self.material.density;
+        v.check(
+            "material.density",
+            rho.is_finite() && (MIN_DENSITY..=MAX_DENSITY).contains(&rho),
+            || {
+                format!(
+                    "must be in [{MIN_DENSITY:e}, {MAX_DENSITY:e}] kg/m³ (beyond, particle \
+                     masses and the time step under- or overflow; mass scaling stays inside), \
+                     got {rho:e}"
+                )
+            },
+        );
         validate_specimen(&self.specimen, v);
         self.method.validate(v, "method");
         self.method.validate_specimen(&self.specimen, v);
@@ -425,6 +515,98 @@ impl<M: MethodSpec, E: EffectEntry> Scene<M, E> {
         if let Some(k) = self.output.strain_every {
             v.check("output.strain_every", k > 0, || "must be > 0, got 0".into());
         }
+    }
+
+    /// Checks what depends on the specimen itself, on its [`Preview`]: a packing whose
+    /// spheres cannot fill the shape, the test's needs (a disc for the Brazilian test, grips
+    /// that leave a gauge section and hold particles) and the method's
+    /// ([`MethodSpec::validate_geometry`]).
+    pub fn validate_geometry(&self, g: &Preview, v: &mut Validator) {
+        let sp = specimen_field(&self.specimen);
+        v.check(sp, g.count >= 2, || {
+            format!("the specimen holds {} sphere(s); at least 2 are needed", g.count)
+        });
+        if let (SpecimenConfig::Packing { count, .. }, Some(shape)) = (&self.specimen, &g.shape) {
+            let m = shape.min_dimension();
+            v.check(sp, 2.0 * g.rmax <= m, || {
+                format!(
+                    "{count} spheres are too few to fill the shape: at a solid fraction of {} \
+                     the largest would be {:.4e} m wide, more than the shape's smallest \
+                     dimension {m:.4e} m (raise count or change the shape), got {count}",
+                    crate::specimen::ESTIMATE_FRACTION,
+                    2.0 * g.rmax
+                )
+            });
+        }
+        let extent = g.bbox_max - g.bbox_min;
+        match &self.loading {
+            LoadingConfig::DirectTension { axis, grip, .. } => {
+                let (a, f) = (axis.index(), "loading.DirectTension.grip");
+                let length = extent[a];
+                v.check(f, length - 2.0 * grip >= 2.0 * g.rmax, || {
+                    format!(
+                        "the two grips must leave a gauge section of at least one sphere \
+                         diameter ({:.4e} m) of the specimen length {length:.4e} m along \
+                         {axis:?}, got {grip}",
+                        2.0 * g.rmax
+                    )
+                });
+                match &g.spheres {
+                    Some(sp) => {
+                        let (lo, hi) = (g.bbox_min[a], g.bbox_max[a]);
+                        let low = sp.centers.iter().any(|c| c[a] <= lo + grip);
+                        let high = sp.centers.iter().any(|c| c[a] >= hi - grip);
+                        v.check(f, low && high, || {
+                            format!(
+                                "no sphere centre lies within the grip of the {} end face along \
+                                 {axis:?}, got {grip}",
+                                if low { "high" } else { "low" }
+                            )
+                        });
+                    }
+                    None => v.check(f, *grip >= g.rmax, || {
+                        format!(
+                            "must be at least the largest sphere radius ({:.4e} m) so that the \
+                             grip layers hold sphere centres, got {grip}",
+                            g.rmax
+                        )
+                    }),
+                }
+            }
+            LoadingConfig::Brazilian {
+                axis, disc_axis, ..
+            } => {
+                let (a, d) = (axis.index(), disc_axis.map(Axis::index));
+                let f = "loading.Brazilian";
+                match (&g.spheres, &g.shape) {
+                    (Some(sp), _) => {
+                        if let Err(e) =
+                            find_disc_axis(&sp.centers, &sp.radii, &g.bbox_min, &g.bbox_max, a, d)
+                        {
+                            v.check(f, false, || {
+                                format!("the Brazilian test needs a disc specimen: {e}")
+                            });
+                        }
+                    }
+                    (None, Some(crate::specimen::Shape::Cylinder { axis: c, .. })) => {
+                        v.check(f, *c != a && d.is_none_or(|d| d == *c), || {
+                            format!(
+                                "the Brazilian test loads a disc across a diameter: the \
+                                 cylinder's axis ({c}) must differ from the loading axis \
+                                 ({axis:?}) and match disc_axis when given ({disc_axis:?})"
+                            )
+                        });
+                    }
+                    (None, _) => v.check(f, false, || {
+                        "the Brazilian test needs a disc specimen: a Cylinder shape (a box \
+                         fills the corners of the disc)"
+                            .into()
+                    }),
+                }
+            }
+            _ => {}
+        }
+        self.method.validate_geometry(g, v, "method");
     }
 
     /// The output folder of this scene (the `--out` override wins).

@@ -80,15 +80,86 @@ pub(super) fn deserialize<M: MethodSpec, E: EffectEntry>(
             } else {
                 path
             };
-            Err(SceneError {
+            let mut err = SceneError {
                 file: file.to_string(),
                 line: s.position.line,
                 col: s.position.col,
                 field,
                 message: s.code.to_string(),
-            })
+            };
+            integer_hint(text, &mut err);
+            Err(err)
         }
     }
+}
+
+/// Byte offset of a 1-based (line, column) position in `text` (columns count characters).
+fn offset_of(text: &str, line: usize, col: usize) -> Option<usize> {
+    let start = if line <= 1 {
+        0
+    } else {
+        text.match_indices('\n').nth(line - 2)?.0 + 1
+    };
+    let rest = &text[start..];
+    let k = rest
+        .char_indices()
+        .nth(col.saturating_sub(1))
+        .map_or(rest.len(), |(k, _)| k);
+    Some(start + k)
+}
+
+/// Rewrites ron's "Expected integer" / "Expected comma" at a number that is not a
+/// non-negative integer (`count: 500.5`, `seed: -7`, `max_steps: 2e5`) as "expected an integer,
+/// got VALUE", naming the field written before the value when the path stopped short of it.
+fn integer_hint(text: &str, err: &mut SceneError) {
+    let code = err.message.as_str();
+    if code != "Expected integer" && code != "Expected comma" {
+        return;
+    }
+    let Some(mut at) = offset_of(text, err.line, err.col) else {
+        return;
+    };
+    // ron reports the position at the start of the value or just after its integer part.
+    let numeric = |c: char| c.is_ascii_alphanumeric() || matches!(c, '.' | '+' | '-' | '_');
+    while let Some(c) = text[..at].chars().next_back().filter(|&c| numeric(c)) {
+        at -= c.len_utf8();
+        err.col = err.col.saturating_sub(1);
+    }
+    let token: String = text[at..]
+        .chars()
+        .take_while(|&c| numeric(c))
+        .collect();
+    let Ok(value) = token.replace('_', "").parse::<f64>() else {
+        return;
+    };
+    if code == "Expected comma" && !token.contains(['.', 'e', 'E']) {
+        return;
+    }
+    // The field name written just before the value (`name: VALUE`).
+    let before = text[..at].trim_end();
+    if let Some(head) = before.strip_suffix(':') {
+        let name: String = head
+            .chars()
+            .rev()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .collect::<Vec<_>>()
+            .into_iter()
+            .rev()
+            .collect();
+        let last = err.field.rsplit('.').next().unwrap_or("");
+        if !name.is_empty() && last != name {
+            err.field = if err.field.is_empty() {
+                name
+            } else {
+                format!("{}.{name}", err.field)
+            };
+        }
+    }
+    err.message = if value < 0.0 {
+        format!("expected a non-negative integer, got {token}")
+    } else {
+        format!("expected an integer, got {token}")
+    };
 }
 
 /// Finds the line and column of a dotted field path in RON text: each path component is

@@ -16,6 +16,20 @@ pub(crate) fn lattice(
     kind: LatticeKind,
     dx: f64,
 ) -> Result<Specimen, SpecimenError> {
+    let mut centers = Vec::new();
+    each_site(shape, kind, dx, |c| centers.push(c));
+    if centers.is_empty() {
+        return Err(SpecimenError::Generation(format!(
+            "the {kind:?} lattice with spacing {dx} holds no sphere inside the shape"
+        )));
+    }
+    let radii = vec![0.5 * dx; centers.len()];
+    Ok(Specimen::new(centers, radii, Some(*shape), Some(dx)))
+}
+
+/// Calls `f` with every centre of the lattice whose sphere lies inside the shape, in
+/// generation order.
+pub(crate) fn each_site(shape: &Shape, kind: LatticeKind, dx: f64, mut f: impl FnMut(Vec3)) {
     let r = 0.5 * dx;
     let tol = 1e-9 * dx;
     let ext = shape.extent();
@@ -24,14 +38,13 @@ pub(crate) fn lattice(
         Shape::Cylinder { axis, .. } => axis,
     };
     let (u, v) = ((w + 1) % 3, (w + 2) % 3);
-    let mut centers = Vec::new();
     let mut push = |cu: f64, cv: f64, cw: f64| {
         let mut c = Vec3::zeros();
         c[u] = cu;
         c[v] = cv;
         c[w] = cw;
         if shape.protrusion(&c, r) <= tol {
-            centers.push(c);
+            f(c);
         }
     };
     match kind {
@@ -72,11 +85,4 @@ pub(crate) fn lattice(
             }
         }
     }
-    if centers.is_empty() {
-        return Err(SpecimenError::Generation(format!(
-            "the {kind:?} lattice with spacing {dx} holds no sphere inside the shape"
-        )));
-    }
-    let radii = vec![r; centers.len()];
-    Ok(Specimen::new(centers, radii, Some(*shape), Some(dx)))
 }

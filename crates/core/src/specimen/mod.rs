@@ -564,6 +564,109 @@ pub fn validate(cfg: &SpecimenConfig) -> Result<(), SpecimenError> {
     Ok(())
 }
 
+/// Solid fraction assumed for the sphere-size estimate of a packing before it is generated
+/// (below the ~0.6 a compaction reaches, so the estimate errs towards smaller spheres).
+pub const ESTIMATE_FRACTION: f64 = 0.5;
+
+/// What is known of a specimen before a run builds it: exact for lattices (every site is
+/// visited, none stored) and imports (the file is read and checked), an estimate for packings
+/// (the count is exact; the bounds are the shape's, the radii those of a packing of solid
+/// fraction [`ESTIMATE_FRACTION`]).
+#[derive(Debug, Clone)]
+pub struct Preview {
+    /// Number of spheres.
+    pub count: usize,
+    /// Lower corner of the sphere surfaces' bounding box (m).
+    pub bbox_min: Vec3,
+    /// Upper corner of the sphere surfaces' bounding box (m).
+    pub bbox_max: Vec3,
+    /// Smallest radius (m).
+    pub rmin: f64,
+    /// Largest radius (m).
+    pub rmax: f64,
+    /// The generating shape; None for imports.
+    pub shape: Option<Shape>,
+    /// The imported specimen (imports only).
+    pub spheres: Option<Specimen>,
+    /// False when bounds and radii are estimates (packings).
+    pub exact: bool,
+}
+
+/// Validates `cfg` and previews its specimen (see [`Preview`]); reads an import from
+/// `base_dir`. Its errors are those [`generate`] would give, except the packing estimate.
+pub fn preview(cfg: &SpecimenConfig, base_dir: &Path) -> Result<Preview, SpecimenError> {
+    validate(cfg)?;
+    match cfg {
+        SpecimenConfig::Packing {
+            shape,
+            count,
+            radius_ratio: q,
+        } => {
+            // E[ρ³] for ρ uniform in [1, q].
+            let mean_r3 = if *q > 1.0 {
+                (q.powi(4) - 1.0) / (4.0 * (q - 1.0))
+            } else {
+                1.0
+            };
+            let s = (ESTIMATE_FRACTION * shape.volume()
+                / (4.0 / 3.0 * std::f64::consts::PI * mean_r3 * *count as f64))
+                .cbrt();
+            Ok(Preview {
+                count: *count,
+                bbox_min: Vec3::zeros(),
+                bbox_max: shape.extent(),
+                rmin: s,
+                rmax: q * s,
+                shape: Some(*shape),
+                spheres: None,
+                exact: false,
+            })
+        }
+        SpecimenConfig::Lattice {
+            shape,
+            kind,
+            spacing,
+        } => {
+            let r = 0.5 * spacing;
+            let (mut n, mut lo, mut hi) = (0usize, Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
+            lattice::each_site(shape, *kind, *spacing, |c| {
+                n += 1;
+                lo = lo.inf(&c.add_scalar(-r));
+                hi = hi.sup(&c.add_scalar(r));
+            });
+            if n == 0 {
+                return Err(invalid(
+                    "spacing",
+                    format!("leaves no {kind:?} lattice site inside the shape, got {spacing}"),
+                ));
+            }
+            Ok(Preview {
+                count: n,
+                bbox_min: lo,
+                bbox_max: hi,
+                rmin: r,
+                rmax: r,
+                shape: Some(*shape),
+                spheres: None,
+                exact: true,
+            })
+        }
+        SpecimenConfig::Import { path } => {
+            let s = read_xyzr(&base_dir.join(path))?;
+            Ok(Preview {
+                count: s.len(),
+                bbox_min: s.bbox_min,
+                bbox_max: s.bbox_max,
+                rmin: s.rmin(),
+                rmax: s.rmax(),
+                shape: None,
+                spheres: Some(s),
+                exact: true,
+            })
+        }
+    }
+}
+
 /// Generates (or imports) the specimen described by `cfg`.
 ///
 /// `seed` drives every random choice (ChaCha8), so the same seed gives the
