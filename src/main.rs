@@ -138,7 +138,7 @@ fn main() -> ExitCode {
             threads: t,
             overwrite,
         } => in_pool(t, || {
-            let loaded = scene::load_with(&scene, &sets).map_err(|e| e.to_string())?;
+            let loaded = load(&scene, &sets)?;
             let opts = RunOptions {
                 out,
                 progress: true,
@@ -150,7 +150,7 @@ fn main() -> ExitCode {
         Cmd::Check { scenes, sets } => {
             let mut bad = 0;
             for s in &scenes {
-                match scene::load_with(s, &sets) {
+                match load(s, &sets) {
                     Ok(l) => println!(
                         "{}: ok ({}, {}, {} effects)",
                         s.display(),
@@ -202,6 +202,15 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Loads a scene (with `--set` overrides) and prints its plausibility warnings to stderr.
+fn load(path: &Path, sets: &[String]) -> Result<scene::LoadedScene, String> {
+    let loaded = scene::load_with(path, sets).map_err(|e| e.to_string())?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(loaded)
 }
 
 /// A run that stopped because it failed (non-finite state, a stress-path stage that never
@@ -287,7 +296,7 @@ fn fit(inputs: &[PathBuf]) -> Result<(), String> {
 }
 
 fn export(path: &Path, out: &Path, sets: &[String]) -> Result<(), String> {
-    let loaded = scene::load_with(path, sets).map_err(|e| e.to_string())?;
+    let loaded = load(path, sets)?;
     let s = &loaded.scene;
     let sp = saxum_core::specimen::generate(&s.specimen, s.seed, &loaded.base_dir)
         .map_err(|e| format!("{}: specimen: {e}", path.display()))?;
@@ -304,7 +313,7 @@ fn export(path: &Path, out: &Path, sets: &[String]) -> Result<(), String> {
 }
 
 fn info(path: &Path, sets: &[String]) -> Result<(), String> {
-    let loaded = scene::load_with(path, sets).map_err(|e| e.to_string())?;
+    let loaded = load(path, sets)?;
     let s = &loaded.scene;
     let t0 = Instant::now();
     let mut sim = prepare(&loaded)?;

@@ -96,6 +96,10 @@ impl DemConfig {
             || format!("must be in (0, 1], got {}", self.timestep_safety),
         );
         v.in_range(&format!("{p}.skin"), self.skin, 0.0, 2.0);
+        use saxum_core::scene::plausible::{MODULUS, STEP_SAFETY, TENSILE};
+        v.plausible(&MODULUS, &format!("{p}.young"), self.young);
+        v.plausible(&TENSILE, &format!("{p}.tensile_strength"), self.tensile_strength);
+        v.plausible(&STEP_SAFETY, &format!("{p}.timestep_safety"), self.timestep_safety);
     }
 
     /// Residual (contact) friction angle in degrees.

@@ -368,6 +368,27 @@ impl GpdConfig {
             || format!("must be 2 or 3, got {}", self.dimension),
         );
         v.positive(&format!("{p}.boundary.factor"), self.boundary.factor());
+        use saxum_core::scene::plausible::{MODULUS, POISSON, STEP_SAFETY, TENSILE};
+        v.plausible(&MODULUS, &format!("{p}.young"), self.young);
+        v.plausible(&POISSON, &format!("{p}.poisson"), self.poisson);
+        v.plausible(&STEP_SAFETY, &format!("{p}.courant"), self.courant);
+        if let Some(
+            CriterionConfig::MohrCoulomb {
+                tensile_strength: t,
+                ..
+            }
+            | CriterionConfig::LinearUnified {
+                tensile_strength: t,
+                ..
+            }
+            | CriterionConfig::NonlinearUnified {
+                tensile_strength: t,
+                ..
+            },
+        ) = &self.criterion
+        {
+            v.plausible(&TENSILE, &format!("{p}.criterion.tensile_strength"), *t);
+        }
     }
 }
 

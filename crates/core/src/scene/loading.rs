@@ -345,6 +345,19 @@ impl LoadingConfig {
             LoadingConfig::Free => "free",
         }
     }
+
+    /// The variant's name as written in scenes (`Uniaxial`, ...).
+    pub fn variant(&self) -> &'static str {
+        match self {
+            LoadingConfig::Uniaxial { .. } => "Uniaxial",
+            LoadingConfig::Triaxial { .. } => "Triaxial",
+            LoadingConfig::TrueTriaxial { .. } => "TrueTriaxial",
+            LoadingConfig::DirectTension { .. } => "DirectTension",
+            LoadingConfig::Brazilian { .. } => "Brazilian",
+            LoadingConfig::Hydrostatic { .. } => "Hydrostatic",
+            LoadingConfig::Free => "Free",
+        }
+    }
 }
 
 const AXIS_NAME: [&str; 3] = ["x", "y", "z"];

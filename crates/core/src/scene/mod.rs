@@ -11,6 +11,7 @@
 //! **compression positive**, as in rock mechanics.
 
 mod loading;
+pub mod plausible;
 pub mod registry;
 mod validate;
 
@@ -104,6 +105,11 @@ pub trait EffectEntry: Debug + Clone + PartialEq + Serialize + DeserializeOwned 
     fn params(&self) -> &dyn EffectParams;
 }
 
+/// Smallest accepted density (kg/m³).
+pub const MIN_DENSITY: f64 = 1e-3;
+/// Largest accepted density (kg/m³): a rock's density scaled by up to 1e11 (mass scaling).
+pub const MAX_DENSITY: f64 = 1e15;
+
 /// A complete scene.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -118,12 +124,7 @@ pub struct Scene<M, E> {
     pub seed: u64,
     /// The specimen.
     pub specimen: SpecimenConfig,
-    /// Smallest accepted density (kg/m³).
-pub const MIN_DENSITY: f64 = 1e-3;
-/// Largest accepted density (kg/m³): a rock's density scaled by up to 1e11 (mass scaling).
-pub const MAX_DENSITY: f64 = 1e15;
-
-/// Material properties shared by every method.
+    /// Material properties shared by every method.
     pub material: MaterialConfig,
     /// The particle method and its parameters.
     pub method: M,
@@ -250,6 +251,8 @@ pub struct LoadedScene<M, E> {
     pub base_dir: PathBuf,
     /// The source text.
     pub text: String,
+    /// Plausibility warnings, located like errors ([`plausible`]).
+    pub warnings: Vec<SceneError>,
 }
 
 /// Reads, parses and validates a scene file.
@@ -303,23 +306,25 @@ pub fn load_with<M: MethodSpec, E: EffectEntry>(
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."));
     let (edited, _) = validate::apply_sets_text(&text, sets);
-    check_geometry(&scene, &base_dir, &edited, &file)?;
+    let warnings = check_geometry(&scene, &base_dir, &edited, &file)?;
     Ok(LoadedScene {
         scene,
         path: path.to_path_buf(),
         base_dir,
         text,
+        warnings,
     })
 }
 
 /// Previews the specimen of a parsed scene (reading an import from `base_dir`) and runs the
-/// checks that depend on it ([`Scene::validate_geometry`]); errors are located in `text`.
+/// checks that depend on it ([`Scene::validate_geometry`]); returns the plausibility warnings
+/// of the whole scene. Errors and warnings are located in `text`.
 pub fn check_geometry<M: MethodSpec, E: EffectEntry>(
     scene: &Scene<M, E>,
     base_dir: &Path,
     text: &str,
     file: &str,
-) -> Result<(), SceneError> {
+) -> Result<Vec<SceneError>, SceneError> {
     let located = |field: String, message: String| {
         let (line, col) = validate::locate(text, &field);
         SceneError {
@@ -345,10 +350,17 @@ pub fn check_geometry<M: MethodSpec, E: EffectEntry>(
     })?;
     let mut v = Validator::default();
     scene.validate_geometry(&g, &mut v);
-    match v.errors.into_iter().next() {
-        Some((field, message)) => Err(located(field, message)),
-        None => Ok(()),
+    if let Some((field, message)) = v.errors.into_iter().next() {
+        return Err(located(field, message));
     }
+    let mut all = Validator::default();
+    scene.validate(&mut all);
+    Ok(all
+        .warnings
+        .into_iter()
+        .chain(v.warnings)
+        .map(|(f, m)| located(f, m))
+        .collect())
 }
 
 /// Parses and validates scene text; `file` names it in errors.
@@ -475,6 +487,7 @@ impl<M: MethodSpec, E: EffectEntry> Scene<M, E> {
                 )
             },
         );
+        v.plausible(&plausible::DENSITY, "material.density", rho);
         validate_specimen(&self.specimen, v);
         self.method.validate(v, "method");
         self.method.validate_specimen(&self.specimen, v);
@@ -607,6 +620,31 @@ impl<M: MethodSpec, E: EffectEntry> Scene<M, E> {
             _ => {}
         }
         self.method.validate_geometry(g, v, "method");
+        // The platen speed against the P-wave speed of the material.
+        let cp = (self.method.modulus() / self.material.density).sqrt();
+        let rate = match &self.loading {
+            LoadingConfig::Uniaxial { rate, axis, .. }
+            | LoadingConfig::Triaxial { rate, axis, .. }
+            | LoadingConfig::DirectTension { rate, axis, .. }
+            | LoadingConfig::Brazilian { rate, axis, .. } => Some((*rate, axis.index())),
+            LoadingConfig::TrueTriaxial { rate, axis1, .. } => Some((*rate, axis1.index())),
+            _ => None,
+        };
+        if let (Some((rate, a)), true) = (rate, cp > 0.0) {
+            let (speed, form) = match rate {
+                Rate::Velocity(x) => (x, format!("Velocity({x})")),
+                Rate::StrainRate(x) => (0.5 * x * extent[a], format!("StrainRate({x})")),
+            };
+            if let Some(w) = plausible::PLATEN_SPEED.warning(speed / cp) {
+                v.warnings.push((
+                    format!("loading.{}.rate", self.loading.variant()),
+                    format!(
+                        "{form}: a platen speed of {speed:.4e} m/s against a P-wave speed of \
+                         {cp:.4e} m/s; the ratio {w}"
+                    ),
+                ));
+            }
+        }
     }
 
     /// The output folder of this scene (the `--out` override wins).

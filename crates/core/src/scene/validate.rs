@@ -2,14 +2,22 @@
 
 use super::{EffectEntry, MethodSpec, Scene, SceneError};
 
-/// Collects `(field path, message)` validation errors.
+/// Collects `(field path, message)` validation errors and plausibility warnings.
 #[derive(Debug, Default)]
 pub struct Validator {
     /// Errors in the order found.
     pub errors: Vec<(String, String)>,
+    /// Plausibility warnings in the order found ([`super::plausible`]); they do not refuse.
+    pub warnings: Vec<(String, String)>,
 }
 
 impl Validator {
+    /// Records a warning for `field` when `x` is outside the plausible range of `rule`.
+    pub fn plausible(&mut self, rule: &super::plausible::Plausible, field: &str, x: f64) {
+        if let Some(w) = rule.warning(x) {
+            self.warnings.push((field.to_string(), w));
+        }
+    }
     /// Records `msg()` for `field` unless `ok`.
     pub fn check(&mut self, field: &str, ok: bool, msg: impl FnOnce() -> String) {
         if !ok {
