@@ -1,6 +1,9 @@
 //! Scene files: every shipped scene parses; every bad scene under `tests/scenes/bad/` fails
 //! with a message that names the file, the line and the field (the expected fragments are in
-//! the file's first line, `// expect: a|b|c`).
+//! the file's first line, `// expect: a|b|c`); every bad packing under
+//! `tests/scenes/bad/packings/` is refused by the reader with its `# expect: a|b` fragments;
+//! every scene under `tests/scenes/warn/` loads with a located plausibility warning
+//! (`// warn: a|b`).
 
 use saxum::scene;
 use std::path::PathBuf;
@@ -23,7 +26,7 @@ fn ron_files(dir: &str) -> Vec<PathBuf> {
 fn bad_scenes_fail_with_located_messages() {
     let files = ron_files("tests/scenes/bad");
     assert!(
-        files.len() >= 15,
+        files.len() >= 40,
         "expected the bad-scene set, found {}",
         files.len()
     );
@@ -43,6 +46,59 @@ fn bad_scenes_fail_with_located_messages() {
         for frag in expect.split('|').filter(|s| !s.is_empty()) {
             assert!(err.contains(frag), "{name}: message lacks `{frag}`: {err}");
         }
+    }
+}
+
+/// The expected fragments of a corpus file: its first line after `prefix`.
+fn expected(f: &std::path::Path, prefix: &str) -> Vec<String> {
+    let text = std::fs::read_to_string(f).unwrap();
+    let line = text.lines().next().unwrap_or("");
+    line.strip_prefix(prefix)
+        .unwrap_or_else(|| panic!("{} lacks a `{prefix}` line", f.display()))
+        .split('|')
+        .filter(|s| !s.is_empty())
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn bad_packings_are_refused_with_file_line_and_value() {
+    let dir = root().join("tests/scenes/bad/packings");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    assert!(files.len() >= 12, "found {}", files.len());
+    for f in files {
+        let name = f.file_name().unwrap().to_string_lossy().into_owned();
+        let err = match saxum::core::specimen::read_xyzr(&f) {
+            Ok(s) => panic!("{name}: read {} spheres but should fail", s.len()),
+            Err(e) => e.to_string(),
+        };
+        for frag in expected(&f, "# expect: ") {
+            assert!(err.contains(&frag), "{name}: message lacks `{frag}`: {err}");
+        }
+    }
+}
+
+#[test]
+fn implausible_scenes_load_with_located_warnings() {
+    let files = ron_files("tests/scenes/warn");
+    assert!(files.len() >= 7, "found {}", files.len());
+    for f in files {
+        let name = f.file_name().unwrap().to_string_lossy().into_owned();
+        let l = scene::load(&f).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let frags = expected(&f, "// warn: ");
+        let hit = l.warnings.iter().map(|w| w.to_string()).find(|w| {
+            w.contains(&name) && frags.iter().all(|frag| w.contains(frag.as_str()))
+        });
+        assert!(hit.is_some(), "{name}: no warning with {frags:?} in {:?}", l.warnings);
+    }
+    // Shipped scenes draw none.
+    for f in ron_files("configs") {
+        let l = scene::load(&f).unwrap();
+        assert!(l.warnings.is_empty(), "{}: {:?}", f.display(), l.warnings);
     }
 }
 

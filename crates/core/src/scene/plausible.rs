@@ -90,9 +90,9 @@ impl Plausible {
     pub fn warning(&self, x: f64) -> Option<String> {
         (x.is_finite() && !(x >= self.lo && x <= self.hi)).then(|| {
             let range = match (self.lo.is_finite() && self.lo > 0.0, self.hi.is_finite()) {
-                (true, true) => format!("[{:e}, {:e}]", self.lo, self.hi),
+                (true, true) => format!("[{}, {}]", short(self.lo), short(self.hi)),
                 (true, false) => "> 0".to_string(),
-                (false, _) => format!("<= {:e}", self.hi),
+                (false, _) => format!("<= {}", short(self.hi)),
             };
             format!(
                 "{} is an implausible {} (plausible: {range}): {}",
@@ -104,10 +104,12 @@ impl Plausible {
     }
 }
 
-/// `x` in plain notation between 1e-3 and 1e6, else in scientific notation (4 digits).
+/// `x` in plain notation (6 decimals, trailing zeros dropped) between 1e-3 and 1e6, else in
+/// scientific notation (4 decimals).
 fn short(x: f64) -> String {
     if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
-        format!("{}", (x * 1e4).round() / 1e4)
+        let t = format!("{x:.6}");
+        t.trim_end_matches('0').trim_end_matches('.').to_string()
     } else {
         format!("{x:.4e}")
     }
