@@ -251,12 +251,12 @@ fn fit_reports_the_unified_envelope_of_dunham_dolomite() {
     assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
 }
 
-/// A run that becomes unstable (an imported packing with two coincident spheres: their
-/// interaction has no normal) stops as `Unstable`, writes its folder, and exits non-zero with a
-/// message naming the step.
+/// An imported packing with two coincident spheres (one line repeated; their interaction has
+/// no normal, and the run would go unstable) is refused by `check` and by `run` before any
+/// work, naming the packing file and both lines; `run` writes no run folder.
 #[test]
-fn an_unstable_run_exits_non_zero() {
-    let dir = tmp("unstable");
+fn an_import_with_coincident_spheres_is_refused_up_front() {
+    let dir = tmp("coincident");
     std::fs::create_dir_all(&dir).unwrap();
     let packing = dir.join("dup.xyzr");
     let out = saxum()
@@ -268,6 +268,7 @@ fn an_unstable_run_exits_non_zero() {
     assert!(out.status.success());
     let text = std::fs::read_to_string(&packing).unwrap();
     let repeated = text.lines().nth(3).unwrap().to_string();
+    let n = text.lines().count();
     std::fs::write(&packing, format!("{text}{repeated}\n")).unwrap();
     let scene = std::fs::read_to_string(root().join("tests/scenes/good/small-dem.ron"))
         .unwrap()
@@ -277,21 +278,94 @@ fn an_unstable_run_exits_non_zero() {
         );
     let scene_path = dir.join("dup.ron");
     std::fs::write(&scene_path, scene).unwrap();
-    let out = saxum()
-        .arg("run")
-        .arg(&scene_path)
-        .arg("--out")
-        .arg(dir.join("run"))
-        .args([
-            "--set",
-            "stop.max_steps=2000",
-            "--set",
-            "output.plots=false",
-        ])
-        .output()
-        .unwrap();
+    let want = format!("dup.xyzr:4 and line {}: the spheres have the same centre", n + 1);
+    for cmd in ["check", "run"] {
+        let out = saxum()
+            .arg(cmd)
+            .arg(&scene_path)
+            .arg("--set")
+            .arg("output.dir=\"run\"")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{cmd}: {err}");
+        assert!(err.contains("dup.ron:5:") && err.contains(&want), "{cmd}: {err}");
+    }
+    assert!(!dir.join("run").exists() && !std::path::Path::new("run").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A folder that holds an earlier run is refused (named, with the way out); with
+/// `--overwrite` the earlier run's files (frames included) are removed first and a user's own
+/// file is kept.
+#[test]
+fn run_refuses_an_earlier_run_unless_overwrite() {
+    let dir = tmp("overwrite");
+    let run = |extra: &[&str], steps: &str| {
+        saxum()
+            .arg("run")
+            .arg(root().join("tests/scenes/good/small-dem.ron"))
+            .arg("--out")
+            .arg(&dir)
+            .args(["--set", &format!("stop.max_steps={steps}")])
+            .args(["--set", "output.plots=false", "--set", "output.snapshot_every=300"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    assert!(run(&[], "600").status.success());
+    assert!(dir.join("vtu/particles_000000600.vtu").is_file());
+    std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+    std::fs::write(dir.join("vtu/keep.dat"), "mine").unwrap();
+    let out = run(&[], "300");
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "exit 0 for an unstable run: {err}");
-    assert!(err.contains("unstable at step"), "{err}");
-    assert!(dir.join("run/summary.json").exists());
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(&dir.display().to_string())
+            && err.contains("earlier run")
+            && err.contains("--overwrite")
+            && err.contains("resume"),
+        "{err}"
+    );
+    // Nothing was touched.
+    assert!(dir.join("vtu/particles_000000600.vtu").is_file());
+    let out = run(&["--overwrite"], "300");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!dir.join("vtu/particles_000000600.vtu").exists(), "a stale frame stayed");
+    assert!(dir.join("vtu/particles_000000300.vtu").is_file());
+    assert_eq!(std::fs::read_to_string(dir.join("notes.txt")).unwrap(), "mine");
+    assert_eq!(std::fs::read_to_string(dir.join("vtu/keep.dat")).unwrap(), "mine");
+    let pvd = std::fs::read_to_string(dir.join("vtu/particles.pvd")).unwrap();
+    assert!(!pvd.contains("000000600"), "{pvd}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Plausibility warnings reach stderr from `check` (which still succeeds), located.
+#[test]
+fn check_prints_located_plausibility_warnings() {
+    let f = root().join("tests/scenes/warn/young-16.ron");
+    let out = saxum().arg("check").arg(&f).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("warning: ") && err.contains("young-16.ron:8:") && err.contains("method.Dem.young"),
+        "{err}"
+    );
+}
+
+/// `--threads` far beyond the cores is refused up front, naming the flag.
+#[test]
+fn absurd_thread_counts_are_refused_up_front() {
+    for n in ["100000", "0"] {
+        let out = saxum()
+            .arg("run")
+            .arg(root().join("tests/scenes/good/small-dem.ron"))
+            .args(["--threads", n, "--out", "/nonexistent/never-written"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(err.contains("--threads") && err.contains(n), "{err}");
+        assert!(!err.contains("Resource temporarily unavailable"), "{err}");
+    }
 }
