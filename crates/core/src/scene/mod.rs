@@ -283,15 +283,21 @@ pub fn load_with<M: MethodSpec, E: EffectEntry>(
         // Overrides of fields written in the file edit the text (any RON value, enums
         // included) and re-parse it; the others go through the serialised scene.
         for set in sets {
-            if let Some((field, value)) = set.split_once('=') {
-                validate::single_value(value).map_err(|message| SceneError {
-                    file: format!("{file} (--set)"),
-                    line: 0,
-                    col: 0,
-                    field: field.trim().to_string(),
-                    message,
-                })?;
+            let err = |field: &str, message: String| SceneError {
+                file: format!("{file} (--set)"),
+                line: 0,
+                col: 0,
+                field: field.to_string(),
+                message,
+            };
+            // A malformed argument is located at the flag itself.
+            let Some((field, value)) = set.split_once('=') else {
+                return Err(err("--set", format!("expected PATH=VALUE, got `{set}`")));
+            };
+            if field.trim().is_empty() {
+                return Err(err("--set", format!("the field path before `=` is empty in `{set}`")));
             }
+            validate::single_value(value).map_err(|message| err(field.trim(), message))?;
         }
         let (edited, rest) = validate::apply_sets_text(&text, sets);
         if edited != text {
