@@ -99,7 +99,10 @@ fn in_pool<T: Send>(
 ) -> Result<T, String> {
     let mut b = rayon::ThreadPoolBuilder::new().stack_size(64 << 20);
     if let Some(n) = n {
-        check_threads(n, std::thread::available_parallelism().map_or(1, |c| c.get()))?;
+        check_threads(
+            n,
+            std::thread::available_parallelism().map_or(1, |c| c.get()),
+        )?;
         b = b.num_threads(n);
     }
     let pool = b.build().map_err(|e| match n {

@@ -423,9 +423,10 @@ fn is_run_output(sub: &str, name: &str) -> bool {
         return true;
     }
     // `.NAME.PID.tmp` (saxum_core::io) or `.NAME.PID.tmp.png` (plots).
-    let tmp = name
-        .strip_prefix('.')
-        .and_then(|n| n.strip_suffix(".tmp").or_else(|| n.strip_suffix(".tmp.png")));
+    let tmp = name.strip_prefix('.').and_then(|n| {
+        n.strip_suffix(".tmp")
+            .or_else(|| n.strip_suffix(".tmp.png"))
+    });
     tmp.and_then(|n| n.rsplit_once('.'))
         .is_some_and(|(n, pid)| digits(pid) && known(n))
 }
@@ -459,7 +460,10 @@ pub fn claim_run_dir(dir: &Path, overwrite: bool) -> Result<(), String> {
             let name = e.file_name().to_string_lossy().into_owned();
             if e.file_type().is_ok_and(|t| t.is_file()) && is_run_output(sub, &name) {
                 std::fs::remove_file(e.path()).map_err(|err| {
-                    format!("{}: cannot remove the earlier run's file: {err}", e.path().display())
+                    format!(
+                        "{}: cannot remove the earlier run's file: {err}",
+                        e.path().display()
+                    )
                 })?;
             }
         }

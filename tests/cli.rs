@@ -278,7 +278,10 @@ fn an_import_with_coincident_spheres_is_refused_up_front() {
         );
     let scene_path = dir.join("dup.ron");
     std::fs::write(&scene_path, scene).unwrap();
-    let want = format!("dup.xyzr:4 and line {}: the spheres have the same centre", n + 1);
+    let want = format!(
+        "dup.xyzr:4 and line {}: the spheres have the same centre",
+        n + 1
+    );
     for cmd in ["check", "run"] {
         let out = saxum()
             .arg(cmd)
@@ -289,7 +292,10 @@ fn an_import_with_coincident_spheres_is_refused_up_front() {
             .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{cmd}: {err}");
-        assert!(err.contains("dup.ron:5:") && err.contains(&want), "{cmd}: {err}");
+        assert!(
+            err.contains("dup.ron:5:") && err.contains(&want),
+            "{cmd}: {err}"
+        );
     }
     assert!(!dir.join("run").exists() && !std::path::Path::new("run").exists());
     let _ = std::fs::remove_dir_all(&dir);
@@ -308,7 +314,12 @@ fn run_refuses_an_earlier_run_unless_overwrite() {
             .arg("--out")
             .arg(&dir)
             .args(["--set", &format!("stop.max_steps={steps}")])
-            .args(["--set", "output.plots=false", "--set", "output.snapshot_every=300"])
+            .args([
+                "--set",
+                "output.plots=false",
+                "--set",
+                "output.snapshot_every=300",
+            ])
             .args(extra)
             .output()
             .unwrap()
@@ -330,11 +341,24 @@ fn run_refuses_an_earlier_run_unless_overwrite() {
     // Nothing was touched.
     assert!(dir.join("vtu/particles_000000600.vtu").is_file());
     let out = run(&["--overwrite"], "300");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(!dir.join("vtu/particles_000000600.vtu").exists(), "a stale frame stayed");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        !dir.join("vtu/particles_000000600.vtu").exists(),
+        "a stale frame stayed"
+    );
     assert!(dir.join("vtu/particles_000000300.vtu").is_file());
-    assert_eq!(std::fs::read_to_string(dir.join("notes.txt")).unwrap(), "mine");
-    assert_eq!(std::fs::read_to_string(dir.join("vtu/keep.dat")).unwrap(), "mine");
+    assert_eq!(
+        std::fs::read_to_string(dir.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("vtu/keep.dat")).unwrap(),
+        "mine"
+    );
     let pvd = std::fs::read_to_string(dir.join("vtu/particles.pvd")).unwrap();
     assert!(!pvd.contains("000000600"), "{pvd}");
     let _ = std::fs::remove_dir_all(&dir);
@@ -348,7 +372,9 @@ fn check_prints_located_plausibility_warnings() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(
-        err.contains("warning: ") && err.contains("young-16.ron:8:") && err.contains("method.Dem.young"),
+        err.contains("warning: ")
+            && err.contains("young-16.ron:8:")
+            && err.contains("method.Dem.young"),
         "{err}"
     );
 }

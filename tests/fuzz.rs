@@ -31,19 +31,66 @@ fn config() -> Config {
 
 /// The scenes the mutations start from: a DEM packing and a GPD lattice.
 fn seeds() -> Vec<String> {
-    ["tests/scenes/good/small-dem.ron", "configs/hydrostatic-gpd.ron"]
-        .iter()
-        .map(|f| std::fs::read_to_string(root().join(f)).unwrap())
-        .collect()
+    [
+        "tests/scenes/good/small-dem.ron",
+        "configs/hydrostatic-gpd.ron",
+    ]
+    .iter()
+    .map(|f| std::fs::read_to_string(root().join(f)).unwrap())
+    .collect()
 }
 
 /// Fragments that stress the RON lexer, the number parser and the validators.
 const TOKENS: &[&str] = &[
-    "(", ")", "[", "]", "{", "}", ":", ",", "\"", "//", "/*", "*/", "\n", " ", "\u{feff}", "é",
-    "0", "-1", "500.5", "1e308", "1e-320", "-0.0", "NaN", "inf", "-inf", "1e999", "0x10",
-    "18446744073709551616", "Some(", "None", "true", "Box", "Cylinder", "Lattice", "Import",
-    "Packing", "count", "young", "seed", "path", "axis", "Velocity(", "Coordination(",
-    "Range(", "Gravity(g: (0.0, -1e12, 0.0))", "Y", "r#", "'", "\\",
+    "(",
+    ")",
+    "[",
+    "]",
+    "{",
+    "}",
+    ":",
+    ",",
+    "\"",
+    "//",
+    "/*",
+    "*/",
+    "\n",
+    " ",
+    "\u{feff}",
+    "é",
+    "0",
+    "-1",
+    "500.5",
+    "1e308",
+    "1e-320",
+    "-0.0",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e999",
+    "0x10",
+    "18446744073709551616",
+    "Some(",
+    "None",
+    "true",
+    "Box",
+    "Cylinder",
+    "Lattice",
+    "Import",
+    "Packing",
+    "count",
+    "young",
+    "seed",
+    "path",
+    "axis",
+    "Velocity(",
+    "Coordination(",
+    "Range(",
+    "Gravity(g: (0.0, -1e12, 0.0))",
+    "Y",
+    "r#",
+    "'",
+    "\\",
 ];
 
 fn token() -> impl Strategy<Value = String> {
@@ -174,7 +221,7 @@ proptest! {
         }
         // `raw`: the whole argument without `=`.
         let set = if raw { format!("{path}{value}") } else { format!("{path}={value}") };
-        if let Err(e) = scene::load_with(&f, &[set.clone()]) {
+        if let Err(e) = scene::load_with(&f, std::slice::from_ref(&set)) {
             prop_assert!(
                 e.file.contains("scene.ron") && (e.line > 0 || !e.field.is_empty()),
                 "unlocated error {e:?} for --set {set}"

@@ -90,10 +90,16 @@ fn implausible_scenes_load_with_located_warnings() {
         let name = f.file_name().unwrap().to_string_lossy().into_owned();
         let l = scene::load(&f).unwrap_or_else(|e| panic!("{name}: {e}"));
         let frags = expected(&f, "// warn: ");
-        let hit = l.warnings.iter().map(|w| w.to_string()).find(|w| {
-            w.contains(&name) && frags.iter().all(|frag| w.contains(frag.as_str()))
-        });
-        assert!(hit.is_some(), "{name}: no warning with {frags:?} in {:?}", l.warnings);
+        let hit = l
+            .warnings
+            .iter()
+            .map(|w| w.to_string())
+            .find(|w| w.contains(&name) && frags.iter().all(|frag| w.contains(frag.as_str())));
+        assert!(
+            hit.is_some(),
+            "{name}: no warning with {frags:?} in {:?}",
+            l.warnings
+        );
     }
     // Shipped scenes draw none.
     for f in ron_files("configs") {

@@ -98,8 +98,16 @@ impl DemConfig {
         v.in_range(&format!("{p}.skin"), self.skin, 0.0, 2.0);
         use saxum_core::scene::plausible::{MODULUS, STEP_SAFETY, TENSILE};
         v.plausible(&MODULUS, &format!("{p}.young"), self.young);
-        v.plausible(&TENSILE, &format!("{p}.tensile_strength"), self.tensile_strength);
-        v.plausible(&STEP_SAFETY, &format!("{p}.timestep_safety"), self.timestep_safety);
+        v.plausible(
+            &TENSILE,
+            &format!("{p}.tensile_strength"),
+            self.tensile_strength,
+        );
+        v.plausible(
+            &STEP_SAFETY,
+            &format!("{p}.timestep_safety"),
+            self.timestep_safety,
+        );
     }
 
     /// Residual (contact) friction angle in degrees.
@@ -132,8 +140,7 @@ impl MethodSpec for DemConfig {
             )
         });
         if let (Some(sp), true) = (&g.spheres, v.errors.is_empty()) {
-            if let Err(e) = crate::setup::detect_bonds(&sp.centers, &sp.radii, self.interaction)
-            {
+            if let Err(e) = crate::setup::detect_bonds(&sp.centers, &sp.radii, self.interaction) {
                 v.check(&f, false, || e.to_string());
             }
         }

@@ -27,7 +27,11 @@ impl EffectParams for Gravity {
             || format!("must be finite, got {g:?}"),
         );
         let norm = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
-        v.plausible(&crate::scene::plausible::GRAVITY, &format!("{path}.g"), norm);
+        v.plausible(
+            &crate::scene::plausible::GRAVITY,
+            &format!("{path}.g"),
+            norm,
+        );
     }
     fn kind(&self) -> EffectKind<'_> {
         EffectKind::Body(Box::new(*self))

@@ -295,7 +295,10 @@ pub fn load_with<M: MethodSpec, E: EffectEntry>(
                 return Err(err("--set", format!("expected PATH=VALUE, got `{set}`")));
             };
             if field.trim().is_empty() {
-                return Err(err("--set", format!("the field path before `=` is empty in `{set}`")));
+                return Err(err(
+                    "--set",
+                    format!("the field path before `=` is empty in `{set}`"),
+                ));
             }
             validate::single_value(value).map_err(|message| err(field.trim(), message))?;
         }
@@ -445,7 +448,11 @@ fn validate_specimen(s: &SpecimenConfig, v: &mut Validator) {
         if let Err(crate::specimen::SpecimenError::InvalidConfig { field, reason }) =
             crate::specimen::validate(s)
         {
-            v.check(&format!("specimen.{}.{field}", variant_of(s)), false, || reason);
+            v.check(
+                &format!("specimen.{}.{field}", variant_of(s)),
+                false,
+                || reason,
+            );
         }
     }
 }
@@ -543,7 +550,10 @@ impl<M: MethodSpec, E: EffectEntry> Scene<M, E> {
     pub fn validate_geometry(&self, g: &Preview, v: &mut Validator) {
         let sp = specimen_field(&self.specimen);
         v.check(sp, g.count >= 2, || {
-            format!("the specimen holds {} sphere(s); at least 2 are needed", g.count)
+            format!(
+                "the specimen holds {} sphere(s); at least 2 are needed",
+                g.count
+            )
         });
         if let (SpecimenConfig::Packing { count, .. }, Some(shape)) = (&self.specimen, &g.shape) {
             let m = shape.min_dimension();

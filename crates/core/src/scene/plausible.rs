@@ -132,7 +132,9 @@ mod tests {
         ];
         assert_eq!(cases.len(), TABLE.len());
         for (rule, bad, good) in cases {
-            let w = rule.warning(bad).unwrap_or_else(|| panic!("{}: no warning", rule.what));
+            let w = rule
+                .warning(bad)
+                .unwrap_or_else(|| panic!("{}: no warning", rule.what));
             assert!(w.contains(rule.what) && w.contains(rule.reason), "{w}");
             assert_eq!(rule.warning(good), None, "{}", rule.what);
             assert_eq!(rule.warning(f64::NAN), None);

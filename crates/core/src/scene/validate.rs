@@ -133,10 +133,7 @@ fn integer_hint(text: &str, err: &mut SceneError) {
         at -= c.len_utf8();
         err.col = err.col.saturating_sub(1);
     }
-    let token: String = text[at..]
-        .chars()
-        .take_while(|&c| numeric(c))
-        .collect();
+    let token: String = text[at..].chars().take_while(|&c| numeric(c)).collect();
     let Ok(value) = token.replace('_', "").parse::<f64>() else {
         return;
     };

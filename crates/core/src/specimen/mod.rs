@@ -628,7 +628,11 @@ pub fn preview(cfg: &SpecimenConfig, base_dir: &Path) -> Result<Preview, Specime
             spacing,
         } => {
             let r = 0.5 * spacing;
-            let (mut n, mut lo, mut hi) = (0usize, Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
+            let (mut n, mut lo, mut hi) = (
+                0usize,
+                Vec3::repeat(f64::INFINITY),
+                Vec3::repeat(f64::NEG_INFINITY),
+            );
             lattice::each_site(shape, *kind, *spacing, |c| {
                 n += 1;
                 lo = lo.inf(&c.add_scalar(-r));

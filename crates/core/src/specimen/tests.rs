@@ -328,7 +328,11 @@ fn xyzr_refuses_unsimulable_packings() {
     let dir = temp_dir("unsim");
     let base = "0 0 0 0.5\n1 0 0 0.5\n0 1 0 0.5\n1 1 0 0.5\n";
     let cases = [
-        ("one.txt", "# c\n\n0 0 0 1\n".to_string(), "one.txt:3: the file holds one sphere"),
+        (
+            "one.txt",
+            "# c\n\n0 0 0 1\n".to_string(),
+            "one.txt:3: the file holds one sphere",
+        ),
         (
             "repeated.txt",
             format!("{base}0 1 0 0.5\n"),
@@ -373,8 +377,15 @@ fn xyzr_checks_a_large_file() {
     for i in 0..n {
         for j in 0..n {
             for k in 0..n {
-                let jit = |m: u64| 0.01 * (crate::rng::unit(5, m, (i * n * n + j * n + k) as u64, 0) - 0.5);
-                text += &format!("{} {} {} 0.5\n", i as f64 + jit(0), j as f64 + jit(1), k as f64 + jit(2));
+                let jit = |m: u64| {
+                    0.01 * (crate::rng::unit(5, m, (i * n * n + j * n + k) as u64, 0) - 0.5)
+                };
+                text += &format!(
+                    "{} {} {} 0.5\n",
+                    i as f64 + jit(0),
+                    j as f64 + jit(1),
+                    k as f64 + jit(2)
+                );
             }
         }
     }
@@ -382,13 +393,20 @@ fn xyzr_checks_a_large_file() {
     std::fs::write(&p, &text).unwrap();
     let t = Instant::now();
     let s = read_xyzr(&p).unwrap();
-    eprintln!("read and checked {} spheres in {:.3} s", s.len(), t.elapsed().as_secs_f64());
+    eprintln!(
+        "read and checked {} spheres in {:.3} s",
+        s.len(),
+        t.elapsed().as_secs_f64()
+    );
     assert_eq!(s.len(), n * n * n);
     // The same file with one repeated line deep inside is refused, naming both lines.
     let dup = text.lines().nth(50_000).unwrap().to_string();
     std::fs::write(&p, format!("{text}{dup}\n")).unwrap();
     let msg = read_xyzr(&p).unwrap_err().to_string();
-    assert!(msg.contains(&format!("large.xyzr:50001 and line {}", n * n * n + 1)), "{msg}");
+    assert!(
+        msg.contains(&format!("large.xyzr:50001 and line {}", n * n * n + 1)),
+        "{msg}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -128,7 +128,9 @@ fn check_stray(
     for k in 0..3 {
         col.iter_mut().zip(centers).for_each(|(x, c)| *x = c[k]);
         med[k] = median(&mut col);
-        col.iter_mut().zip(centers).for_each(|(x, c)| *x = (c[k] - med[k]).abs());
+        col.iter_mut()
+            .zip(centers)
+            .for_each(|(x, c)| *x = (c[k] - med[k]).abs());
         size = size.max(median(&mut col));
     }
     let limit = FAR_FACTOR * size;
