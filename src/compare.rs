@@ -339,6 +339,7 @@ pub fn run_compare(plan: &Plan, opts: &CompareOptions) -> Result<CompareResult, 
             path: PathBuf::from(format!("{} [{label}]", plan.source)),
             base_dir: plan.base_dir.clone(),
             text: String::new(),
+            warnings: Vec::new(),
         };
         prepare_on(&loaded, Some(sp.clone())).map_err(|e| format!("{label}: {e}"))?;
         let f = dir.join("scenes").join(format!("{label}.ron"));

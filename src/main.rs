@@ -44,6 +44,11 @@ enum Cmd {
         /// on SIGINT/SIGTERM. Resume with `saxum resume RUN`.
         #[arg(long, value_name = "N|TIME", default_value = "10m")]
         checkpoint_every: CheckpointEvery,
+        /// Replace an earlier run in the output folder: the files Saxum writes there
+        /// (curve.csv, cracks.csv, summary.json, scene.ron, report.md, analysis.json, vtu/
+        /// frames, figures) are removed first; other files are kept.
+        #[arg(long)]
+        overwrite: bool,
     },
     /// Continue an interrupted run from RUN/checkpoint.bin (scene from RUN/scene.ron): the
     /// outputs are byte-identical to those of the run never stopped.
@@ -77,6 +82,7 @@ enum Cmd {
         /// Runs at a time (default: as many as the cores allow).
         #[arg(long)]
         jobs: Option<usize>,
+        /// Replace an earlier comparison in the output folder.
         /// Replace an earlier comparison in the output folder.
         #[arg(long)]
         overwrite: bool,
@@ -140,13 +146,36 @@ fn in_pool<T: Send>(
 ) -> Result<T, String> {
     let mut b = rayon::ThreadPoolBuilder::new().stack_size(64 << 20);
     if let Some(n) = n {
-        if n == 0 {
-            return Err("--threads must be >= 1".into());
-        }
+        check_threads(
+            n,
+            std::thread::available_parallelism().map_or(1, |c| c.get()),
+        )?;
         b = b.num_threads(n);
     }
-    let pool = b.build().map_err(|e| e.to_string())?;
+    let pool = b.build().map_err(|e| match n {
+        Some(n) => format!("--threads {n}: cannot start the thread pool: {e}"),
+        None => format!("cannot start the thread pool: {e}"),
+    })?;
     pool.install(f)
+}
+
+/// Most threads per core `--threads` accepts: more only adds switching (results do not
+/// depend on the count), and thousands of 64 MiB worker stacks exhaust the process limits.
+const MAX_THREADS_PER_CORE: usize = 4;
+
+/// Checks a `--threads` value against the machine's `cores`.
+fn check_threads(n: usize, cores: usize) -> Result<(), String> {
+    let max = MAX_THREADS_PER_CORE * cores.max(1);
+    if n == 0 {
+        return Err("--threads must be >= 1, got 0".into());
+    }
+    if n > max {
+        return Err(format!(
+            "--threads {n}: more than {MAX_THREADS_PER_CORE} × the {cores} cores of this \
+             machine ({max}); results do not depend on the thread count, so use at most {max}"
+        ));
+    }
+    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -165,8 +194,9 @@ fn main() -> ExitCode {
             threads: t,
             specimen,
             checkpoint_every,
+            overwrite,
         } => in_pool(t, || {
-            let loaded = scene::load_with(&scene, &sets).map_err(|e| e.to_string())?;
+            let loaded = load(&scene, &sets)?;
             let specimen = match specimen {
                 Some(f) => {
                     let sp = saxum::compare::read_specimen(&f)?;
@@ -181,6 +211,7 @@ fn main() -> ExitCode {
                 verbose: true,
                 specimen,
                 checkpoint_every,
+                overwrite,
                 ..Default::default()
             };
             run_scene(&loaded, &opts).and_then(|r| failed_run(&scene, &r))
@@ -210,7 +241,7 @@ fn main() -> ExitCode {
         Cmd::Check { scenes, sets } => {
             let mut bad = 0;
             for s in &scenes {
-                match scene::load_with(s, &sets) {
+                match load(s, &sets) {
                     Ok(l) => println!(
                         "{}: ok ({}, {}, {} effects)",
                         s.display(),
@@ -295,6 +326,15 @@ fn compare(
     let r = in_pool(None, || run_compare(&plan, &opts))?;
     println!("comparison      {}", r.report.display());
     Ok(())
+}
+
+/// Loads a scene (with `--set` overrides) and prints its plausibility warnings to stderr.
+fn load(path: &Path, sets: &[String]) -> Result<scene::LoadedScene, String> {
+    let loaded = scene::load_with(path, sets).map_err(|e| e.to_string())?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(loaded)
 }
 
 /// A run that stopped because it failed (non-finite state, a stress-path stage that never
@@ -396,7 +436,7 @@ fn fit(inputs: &[PathBuf]) -> Result<(), String> {
 }
 
 fn export(path: &Path, out: &Path, sets: &[String]) -> Result<(), String> {
-    let loaded = scene::load_with(path, sets).map_err(|e| e.to_string())?;
+    let loaded = load(path, sets)?;
     let s = &loaded.scene;
     let sp = saxum_core::specimen::generate(&s.specimen, s.seed, &loaded.base_dir)
         .map_err(|e| format!("{}: specimen: {e}", path.display()))?;
@@ -413,7 +453,7 @@ fn export(path: &Path, out: &Path, sets: &[String]) -> Result<(), String> {
 }
 
 fn info(path: &Path, sets: &[String]) -> Result<(), String> {
-    let loaded = scene::load_with(path, sets).map_err(|e| e.to_string())?;
+    let loaded = load(path, sets)?;
     let s = &loaded.scene;
     let t0 = Instant::now();
     let mut sim = prepare(&loaded)?;

@@ -336,7 +336,7 @@ pub enum SpecimenError {
         found: String,
     },
     /// A row holds NaN or an infinity.
-    #[error("{path}:{line}: non-finite value in `{found}`")]
+    #[error("{path}:{line}: non-finite value in `{found}` (every value must be a finite number)")]
     NonFinite {
         /// File path.
         path: String,
@@ -360,6 +360,96 @@ pub enum SpecimenError {
     EmptyFile {
         /// File path.
         path: String,
+    },
+    /// The file holds a single sphere.
+    #[error("{path}:{line}: the file holds one sphere; a specimen needs at least 2")]
+    TooFew {
+        /// File path.
+        path: String,
+        /// Line of the sphere.
+        line: usize,
+    },
+    /// A sphere lies far from the others (see [`xyzr`](self::read_xyzr) for the rule).
+    #[error(
+        "{path}:{line}: the sphere at ({x}, {y}, {z}) lies {dist:.4e} m from the median \
+         centre ({mx:.4e}, {my:.4e}, {mz:.4e}) of the packing, more than {factor} × its \
+         robust size {size:.4e} m: a stray sphere (a unit or column error?)"
+    )]
+    FarAway {
+        /// File path.
+        path: String,
+        /// Line of the sphere.
+        line: usize,
+        /// Its centre.
+        x: f64,
+        /// Its centre.
+        y: f64,
+        /// Its centre.
+        z: f64,
+        /// Distance from the median centre (m).
+        dist: f64,
+        /// Median centre.
+        mx: f64,
+        /// Median centre.
+        my: f64,
+        /// Median centre.
+        mz: f64,
+        /// The robust size (m).
+        size: f64,
+        /// The allowed multiple of the robust size.
+        factor: f64,
+    },
+    /// Two spheres share their centre.
+    #[error(
+        "{path}:{line_a} and line {line_b}: the spheres have the same centre ({x}, {y}, {z}) \
+         (distance {dist:e} m, radii {ra} and {rb} m): a repeated or concentric sphere has no \
+         contact normal"
+    )]
+    Coincident {
+        /// File path.
+        path: String,
+        /// Line of the first sphere.
+        line_a: usize,
+        /// Line of the second sphere.
+        line_b: usize,
+        /// The first sphere's centre.
+        x: f64,
+        /// The first sphere's centre.
+        y: f64,
+        /// The first sphere's centre.
+        z: f64,
+        /// Centre distance (m).
+        dist: f64,
+        /// First radius (m).
+        ra: f64,
+        /// Second radius (m).
+        rb: f64,
+    },
+    /// Two spheres overlap by more than the accepted fraction of the smaller radius.
+    #[error(
+        "{path}:{line_a} and line {line_b}: the spheres overlap by {overlap:.4e} m, more than \
+         {fraction} of the smaller radius {rmin:e} m (centre distance {dist:.4e} m, radii {ra} \
+         and {rb} m): a packing overlaps by a small fraction of a radius"
+    )]
+    HeavyOverlap {
+        /// File path.
+        path: String,
+        /// Line of the first sphere.
+        line_a: usize,
+        /// Line of the second sphere.
+        line_b: usize,
+        /// Overlap ri + rj − d (m).
+        overlap: f64,
+        /// The accepted fraction.
+        fraction: f64,
+        /// The smaller radius (m).
+        rmin: f64,
+        /// Centre distance (m).
+        dist: f64,
+        /// First radius (m).
+        ra: f64,
+        /// Second radius (m).
+        rb: f64,
     },
     /// Generation produced an unusable specimen (e.g. an empty lattice).
     #[error("specimen generation failed: {0}")]
@@ -472,6 +562,113 @@ pub fn validate(cfg: &SpecimenConfig) -> Result<(), SpecimenError> {
         }
     }
     Ok(())
+}
+
+/// Solid fraction assumed for the sphere-size estimate of a packing before it is generated
+/// (below the ~0.6 a compaction reaches, so the estimate errs towards smaller spheres).
+pub const ESTIMATE_FRACTION: f64 = 0.5;
+
+/// What is known of a specimen before a run builds it: exact for lattices (every site is
+/// visited, none stored) and imports (the file is read and checked), an estimate for packings
+/// (the count is exact; the bounds are the shape's, the radii those of a packing of solid
+/// fraction [`ESTIMATE_FRACTION`]).
+#[derive(Debug, Clone)]
+pub struct Preview {
+    /// Number of spheres.
+    pub count: usize,
+    /// Lower corner of the sphere surfaces' bounding box (m).
+    pub bbox_min: Vec3,
+    /// Upper corner of the sphere surfaces' bounding box (m).
+    pub bbox_max: Vec3,
+    /// Smallest radius (m).
+    pub rmin: f64,
+    /// Largest radius (m).
+    pub rmax: f64,
+    /// The generating shape; None for imports.
+    pub shape: Option<Shape>,
+    /// The imported specimen (imports only).
+    pub spheres: Option<Specimen>,
+    /// False when bounds and radii are estimates (packings).
+    pub exact: bool,
+}
+
+/// Validates `cfg` and previews its specimen (see [`Preview`]); reads an import from
+/// `base_dir`. Its errors are those [`generate`] would give, except the packing estimate.
+pub fn preview(cfg: &SpecimenConfig, base_dir: &Path) -> Result<Preview, SpecimenError> {
+    validate(cfg)?;
+    match cfg {
+        SpecimenConfig::Packing {
+            shape,
+            count,
+            radius_ratio: q,
+        } => {
+            // E[ρ³] for ρ uniform in [1, q].
+            let mean_r3 = if *q > 1.0 {
+                (q.powi(4) - 1.0) / (4.0 * (q - 1.0))
+            } else {
+                1.0
+            };
+            let s = (ESTIMATE_FRACTION * shape.volume()
+                / (4.0 / 3.0 * std::f64::consts::PI * mean_r3 * *count as f64))
+                .cbrt();
+            Ok(Preview {
+                count: *count,
+                bbox_min: Vec3::zeros(),
+                bbox_max: shape.extent(),
+                rmin: s,
+                rmax: q * s,
+                shape: Some(*shape),
+                spheres: None,
+                exact: false,
+            })
+        }
+        SpecimenConfig::Lattice {
+            shape,
+            kind,
+            spacing,
+        } => {
+            let r = 0.5 * spacing;
+            let (mut n, mut lo, mut hi) = (
+                0usize,
+                Vec3::repeat(f64::INFINITY),
+                Vec3::repeat(f64::NEG_INFINITY),
+            );
+            lattice::each_site(shape, *kind, *spacing, |c| {
+                n += 1;
+                lo = lo.inf(&c.add_scalar(-r));
+                hi = hi.sup(&c.add_scalar(r));
+            });
+            if n == 0 {
+                return Err(invalid(
+                    "spacing",
+                    format!("leaves no {kind:?} lattice site inside the shape, got {spacing}"),
+                ));
+            }
+            Ok(Preview {
+                count: n,
+                bbox_min: lo,
+                bbox_max: hi,
+                rmin: r,
+                rmax: r,
+                shape: Some(*shape),
+                spheres: None,
+                exact: true,
+            })
+        }
+        SpecimenConfig::Import { path } => {
+            let s = read_xyzr(&base_dir.join(path))?;
+            Ok(Preview {
+                count: s.len(),
+                bbox_min: s.bbox_min,
+                bbox_max: s.bbox_max,
+                rmin: s.rmin(),
+                rmax: s.rmax(),
+                shape: None,
+                spheres: Some(s),
+                exact: true,
+            })
+        }
+    }
 }
 
 /// Generates (or imports) the specimen described by `cfg`.
