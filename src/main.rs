@@ -105,6 +105,11 @@ fn in_pool<T: Send>(
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // A SAXUM_SIMD that names no path, or one this CPU lacks, is refused before any work.
+    if let Err(e) = saxum_core::simd::requested() {
+        eprintln!("error: {e}");
+        return ExitCode::FAILURE;
+    }
     let result = match cli.cmd {
         Cmd::Run {
             scene,
@@ -276,6 +281,17 @@ fn export(path: &Path, out: &Path, sets: &[String]) -> Result<(), String> {
     Ok(())
 }
 
+/// The SIMD path of the hot loops, and how it was chosen.
+fn simd_line() -> String {
+    use saxum_core::simd::{requested, selected, Level, ENV};
+    let how = match requested() {
+        Ok(Some(_)) => format!("forced by {ENV}"),
+        _ => format!("the best this CPU supports; {ENV}=baseline|avx2|avx512 forces one"),
+    };
+    let all: Vec<&str> = Level::all_supported().iter().map(|l| l.name()).collect();
+    format!("{} ({how}; supported: {})", selected(), all.join(", "))
+}
+
 fn info(path: &Path, sets: &[String]) -> Result<(), String> {
     let loaded = scene::load_with(path, sets).map_err(|e| e.to_string())?;
     let s = &loaded.scene;
@@ -287,6 +303,7 @@ fn info(path: &Path, sets: &[String]) -> Result<(), String> {
     let dt = sim.solver.stable_dt();
     println!("scene           {} ({})", s.name, path.display());
     println!("method          {}", sim.solver.method());
+    println!("simd            {}", simd_line());
     println!("loading         {}", sim.controller.describe());
     let fx = sim.solver.active_effects();
     if fx.is_empty() {

@@ -63,6 +63,8 @@ pub struct Performance {
     pub loop_s: f64,
     /// rayon threads.
     pub threads: usize,
+    /// SIMD path of the hot loops ([`saxum_core::simd::selected`]).
+    pub simd: String,
     /// Particle-steps per second in the loop.
     pub particle_steps_per_s: f64,
     /// Loop nanoseconds per initial bond per step (DEM) or per neighbour pair (GPD).
@@ -360,6 +362,7 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
             setup_s: sim.setup_s,
             loop_s,
             threads: configure_threads(),
+            simd: saxum_core::simd::selected().to_string(),
             particle_steps_per_s: n as f64 * steps as f64 / loop_s.max(1e-12),
             ns_per_bond_step: per_step_s * 1e9 / links as f64,
             stages: sim
@@ -412,8 +415,8 @@ fn print_end_report(s: &Summary, timers: &saxum_core::StageTimers, dir: &Path) {
     );
     let p = &s.performance;
     println!(
-        "time            {:.2} s wall ({:.2} s setup, {:.2} s loop), {} threads",
-        p.wall_s, p.setup_s, p.loop_s, p.threads
+        "time            {:.2} s wall ({:.2} s setup, {:.2} s loop), {} threads, simd {}",
+        p.wall_s, p.setup_s, p.loop_s, p.threads, p.simd
     );
     println!(
         "speed           {:.3e} particle-steps/s, {:.1} ns per bond (or pair) per step",

@@ -295,3 +295,67 @@ fn an_unstable_run_exits_non_zero() {
     assert!(err.contains("unstable at step"), "{err}");
     assert!(dir.join("run/summary.json").exists());
 }
+
+/// The small DEM scene under every SIMD path this CPU supports (`SAXUM_SIMD`): the same
+/// `curve.csv` and `cracks.csv` bit for bit (the paths differ only in speed; the law's fused
+/// products are correctly rounded on each), and `summary.json` names the path. A path name
+/// that does not exist is refused before any work.
+#[test]
+fn every_simd_path_gives_the_same_run() {
+    use saxum_core::simd::Level;
+    let run = |level: Level| {
+        let dir = tmp(&format!("simd-{}", level.name()));
+        let out = saxum()
+            .arg("run")
+            .arg(root().join("tests/scenes/good/small-dem.ron"))
+            .arg("--out")
+            .arg(&dir)
+            .args([
+                "--set",
+                "stop.max_steps=1500",
+                "--set",
+                "output.plots=false",
+            ])
+            .args(["--threads", "2"])
+            .env("SAXUM_SIMD", level.name())
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{level:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+        let summary: serde_json::Value = serde_json::from_str(&read("summary.json")).unwrap();
+        assert_eq!(summary["performance"]["simd"], level.describe());
+        let files = (read("curve.csv"), read("cracks.csv"));
+        let _ = std::fs::remove_dir_all(&dir);
+        files
+    };
+    let levels = Level::all_supported();
+    let base = run(Level::Baseline);
+    assert!(base.0.lines().count() > 20, "{}", base.0);
+    for &l in &levels[1..] {
+        let got = run(l);
+        assert!(got.0 == base.0, "curve.csv differs on {l:?}");
+        assert!(got.1 == base.1, "cracks.csv differs on {l:?}");
+    }
+    let out = saxum()
+        .args(["info", "no/such/scene.ron"])
+        .env("SAXUM_SIMD", "avx9")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("SAXUM_SIMD") && err.contains("avx9"), "{err}");
+    // A level this CPU lacks is refused, not run.
+    if let Some(l) = Level::ALL.into_iter().find(|l| !l.supported()) {
+        let out = saxum()
+            .args(["info", "no/such/scene.ron"])
+            .env("SAXUM_SIMD", l.name())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains("lacks"), "{err}");
+    }
+}

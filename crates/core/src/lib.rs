@@ -20,7 +20,8 @@
 //!   nonlinear unified), shared by the continuum method and the criterion fits;
 //! * [`timers`] — per-stage wall-clock timers reported at the end of a run;
 //! * [`record`] — `curve.csv` rows and the crack log;
-//! * [`io`] — atomic file output (temp file + rename).
+//! * [`io`] — atomic file output (temp file + rename);
+//! * [`simd`] — the run-time choice of the SIMD instruction set of the hot loops.
 //!
 //! ## Units and sign convention
 //! SI units throughout (m, kg, s, N, Pa, J). **Internally stress is tension positive**
@@ -40,6 +41,7 @@ pub mod particles;
 pub mod record;
 pub mod rng;
 pub mod scene;
+pub mod simd;
 pub mod solver;
 pub mod specimen;
 pub mod step;

@@ -26,6 +26,7 @@ use saxum_core::effect::{build_list, ListError, Owned, Placement};
 use saxum_core::effects::{chunked, CHUNK};
 use saxum_core::particles::flags;
 use saxum_core::scene::Validator;
+use saxum_core::simd;
 use saxum_core::{
     ActiveEffect, BodyState, Effect, EffectKind, EffectParams, EffectSet, Needs, ParticleSet,
     Stage, StageMask,
@@ -294,7 +295,10 @@ impl Effect<DemState> for LocalDamper {
         let vel = crate::flat(&p.vel);
         let e = chunked(&mut self.partial, &mut p.force, |base, fc| {
             let r = 3 * base..3 * (base + fc.len());
-            cundall(crate::flat_mut(fc), &vel[r.clone()], &inv[r], lambda, lead)
+            simd::run(
+                #[inline(always)]
+                || cundall(crate::flat_mut(fc), &vel[r.clone()], &inv[r], lambda, lead),
+            )
         });
         let mut er = 0.0;
         if p.has_rotation() {
@@ -302,7 +306,10 @@ impl Effect<DemState> for LocalDamper {
             let w = crate::flat(&p.angvel);
             er = chunked(&mut self.partial, &mut p.torque, |base, tc| {
                 let r = 3 * base..3 * (base + tc.len());
-                cundall(crate::flat_mut(tc), &w[r.clone()], &inv[r], lambda, lead)
+                simd::run(
+                    #[inline(always)]
+                    || cundall(crate::flat_mut(tc), &w[r.clone()], &inv[r], lambda, lead),
+                )
             });
         }
         self.inv = inv;
@@ -329,7 +336,12 @@ impl LocalDamper {
                 .zip(v.par_chunks_mut(3 * CHUNK))
                 .zip(w.par_chunks(3 * CHUNK))
                 .zip(part.par_iter_mut())
-                .for_each(|(((f, v), w), e)| *e = cundall_kick(f, v, w, lambda, lead, h));
+                .for_each(|(((f, v), w), e)| {
+                    *e = simd::run(
+                        #[inline(always)]
+                        || cundall_kick(f, v, w, lambda, lead, h),
+                    )
+                });
         };
         flat_run(
             crate::flat_mut(&mut p.force),

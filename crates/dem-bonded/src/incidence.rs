@@ -20,6 +20,7 @@
 //! `l·t` are rounded products, as if stored, then added).
 
 use crate::bonds::{Row, LA};
+use saxum_core::simd::Path;
 
 /// Top bit of a list entry: the particle is the interaction's `b`.
 const B_SIDE: u32 = 1 << 31;
@@ -97,29 +98,49 @@ impl Csr {
 
     /// Adds the results `rows` of particle `i`'s interactions, as `a` (force `+f`, torque
     /// `l_a·t`) then as `b` (`−f`, `l_b·t`), each in ascending order, to the sums `f` and `t`
-    /// (components in lanes 0–2; lane 3 is scratch). Torques only when `ROT`.
+    /// (components in lanes 0–2; lane 3 is scratch). Torques only when `ROT`. With AVX2
+    /// (paths [`Avx2`](saxum_core::simd::Avx2) and [`Avx512`](saxum_core::simd::Avx512))
+    /// the sums are 4-wide vector code, otherwise plain code; the same sums bit for bit.
     ///
     /// # Panics
     /// When `i` is not a particle of the lists or `rows` is shorter than the interactions.
     #[inline(always)]
-    pub fn add<const ROT: bool>(&self, i: usize, rows: &[Row], f: &mut [f64; 4], t: &mut [f64; 4]) {
+    pub fn add<const ROT: bool, P: Path>(
+        &self,
+        p: P,
+        i: usize,
+        rows: &[Row],
+        f: &mut [f64; 4],
+        t: &mut [f64; 4],
+    ) {
         let e = &self.ent[self.start[i] as usize..self.start[i + 1] as usize];
-        imp::<ROT>(e, rows, f, t);
+        #[cfg(target_arch = "x86_64")]
+        if let Some(a) = p.avx2() {
+            return avx2::<ROT>(a, e, rows, f, t);
+        }
+        let _ = p;
+        portable::<ROT>(e, rows, f, t);
     }
 }
 
 /// Sign masks of the two sides (+0 leaves a value as it is, −0 flips its sign).
-#[cfg(any(saxum_avx512, saxum_avx2))]
+#[cfg(target_arch = "x86_64")]
 static SIGN: [[f64; 4]; 2] = [[0.0; 4], [-0.0; 4]];
 
 /// With AVX2 (also on AVX-512 machines): 4-wide sums, each half row one 256-bit load; the
 /// side selects the sign mask and the lever arm, without a branch.
-#[cfg(any(saxum_avx512, saxum_avx2))]
+#[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code)]
 #[inline(always)]
-fn imp<const ROT: bool>(ents: &[u32], rows: &[Row], f: &mut [f64; 4], t: &mut [f64; 4]) {
+fn avx2<const ROT: bool>(
+    _token: saxum_core::simd::Avx2,
+    ents: &[u32],
+    rows: &[Row],
+    f: &mut [f64; 4],
+    t: &mut [f64; 4],
+) {
     use std::arch::x86_64::*;
-    // SAFETY: AVX2 is enabled (cfg); every pointer comes from a reference to a row (8
+    // SAFETY: the token proves AVX2; every pointer comes from a reference to a row (8
     // contiguous f64, loads at offsets 0 and 4, the lever arm at 3 or 7) or to `f`, `t` (4
     // f64); unaligned accesses.
     unsafe {
@@ -142,11 +163,7 @@ fn imp<const ROT: bool>(ents: &[u32], rows: &[Row], f: &mut [f64; 4], t: &mut [f
     }
 }
 
-#[cfg(not(any(saxum_avx512, saxum_avx2)))]
-use portable as imp;
-
 /// The same sums in plain code: the path without AVX2, and a reference in the tests.
-#[cfg_attr(any(saxum_avx512, saxum_avx2), allow(dead_code))]
 #[inline(always)]
 fn portable<const ROT: bool>(ents: &[u32], rows: &[Row], f: &mut [f64; 4], t: &mut [f64; 4]) {
     for &e in ents {
@@ -168,6 +185,7 @@ mod tests {
     use super::*;
     use crate::bonds::LB;
     use saxum_core::rng::unit;
+    use saxum_core::simd::{Level, Selected};
 
     /// Random interactions between `n` particles (sorted by `a`, as the solver stores them),
     /// their lists and random results.
@@ -213,7 +231,20 @@ mod tests {
         s
     }
 
-    /// The vector and the plain sums equal the component-wise sequential sums bit for bit,
+    type Sums = ([f64; 4], [f64; 4]);
+
+    /// Particle `i`'s sums on path `p`, with and without torques.
+    fn sums<P: Path>(p: P, csr: &Csr, i: usize, rows: &[Row]) -> (Sums, Sums) {
+        p.vectorize(|| {
+            let (mut f, mut t) = ([0.0; 4], [0.0; 4]);
+            csr.add::<true, P>(p, i, rows, &mut f, &mut t);
+            let (mut g, mut u) = ([0.0; 4], [0.0; 4]);
+            csr.add::<false, P>(p, i, rows, &mut g, &mut u);
+            ((f, t), (g, u))
+        })
+    }
+
+    /// On every SIMD path this CPU supports, the vector and the plain sums equal the component-wise sequential sums bit for bit,
     /// with and without torques, for uneven lists and particles without interactions; every
     /// interaction is listed once on each side.
     #[test]
@@ -224,32 +255,35 @@ mod tests {
             let e: usize = (0..n).map(|i| csr.count(i)).sum();
             assert_eq!(e, 2 * rows.len(), "every entry once per side");
             for i in 0..n {
-                let (mut f, mut t) = ([0.0; 4], [0.0; 4]);
-                csr.add::<true>(i, &rows, &mut f, &mut t);
-                let (mut g, mut u) = ([0.0; 4], [0.0; 4]);
-                csr.add::<false>(i, &rows, &mut g, &mut u);
-                let (mut pf, mut pt) = ([0.0; 4], [0.0; 4]);
-                let e = &csr.ent[csr.start[i] as usize..csr.start[i + 1] as usize];
-                portable::<true>(e, &rows, &mut pf, &mut pt);
-                assert_eq!(pf.map(f64::to_bits), f.map(f64::to_bits));
-                assert_eq!(pt.map(f64::to_bits), t.map(f64::to_bits));
-                let r = reference(i, &pairs, &rows);
-                for c in 0..3 {
-                    assert_eq!(f[c].to_bits(), r[c].to_bits(), "particle {i} force {c}");
-                    assert_eq!(
-                        t[c].to_bits(),
-                        r[3 + c].to_bits(),
-                        "particle {i} torque {c}"
-                    );
-                    assert_eq!(g[c].to_bits(), r[c].to_bits());
-                    assert_eq!(u[c].to_bits(), 0);
-                }
-                // The entries: `a` side first, then `b`, each ascending.
-                let en: Vec<(usize, bool)> = csr.entries(i).collect();
-                assert!(en.windows(2).all(|w| (w[0].1, w[0].0) < (w[1].1, w[1].0)));
-                for &(k, b) in &en {
-                    let (pa, pb) = pairs[k];
-                    assert_eq!(if b { pb } else { pa } as usize, i);
+                for level in Level::all_supported() {
+                    let ((f, t), (g, u)) = match Selected::of(level).expect("supported") {
+                        Selected::Baseline(p) => sums(p, &csr, i, &rows),
+                        Selected::Avx2(p) => sums(p, &csr, i, &rows),
+                        Selected::Avx512(p) => sums(p, &csr, i, &rows),
+                    };
+                    let (mut pf, mut pt) = ([0.0; 4], [0.0; 4]);
+                    let e = &csr.ent[csr.start[i] as usize..csr.start[i + 1] as usize];
+                    portable::<true>(e, &rows, &mut pf, &mut pt);
+                    assert_eq!(pf.map(f64::to_bits), f.map(f64::to_bits));
+                    assert_eq!(pt.map(f64::to_bits), t.map(f64::to_bits));
+                    let r = reference(i, &pairs, &rows);
+                    for c in 0..3 {
+                        assert_eq!(f[c].to_bits(), r[c].to_bits(), "particle {i} force {c}");
+                        assert_eq!(
+                            t[c].to_bits(),
+                            r[3 + c].to_bits(),
+                            "particle {i} torque {c}"
+                        );
+                        assert_eq!(g[c].to_bits(), r[c].to_bits());
+                        assert_eq!(u[c].to_bits(), 0);
+                    }
+                    // The entries: `a` side first, then `b`, each ascending.
+                    let en: Vec<(usize, bool)> = csr.entries(i).collect();
+                    assert!(en.windows(2).all(|w| (w[0].1, w[0].0) < (w[1].1, w[1].0)));
+                    for &(k, b) in &en {
+                        let (pa, pb) = pairs[k];
+                        assert_eq!(if b { pb } else { pa } as usize, i);
+                    }
                 }
             }
         }

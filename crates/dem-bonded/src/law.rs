@@ -190,7 +190,8 @@ pub struct Kin<'a> {
 
 /// The vector arithmetic of the law, shared by [`interact`] and the blocked kernel so that
 /// both round alike: each product that feeds a sum is fused into it (`f64::mul_add`, one
-/// rounding; a hardware FMA with `target-cpu=native`). Dot product `a·b`.
+/// rounding; a hardware FMA on the AVX2 and AVX-512 paths of `saxum_core::simd`, a correctly
+/// rounded library call on the baseline path). Dot product `a·b`.
 #[inline(always)]
 pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[2].mul_add(b[2], a[1].mul_add(b[1], a[0] * b[0]))

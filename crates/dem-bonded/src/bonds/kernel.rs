@@ -1,7 +1,8 @@
 //! The lane kernel: [`Bonds::eval`] evaluates the blocks in parallel, each block's `W` bonds
-//! lane-parallel without branches so the compiler issues SIMD instructions (AVX2/AVX-512 with
-//! `target-cpu=native`), in groups of one vector register (4 lanes with AVX2, 8 with AVX-512)
-//! whose particle data are transposed in registers (`lanes`).
+//! lane-parallel without branches so the compiler issues SIMD instructions, compiled for each
+//! path of [`saxum_core::simd`] (x86-64 baseline, AVX2+FMA, AVX-512) and run on the one
+//! selected at run time, in groups of one vector register (4 lanes with AVX2, 8 with
+//! AVX-512) whose particle data are transposed in registers (`lanes`).
 //!
 //! The law is evaluated in the branch-free form of the table of [`crate::bonds`]: the Coulomb
 //! clip `|F_s| ≤ lim` applies to the frictional states (an intact bond at its limit breaks
@@ -14,13 +15,14 @@
 //! reference scalar law of [`crate::law::interact`] up to the sign of zero forces (checked by
 //! a unit test).
 
-use super::lanes::{self, G};
+use super::lanes::{self, group};
 use super::{Block, Bonds, Row, LA, LB, RAD, W};
 use crate::law::{
     add_scaled, cross, dot, lever_sum, next_contact, shear_alpha, shear_branches, shear_break,
     sub_cross, sub_scaled, tensile_break, Kin, Law, ShearIncrement, JUST_SHEAR, JUST_TENSILE, OPEN,
 };
 use rayon::prelude::*;
+use saxum_core::simd::{self, Path, Selected};
 use saxum_core::Vec3;
 
 /// Minimum number of blocks per rayon task.
@@ -28,12 +30,41 @@ const MIN_BLOCKS: usize = 64;
 
 impl Bonds {
     /// Evaluates every bond at the kinematics `k` (blocks in parallel; each bond's result
-    /// depends only on its own data, so not on the split); returns the number that broke.
+    /// depends only on its own data, so not on the split) on the SIMD path selected at run
+    /// time ([`simd::select`]); returns the number that broke.
     ///
     /// # Panics
     /// When `k` does not describe the `n` particles given to [`Bonds::new`] (with angular
     /// velocities when `ROT`).
     pub fn eval<const ROT: bool>(&mut self, k: &Kin, law: &Law, dt: f64) -> u32 {
+        self.eval_on::<ROT>(simd::select(), k, law, dt)
+    }
+
+    /// [`Bonds::eval`] on the SIMD path `path` (every path gives the same results bit for
+    /// bit; the tests compare them).
+    pub fn eval_on<const ROT: bool>(&mut self, path: Selected, k: &Kin, law: &Law, dt: f64) -> u32 {
+        match path {
+            Selected::Baseline(p) => {
+                self.eval_path::<ROT, _, { group(simd::Level::Baseline) }>(p, k, law, dt)
+            }
+            Selected::Avx2(p) => {
+                self.eval_path::<ROT, _, { group(simd::Level::Avx2) }>(p, k, law, dt)
+            }
+            Selected::Avx512(p) => {
+                self.eval_path::<ROT, _, { group(simd::Level::Avx512) }>(p, k, law, dt)
+            }
+        }
+    }
+
+    /// [`Bonds::eval`] on path `P` in groups of `G` lanes; each block is evaluated in a
+    /// function compiled with the path's target features.
+    fn eval_path<const ROT: bool, P: Path, const G: usize>(
+        &mut self,
+        p: P,
+        k: &Kin,
+        law: &Law,
+        dt: f64,
+    ) -> u32 {
         let n = self.particles;
         assert!(
             k.pos.len() == n
@@ -50,10 +81,20 @@ impl Bonds {
             .with_min_len(MIN_BLOCKS);
         match law.shear {
             ShearIncrement::AvoidRatcheting => blocks
-                .map(|(blk, out)| eval_block::<ROT, true>(blk, out, k, law, dt))
+                .map(|(blk, out)| {
+                    p.vectorize(
+                        #[inline(always)]
+                        || eval_block::<ROT, true, P, G>(p, blk, out, k, law, dt),
+                    )
+                })
                 .sum(),
             ShearIncrement::ContactPoint => blocks
-                .map(|(blk, out)| eval_block::<ROT, false>(blk, out, k, law, dt))
+                .map(|(blk, out)| {
+                    p.vectorize(
+                        #[inline(always)]
+                        || eval_block::<ROT, false, P, G>(p, blk, out, k, law, dt),
+                    )
+                })
                 .sum(),
         }
     }
@@ -62,10 +103,12 @@ impl Bonds {
 /// Evaluates the `W` bonds of `blk` at the current kinematics `k`, writes their result rows
 /// `out` and updates their state; returns the number of bonds that broke (marked
 /// `JUST_TENSILE` / `JUST_SHEAR`). `ROT` includes the rotational terms, `AR` selects the
-/// shear increment ([`ShearIncrement::AvoidRatcheting`] when true). The caller
-/// ([`Bonds::eval`]) guarantees that every index of `blk` is below the lengths of `k`.
+/// shear increment ([`ShearIncrement::AvoidRatcheting`] when true), `P` the SIMD path of
+/// the lane loads and stores, `G` its group size. The caller ([`Bonds::eval`]) guarantees
+/// that every index of `blk` is below the lengths of `k`.
 #[inline(always)]
-fn eval_block<const ROT: bool, const AR: bool>(
+fn eval_block<const ROT: bool, const AR: bool, P: Path, const G: usize>(
+    p: P,
     blk: &mut Block,
     out: &mut [Row],
     k: &Kin,
@@ -100,7 +143,7 @@ fn eval_block<const ROT: bool, const AR: bool>(
     // The shear-increment factor α (a division) issues with the square roots too.
     let mut galpha = [1.0; W];
     for o in (0..W).step_by(G) {
-        let q = lanes::pairs(rec, vel, &blk.a, &blk.b, o);
+        let q = lanes::pairs::<P, G>(p, rec, vel, &blk.a, &blk.b, o);
         for i in 0..G {
             let (dist, n) = centre([q.d[0][i], q.d[1][i], q.d[2][i]]);
             gd[o + i] = dist;
@@ -113,7 +156,7 @@ fn eval_block<const ROT: bool, const AR: bool>(
         }
     }
     for o in (0..W).step_by(G) {
-        let q = lanes::pairs(rec, vel, &blk.a, &blk.b, o);
+        let q = lanes::pairs::<P, G>(p, rec, vel, &blk.a, &blk.b, o);
         let (wa, wb) = if ROT {
             (q.wa, q.wb)
         } else {
@@ -191,7 +234,7 @@ fn eval_block<const ROT: bool, const AR: bool>(
                 res[LB][i] = lb;
             }
         }
-        lanes::store_rows(&res, out, o);
+        lanes::store_rows(p, &res, out, o);
     }
     let mut any = false;
     for &x in &rare {

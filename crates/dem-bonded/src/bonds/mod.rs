@@ -38,11 +38,8 @@ mod lanes;
 #[cfg(test)]
 mod tests;
 
-/// Lanes per block.
-#[cfg(saxum_avx512)]
-pub const W: usize = 8;
-/// Lanes per block.
-#[cfg(not(saxum_avx512))]
+/// Lanes per block: two AVX-512 groups or four AVX2 groups of the kernel (the square roots
+/// and divisions of the groups overlap).
 pub const W: usize = 16;
 
 /// Packs particle `i`'s record.

@@ -1,13 +1,14 @@
 //! The blocked kernel against the scalar reference law, and the lane helpers against their
 //! plain-code twins.
 
-use super::lanes::{self, G};
+use super::lanes::{self, group};
 use super::*;
 use crate::law::{
     interact, First, Inter, Kin, Law, ShearIncrement, BROKEN_SHEAR, BROKEN_TENSILE, CONTACT,
     INTACT, JUST_SHEAR, JUST_TENSILE, OPEN,
 };
 use saxum_core::rng::unit;
+use saxum_core::simd::{Level, Path, Selected};
 use saxum_core::Vec3;
 
 /// Number of pair kinds of [`check`].
@@ -19,8 +20,8 @@ const KINDS: usize = 9;
 /// touching (created anew) and separated; bonds broken in shear still in compression; with
 /// and without rotation, for both shear increments, over two evaluations (the second sees
 /// the transitions of the first). Same forces, torques, shear state, normals, references,
-/// friction and state codes, bit for bit (up to the sign of zero).
-fn check<const ROT: bool>(shear: ShearIncrement) {
+/// friction and state codes, bit for bit (up to the sign of zero), on the SIMD path `path`.
+fn check<const ROT: bool>(shear: ShearIncrement, path: Selected) {
     let law = Law {
         young: 16e9,
         ratio: 0.5,
@@ -122,7 +123,7 @@ fn check<const ROT: bool>(shear: ShearIncrement) {
     let dt = 1e-7;
     let mut seen = [[0usize; KINDS]; 2];
     for pass in 0..2 {
-        let broke = bonds.eval::<ROT>(&kin, &law, dt);
+        let broke = bonds.eval_on::<ROT>(path, &kin, &law, dt);
         let mut broke_ref = 0;
         for (j, it) in inters.iter_mut().enumerate() {
             let a = it.a as usize;
@@ -188,8 +189,20 @@ fn check<const ROT: bool>(shear: ShearIncrement) {
     assert_eq!((s[5], s[6], s[7]), (0, 0, 0), "{s:?}");
 }
 
+/// On every SIMD path this CPU supports, the lane gathers, pair loads and row stores equal
+/// the plain code, and clamp indices past the table's end.
 #[test]
 fn lane_gathers_and_row_stores_match_plain_code_and_clamp() {
+    for level in Level::all_supported() {
+        match Selected::of(level).expect("supported") {
+            Selected::Baseline(p) => lanes_on::<_, { group(Level::Baseline) }>(p),
+            Selected::Avx2(p) => lanes_on::<_, { group(Level::Avx2) }>(p),
+            Selected::Avx512(p) => lanes_on::<_, { group(Level::Avx512) }>(p),
+        }
+    }
+}
+
+fn lanes_on<P: Path, const G: usize>(path: P) {
     let table: Vec<[f64; 8]> = (0..37)
         .map(|i| std::array::from_fn(|c| unit(5, 1, i as u64, c as u64) - 0.5))
         .collect();
@@ -198,19 +211,19 @@ fn lane_gathers_and_row_stores_match_plain_code_and_clamp() {
         // Indices anywhere in the table, and past its end (clamped to the last record).
         let idx: [u32; W] = std::array::from_fn(|l| (unit(9, 2, t, l as u64) * 45.0) as u32);
         for o in (0..W).step_by(G) {
-            let g: [[f64; G]; 7] = lanes::gather(&table, &idx, o);
+            let g: [[f64; G]; 7] = lanes::gather(path, &table, &idx, o);
             let p: [[f64; G]; 7] = lanes::portable(&table, &idx, o);
-            let gv: [[f64; G]; 3] = lanes::gather(&vel, &idx, o);
+            let gv: [[f64; G]; 3] = lanes::gather(path, &vel, &idx, o);
             let pv: [[f64; G]; 3] = lanes::portable(&vel, &idx, o);
             assert_eq!(g, p);
             assert_eq!(gv, pv);
-            let r: [[f64; G]; 8] = lanes::records(&table, &idx, o);
+            let r: [[f64; G]; 8] = lanes::records(path, &table, &idx, o);
             let pr: [[f64; G]; 8] = lanes::portable(&table, &idx, o);
             assert_eq!(r, pr);
             // Pairs of records against the plain gathers and differences.
             let jdx: [u32; W] = std::array::from_fn(|l| idx[(l + 3) % W] / 2);
-            let q = lanes::pairs(&table, &vel, &idx, &jdx, o);
-            assert_eq!(q, lanes::composed_pairs(&table, &vel, &idx, &jdx, o));
+            let q: lanes::Pairs<G> = lanes::pairs(path, &table, &vel, &idx, &jdx, o);
+            assert_eq!(q, lanes::composed_pairs(path, &table, &vel, &idx, &jdx, o));
             let pj: [[f64; G]; 8] = lanes::portable(&table, &jdx, o);
             let pvj: [[f64; G]; 3] = lanes::portable(&vel, &jdx, o);
             for i in 0..G {
@@ -225,7 +238,7 @@ fn lane_gathers_and_row_stores_match_plain_code_and_clamp() {
             // Results stored back as rows: the group's rows only.
             let mut rows = [Row([7.0; 8]); W];
             let mut plain = rows;
-            lanes::store_rows(&pr, &mut rows, o);
+            lanes::store_rows(path, &pr, &mut rows, o);
             lanes::portable_store_rows(&pr, &mut plain, o);
             assert_eq!(rows, plain);
             for (l, r) in rows.iter().enumerate() {
@@ -245,13 +258,17 @@ fn lane_gathers_and_row_stores_match_plain_code_and_clamp() {
     }
 }
 
+/// [`check`] on every SIMD path this CPU supports.
 #[test]
 fn blocked_kernel_matches_scalar_law() {
-    for shear in [
-        ShearIncrement::AvoidRatcheting,
-        ShearIncrement::ContactPoint,
-    ] {
-        check::<false>(shear);
-        check::<true>(shear);
+    for level in Level::all_supported() {
+        let path = Selected::of(level).expect("supported");
+        for shear in [
+            ShearIncrement::AvoidRatcheting,
+            ShearIncrement::ContactPoint,
+        ] {
+            check::<false>(shear, path);
+            check::<true>(shear, path);
+        }
     }
 }

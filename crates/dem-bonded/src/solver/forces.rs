@@ -4,9 +4,11 @@
 //! in a fixed order), then the walls and grips, measured into the [`Boundary`].
 
 use super::DemSolver;
-use crate::bonds::fill_records;
+use crate::bonds::{fill_records, Row};
+use crate::incidence::Csr;
 use crate::law::Kin;
 use rayon::prelude::*;
+use saxum_core::simd::{self, Path, Selected};
 use saxum_core::{Boundary, Vec3};
 use std::time::Instant;
 
@@ -84,37 +86,66 @@ impl DemSolver {
 
     /// Pass 2 of the force stage: the force and torque of each particle, summed from its
     /// bonds (as `a`, then as `b`), then its contacts likewise, in a fixed order per particle
-    /// ([`Csr::add`](crate::incidence::Csr::add)).
+    /// ([`Csr::add`](crate::incidence::Csr::add)), on the SIMD path selected at run time.
     fn gather<const ROT: bool>(&mut self) {
+        match simd::select() {
+            Selected::Baseline(p) => self.gather_on::<ROT, _>(p),
+            Selected::Avx2(p) => self.gather_on::<ROT, _>(p),
+            Selected::Avx512(p) => self.gather_on::<ROT, _>(p),
+        }
+    }
+
+    /// [`Self::gather`] on path `P`: each chunk of particles is one plain loop (no call per
+    /// particle) in a function compiled with the path's target features.
+    fn gather_on<const ROT: bool, P: Path>(&mut self, path: P) {
         let p = &mut self.state.particles;
         let (bc, cc) = (&self.bond_csr, &self.cont_csr);
         let (bo, co) = (self.bonds.rows(), self.conts.rows());
-        let sum = |i: usize| {
-            let (mut f, mut t) = ([0.0; 4], [0.0; 4]);
-            bc.add::<ROT>(i, bo, &mut f, &mut t);
-            cc.add::<ROT>(i, co, &mut f, &mut t);
-            (Vec3::new(f[0], f[1], f[2]), Vec3::new(t[0], t[1], t[2]))
-        };
-        // Chunks of particles, each a plain loop (no call per particle).
+        let (bonds, conts) = ((bc, bo), (cc, co));
         if ROT {
             p.force
                 .par_chunks_mut(MIN_LEN)
                 .zip(p.torque.par_chunks_mut(MIN_LEN))
                 .enumerate()
                 .for_each(|(c, (f, t))| {
-                    for (j, (f, t)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
-                        (*f, *t) = sum(c * MIN_LEN + j);
-                    }
+                    path.vectorize(
+                        #[inline(always)]
+                        || {
+                            for (j, (f, t)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
+                                (*f, *t) =
+                                    particle_sum::<ROT, P>(path, bonds, conts, c * MIN_LEN + j);
+                            }
+                        },
+                    )
                 });
         } else {
             p.force
                 .par_chunks_mut(MIN_LEN)
                 .enumerate()
                 .for_each(|(c, f)| {
-                    for (j, f) in f.iter_mut().enumerate() {
-                        *f = sum(c * MIN_LEN + j).0;
-                    }
+                    path.vectorize(
+                        #[inline(always)]
+                        || {
+                            for (j, f) in f.iter_mut().enumerate() {
+                                *f = particle_sum::<ROT, P>(path, bonds, conts, c * MIN_LEN + j).0;
+                            }
+                        },
+                    )
                 });
         }
     }
+}
+
+/// Particle `i`'s force and torque from its bonds `(lists, rows)`, then its contacts.
+#[inline(always)]
+fn particle_sum<const ROT: bool, P: Path>(
+    path: P,
+    (bc, bo): (&Csr, &[Row]),
+    (cc, co): (&Csr, &[Row]),
+    i: usize,
+) -> (Vec3, Vec3) {
+    let (mut f, mut t) = ([0.0; 4], [0.0; 4]);
+    bc.add::<ROT, P>(path, i, bo, &mut f, &mut t);
+    cc.add::<ROT, P>(path, i, co, &mut f, &mut t);
+    (Vec3::new(f[0], f[1], f[2]), Vec3::new(t[0], t[1], t[2]))
 }

@@ -5,13 +5,14 @@
 //! the drift and the records are one pass per chunk of particles (the same operations per
 //! component, so the same result bit for bit). Cundall local damping, when on, replaces the
 //! second half kick with its fused damping and kick ([`crate::effects::LocalDamping`]).
+//! Each chunk's loops run on the SIMD path selected at run time ([`simd::run`]).
 
 use super::DemSolver;
 use crate::bonds::{fill_records, record, Rec};
 use crate::effects::inverse_per_component;
 use crate::{drift_seq, flat, flat_mut, kick_seq};
 use rayon::prelude::*;
-use saxum_core::{Boundary, Vec3};
+use saxum_core::{simd, Boundary, Vec3};
 
 impl DemSolver {
     /// Recomputes `1/m`, `1/I` (zero for prescribed particles) when the particles changed.
@@ -65,15 +66,6 @@ impl DemSolver {
         let n = p.pos.len();
         self.rec.resize(n, [0.0; 8]);
         let radius = &p.radius;
-        // The kernel records of one chunk (positions and spins as flat components).
-        let fill = |c: usize, x: &[f64], w: Option<&[f64]>, rec: &mut [Rec]| {
-            for (l, r) in rec.iter_mut().enumerate() {
-                let q = 3 * l;
-                let s = w.map(|w| Vec3::new(w[q], w[q + 1], w[q + 2]));
-                let pos = Vec3::new(x[q], x[q + 1], x[q + 2]);
-                *r = record(&pos, radius[c * FUSED_CHUNK + l], s.as_ref());
-            }
-        };
         let tasks = flat_mut(&mut p.vel)
             .par_chunks_mut(c3)
             .zip(flat(&p.force).par_chunks(c3))
@@ -87,16 +79,26 @@ impl DemSolver {
                 .zip(self.inv_i.par_chunks(c3))
                 .enumerate()
                 .for_each(|(c, (((((((v, f), im), x), r), w), t), ii))| {
-                    kick_seq(v, f, im, h);
-                    kick_seq(w, t, ii, h);
-                    drift_seq(x, v, dt);
-                    fill(c, x, Some(w), r);
+                    simd::run(
+                        #[inline(always)]
+                        || {
+                            kick_seq(v, f, im, h);
+                            kick_seq(w, t, ii, h);
+                            drift_seq(x, v, dt);
+                            fill_chunk(&radius[c * FUSED_CHUNK..], x, Some(w), r);
+                        },
+                    )
                 });
         } else {
             tasks.enumerate().for_each(|(c, ((((v, f), im), x), r))| {
-                kick_seq(v, f, im, h);
-                drift_seq(x, v, dt);
-                fill(c, x, None, r);
+                simd::run(
+                    #[inline(always)]
+                    || {
+                        kick_seq(v, f, im, h);
+                        drift_seq(x, v, dt);
+                        fill_chunk(&radius[c * FUSED_CHUNK..], x, None, r);
+                    },
+                )
             });
         }
         self.rec_stale = false;
@@ -113,6 +115,18 @@ impl DemSolver {
     }
 }
 
+/// The kernel records `rec` of one chunk of particles from their radii and their positions
+/// `x` and spins `w` as flat components.
+#[inline(always)]
+fn fill_chunk(radius: &[f64], x: &[f64], w: Option<&[f64]>, rec: &mut [Rec]) {
+    for (l, r) in rec.iter_mut().enumerate() {
+        let q = 3 * l;
+        let s = w.map(|w| Vec3::new(w[q], w[q + 1], w[q + 2]));
+        let pos = Vec3::new(x[q], x[q + 1], x[q + 2]);
+        *r = record(&pos, radius[l], s.as_ref());
+    }
+}
+
 /// Flat components per rayon task.
 const FLAT_LEN: usize = 3 * 2048;
 
@@ -124,12 +138,22 @@ fn flat_axpy(y: &mut [f64], x: &[f64], w: &[f64], h: f64) {
     y.par_chunks_mut(FLAT_LEN)
         .zip(x.par_chunks(FLAT_LEN))
         .zip(w.par_chunks(FLAT_LEN))
-        .for_each(|((y, x), w)| kick_seq(y, x, w, h));
+        .for_each(|((y, x), w)| {
+            simd::run(
+                #[inline(always)]
+                || kick_seq(y, x, w, h),
+            )
+        });
 }
 
 /// `x += v·dt` per component, in parallel.
 fn flat_drift(x: &mut [f64], v: &[f64], dt: f64) {
     x.par_chunks_mut(FLAT_LEN)
         .zip(v.par_chunks(FLAT_LEN))
-        .for_each(|(x, v)| drift_seq(x, v, dt));
+        .for_each(|(x, v)| {
+            simd::run(
+                #[inline(always)]
+                || drift_seq(x, v, dt),
+            )
+        });
 }
