@@ -23,7 +23,8 @@
 //! * [`energy`] — the work of the walls and grips for the energy balance;
 //! * [`guard`] — run-time checks of the state (non-finite values, runaway energy, particles
 //!   far out of the specimen);
-//! * [`io`] — atomic file output (temp file + rename).
+//! * [`io`] — atomic file output (temp file + rename);
+//! * [`simd`] — the run-time choice of the SIMD instruction set of the hot loops.
 //!
 //! ## Units and sign convention
 //! SI units throughout (m, kg, s, N, Pa, J). **Internally stress is tension positive**
@@ -46,6 +47,7 @@ pub mod particles;
 pub mod record;
 pub mod rng;
 pub mod scene;
+pub mod simd;
 pub mod solver;
 pub mod specimen;
 pub mod step;
