@@ -200,7 +200,10 @@ struct Body {
 /// Splits a checkpoint file into its header and the rest.
 fn split_header<'b>(path: &Path, bytes: &'b [u8]) -> Result<(Header, &'b [u8]), String> {
     let rest = bytes.strip_prefix(MAGIC.as_slice()).ok_or_else(|| {
-        format!("{}: not a Saxum checkpoint (no SAXUMCKP header)", path.display())
+        format!(
+            "{}: not a Saxum checkpoint (no SAXUMCKP header)",
+            path.display()
+        )
     })?;
     postcard::take_from_bytes(rest)
         .map_err(|e| format!("{}: corrupt checkpoint header: {e}", path.display()))
@@ -365,8 +368,8 @@ impl Checkpointer {
             ));
         }
         let corrupt = |e: String| format!("{}: {e}", path.display());
-        let (body, solver): (Body, &[u8]) =
-            postcard::take_from_bytes(rest).map_err(|e| corrupt(format!("corrupt run state: {e}")))?;
+        let (body, solver): (Body, &[u8]) = postcard::take_from_bytes(rest)
+            .map_err(|e| corrupt(format!("corrupt run state: {e}")))?;
         sim.solver.restore_state(solver).map_err(corrupt)?;
         if sim.solver.steps() != h.step {
             return Err(corrupt(format!(
@@ -491,8 +494,14 @@ mod tests {
         assert_eq!(p("0s"), Ok(CheckpointEvery::Never));
         assert_eq!(p("5000"), Ok(CheckpointEvery::Steps(5000)));
         assert_eq!(p("30s"), Ok(CheckpointEvery::Wall(Duration::from_secs(30))));
-        assert_eq!(p("10m"), Ok(CheckpointEvery::Wall(Duration::from_secs(600))));
-        assert_eq!(p("1.5h"), Ok(CheckpointEvery::Wall(Duration::from_secs(5400))));
+        assert_eq!(
+            p("10m"),
+            Ok(CheckpointEvery::Wall(Duration::from_secs(600)))
+        );
+        assert_eq!(
+            p("1.5h"),
+            Ok(CheckpointEvery::Wall(Duration::from_secs(5400)))
+        );
         for bad in ["", "s", "-5", "10x", "5 m", "nanm", "-1s", "1e30h"] {
             let e = p(bad).unwrap_err();
             assert!(e.contains(&format!("`{bad}`")), "{bad}: {e}");

@@ -191,7 +191,11 @@ const HEADER: &str = "# saxum-specimen";
 /// in shortest round-trip form). Other readers see a plain `x y z r` file.
 pub fn write_specimen(path: &Path, s: &Specimen) -> Result<(), String> {
     let mut t = String::with_capacity(80 * s.len() + 200);
-    let _ = writeln!(t, "# {} spheres: x y z r (m), written by saxum compare", s.len());
+    let _ = writeln!(
+        t,
+        "# {} spheres: x y z r (m), written by saxum compare",
+        s.len()
+    );
     if let Some(shape) = &s.shape {
         let _ = writeln!(
             t,
@@ -212,7 +216,7 @@ pub fn write_specimen(path: &Path, s: &Specimen) -> Result<(), String> {
 /// and lattice spacing).
 pub fn read_specimen(path: &Path) -> Result<Specimen, String> {
     let name = path.display();
-    let sp = specimen::read_xyzr(path).map_err(|e| format!("{name}: {e}"))?;
+    let sp = specimen::read_xyzr(path).map_err(|e| e.to_string())?;
     let text = std::fs::read_to_string(path).map_err(|e| format!("{name}: {e}"))?;
     let (mut shape, mut dx) = (None, None);
     for (k, line) in text.lines().enumerate() {
@@ -221,15 +225,23 @@ pub fn read_specimen(path: &Path) -> Result<Specimen, String> {
         };
         let rest = rest.trim();
         if let Some(v) = rest.strip_prefix("shape:") {
-            shape = Some(ron::from_str::<Shape>(v.trim()).map_err(|e| {
-                format!("{name}:{}: shape `{}`: {e}", k + 1, v.trim())
-            })?);
+            shape = Some(
+                ron::from_str::<Shape>(v.trim())
+                    .map_err(|e| format!("{name}:{}: shape `{}`: {e}", k + 1, v.trim()))?,
+            );
         } else if let Some(v) = rest.strip_prefix("lattice_spacing:") {
             let x: f64 = v.trim().parse().map_err(|_| {
-                format!("{name}:{}: lattice_spacing `{}` is not a number", k + 1, v.trim())
+                format!(
+                    "{name}:{}: lattice_spacing `{}` is not a number",
+                    k + 1,
+                    v.trim()
+                )
             })?;
             if !(x.is_finite() && x > 0.0) {
-                return Err(format!("{name}:{}: lattice_spacing must be > 0, got {x}", k + 1));
+                return Err(format!(
+                    "{name}:{}: lattice_spacing must be > 0, got {x}",
+                    k + 1
+                ));
             }
             dx = Some(x);
         } else {
@@ -252,7 +264,9 @@ pub fn check_specimen(cfg: &SpecimenConfig, s: &Specimen, file: &Path) -> Result
                 ));
             }
             if s.shape.as_ref() != Some(shape) {
-                return Err(format!("{f}: the file's shape differs from specimen.Packing.shape"));
+                return Err(format!(
+                    "{f}: the file's shape differs from specimen.Packing.shape"
+                ));
             }
         }
         SpecimenConfig::Lattice { spacing, shape, .. } => {
@@ -557,7 +571,9 @@ fn table(runs: &[Loaded]) -> Vec<(String, Vec<String>, Vec<Option<f64>>)> {
         opt(curve(r).map(|c| c.peak.stress), &mpa)
     });
     row("ε1 at the peak (%)", &|r| {
-        opt(curve(r).map(|c| 100.0 * c.peak.eps1), &|x| format!("{x:.3}"))
+        opt(curve(r).map(|c| 100.0 * c.peak.eps1), &|x| {
+            format!("{x:.3}")
+        })
     });
     let point = |p: Option<saxum_analysis::curve::CurvePoint>| match p {
         Some(p) => (
@@ -612,17 +628,14 @@ fn table(runs: &[Loaded]) -> Vec<(String, Vec<String>, Vec<Option<f64>>)> {
         Some(l) => (bands(&l.final_bands), None),
         None => ("—".into(), None),
     });
-    row("damage bands: mode (angles to σ1)", &|r| {
-        match loc(r).and_then(|l| l.damage_bands.as_ref()) {
-            Some(b) => (bands(b), None),
-            None => ("—".into(), None),
-        }
+    row("damage bands: mode (angles to σ1)", &|r| match loc(r)
+        .and_then(|l| l.damage_bands.as_ref())
+    {
+        Some(b) => (bands(b), None),
+        None => ("—".into(), None),
     });
     row("stop", &|r| {
-        (
-            r.summary["stop"].as_str().unwrap_or("?").to_string(),
-            None,
-        )
+        (r.summary["stop"].as_str().unwrap_or("?").to_string(), None)
     });
     row("steps", &|r| {
         opt(num(&r.summary, &["steps"]), &|x| format!("{x:.0}"))
@@ -630,7 +643,9 @@ fn table(runs: &[Loaded]) -> Vec<(String, Vec<String>, Vec<Option<f64>>)> {
     row("dt (s)", &|r| {
         opt(num(&r.summary, &["dt"]), &|x| format!("{x:.3e}"))
     });
-    row("wall time (s)", &|r| (format!("{:.1}", r.wall_s), Some(r.wall_s)));
+    row("wall time (s)", &|r| {
+        (format!("{:.1}", r.wall_s), Some(r.wall_s))
+    });
     row("particle-steps/s", &|r| {
         opt(
             num(&r.summary, &["performance", "particle_steps_per_s"]),
@@ -707,7 +722,10 @@ fn write_report(
     sp: &Specimen,
 ) -> Result<PathBuf, String> {
     let mut warnings = Vec::new();
-    let runs: Vec<Loaded> = outcomes.iter().map(|o| load_run(o, &mut warnings)).collect();
+    let runs: Vec<Loaded> = outcomes
+        .iter()
+        .map(|o| load_run(o, &mut warnings))
+        .collect();
     let first = &plan.runs[0].1;
     let mut figures = Vec::new();
     let views: Vec<saxum_analysis::plot::CompareRun> = runs
@@ -819,8 +837,13 @@ fn write_report(
         "warnings": warnings,
     });
     let p = dir.join("compare.json");
-    write_atomic(&p, serde_json::to_string_pretty(&j).unwrap_or_default().as_bytes())
-        .map_err(|e| format!("{}: {e}", p.display()))?;
+    write_atomic(
+        &p,
+        serde_json::to_string_pretty(&j)
+            .unwrap_or_default()
+            .as_bytes(),
+    )
+    .map_err(|e| format!("{}: {e}", p.display()))?;
     Ok(report)
 }
 
@@ -831,11 +854,18 @@ mod tests {
 
     #[test]
     fn specimen_file_round_trips_bit_for_bit() {
-        let centers = vec![
-            Vec3::new(0.1 / 3.0, 1e-17, 0.3),
-            Vec3::new(2.0 / 7.0, 0.1 + 1e-16, 1.0 / 3.0),
-        ];
-        let radii = vec![0.01 / 3.0, std::f64::consts::PI * 1e-3];
+        // 27 spheres with coordinates that have no short decimal form.
+        let mut centers = Vec::new();
+        let mut radii = Vec::new();
+        for k in 0..27 {
+            let (a, b, c) = ((k % 3) as f64, ((k / 3) % 3) as f64, (k / 9) as f64);
+            centers.push(Vec3::new(
+                (a + 0.5) / 30.0,
+                (b + 0.5) / 30.0 + 1e-17,
+                (c + 0.5) / 30.0 * (1.0 + 1e-15),
+            ));
+            radii.push(1.0 / 60.0 - 1e-4 / 3.0 * (k % 2) as f64);
+        }
         let shape = Shape::Box {
             size: [0.1, 0.2 / 3.0, 0.1],
         };
@@ -851,7 +881,7 @@ mod tests {
             radius_ratio: 2.0,
         };
         let e = check_specimen(&other, &r, &p).unwrap_err();
-        assert!(e.contains("2 spheres") && e.contains("count is 3"), "{e}");
+        assert!(e.contains("27 spheres") && e.contains("count is 3"), "{e}");
         std::fs::remove_file(&p).unwrap();
     }
 }

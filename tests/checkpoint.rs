@@ -151,19 +151,24 @@ fn assert_interrupted(reference: &Path, dir: &Path, step: u64) {
         let part = std::fs::read(dir.join(f)).unwrap();
         let full = std::fs::read(reference.join(f)).unwrap();
         if !full.starts_with(&part) {
-            let (p, q) = (String::from_utf8_lossy(&part), String::from_utf8_lossy(&full));
+            let (p, q) = (
+                String::from_utf8_lossy(&part),
+                String::from_utf8_lossy(&full),
+            );
             for (k, (a, b)) in p.lines().zip(q.lines()).enumerate() {
                 if a != b {
                     panic!("{f} line {k}: {a}\n vs {b}");
                 }
             }
         }
-        assert!(part.ends_with(b"\n") && full.starts_with(&part), "{f} is not a prefix");
+        assert!(
+            part.ends_with(b"\n") && full.starts_with(&part),
+            "{f} is not a prefix"
+        );
     }
-    let curve = saxum_core::record::read_curve(
-        &std::fs::read_to_string(dir.join("curve.csv")).unwrap(),
-    )
-    .unwrap();
+    let curve =
+        saxum_core::record::read_curve(&std::fs::read_to_string(dir.join("curve.csv")).unwrap())
+            .unwrap();
     assert!(curve.last().unwrap().step <= step);
 }
 
@@ -174,7 +179,10 @@ fn dem_reference() -> &'static Path {
         let r = run(&dem_scene(), &dir, 2, None);
         assert_eq!(r.summary.stop, StopReason::PostPeakDrop);
         assert!(r.summary.cracks.total() > 100);
-        assert!(!dir.join(FILE).exists(), "a finished run keeps no checkpoint");
+        assert!(
+            !dir.join(FILE).exists(),
+            "a finished run keeps no checkpoint"
+        );
         dir
     })
 }
@@ -239,7 +247,11 @@ fn dem_command(dir: &Path, args: &[&str]) -> Command {
 fn wait_for(path: &Path) {
     let t0 = Instant::now();
     while !path.exists() {
-        assert!(t0.elapsed() < Duration::from_secs(120), "no {}", path.display());
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no {}",
+            path.display()
+        );
         std::thread::sleep(Duration::from_millis(2));
     }
 }
@@ -299,10 +311,16 @@ fn sigterm_writes_a_checkpoint_and_resume_completes_identically() {
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(143), "{err}");
-    assert!(err.contains("interrupted at step") && err.contains("saxum resume"), "{err}");
+    assert!(
+        err.contains("interrupted at step") && err.contains("saxum resume"),
+        "{err}"
+    );
     let summary = summary_results(&dir);
     let step = summary["steps"].as_u64().unwrap();
-    assert!(step < 2664, "the run was interrupted, not finished: {summary}");
+    assert!(
+        step < 2664,
+        "the run was interrupted, not finished: {summary}"
+    );
     assert_interrupted(reference, &dir, step);
     // What `kill -9` during an atomic write leaves (a PID above the kernel's limit).
     let stale = dir.join(".curve.csv.99999999.tmp");
@@ -334,7 +352,10 @@ fn resume_refuses_what_does_not_belong_to_the_folder() {
     let text = std::fs::read_to_string(&scene_ron).unwrap();
     std::fs::write(&scene_ron, text.replace("seed: 7", "seed: 8")).unwrap();
     let e = err(&dir);
-    assert!(e.contains("another scene") && e.contains("scene.ron"), "{e}");
+    assert!(
+        e.contains("another scene") && e.contains("scene.ron"),
+        "{e}"
+    );
     std::fs::write(&scene_ron, &text).unwrap();
     // A file that is not a checkpoint, and a truncated one.
     let ck = dir.join(FILE);

@@ -96,7 +96,9 @@ fn compare_runs_both_methods_on_one_specimen_and_writes_the_report() {
         for ext in ["png", "svg"] {
             let f = out.join("figures").join(format!("{name}.{ext}"));
             assert!(
-                std::fs::metadata(&f).map(|m| m.len() > 1000).unwrap_or(false),
+                std::fs::metadata(&f)
+                    .map(|m| m.len() > 1000)
+                    .unwrap_or(false),
                 "{}",
                 f.display()
             );

@@ -527,7 +527,10 @@ pub fn colour_range<'a>(sets: impl IntoIterator<Item = &'a [f64]>) -> (f64, f64)
     }
     s.sort_by(|a, b| a.total_cmp(b));
     let lo = s[0];
-    (lo, s[((s.len() - 1) as f64 * 0.99) as usize].max(lo + 1e-300))
+    (
+        lo,
+        s[((s.len() - 1) as f64 * 0.99) as usize].max(lo + 1e-300),
+    )
 }
 
 fn draw_map<DB: DrawingBackend>(
@@ -641,7 +644,7 @@ fn draw_map<DB: DrawingBackend>(
         (bx - rx, by - ry - 60),
         (FAMILY, DESC),
     ))
-        .map_err(e)?;
+    .map_err(e)?;
     Ok(())
 }
 

@@ -132,7 +132,15 @@ impl FieldMap {
         } else {
             0.05 * (hi[n] - lo[n])
         };
-        plot::midplane_section(&self.pos, &self.radius, &self.values, n, self.v_axis, mid, half)
+        plot::midplane_section(
+            &self.pos,
+            &self.radius,
+            &self.values,
+            n,
+            self.v_axis,
+            mid,
+            half,
+        )
     }
 
     /// The mid-plane coordinate (m).

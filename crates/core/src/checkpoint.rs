@@ -83,12 +83,16 @@ mod tests {
             method: "gpd".into(),
             ..tag.clone()
         };
-        assert!(decode::<Vec<f64>>(&other, &b).unwrap_err().contains("`dem`"));
+        assert!(decode::<Vec<f64>>(&other, &b)
+            .unwrap_err()
+            .contains("`dem`"));
         let fewer = StateTag {
             particles: 2,
             ..tag.clone()
         };
-        assert!(decode::<Vec<f64>>(&fewer, &b).unwrap_err().contains("3 particles"));
+        assert!(decode::<Vec<f64>>(&fewer, &b)
+            .unwrap_err()
+            .contains("3 particles"));
         assert!(decode::<Vec<f64>>(&tag, &b[..b.len() - 3]).is_err());
         assert!(decode::<(Vec<f64>, u8)>(&tag, &b).is_err());
         assert!(decode::<Vec<f32>>(&tag, &b).is_err());

@@ -40,11 +40,7 @@ fn colour(k: usize) -> RGBColor {
 
 /// The map rows: (field name in the run's report, row title, colour-bar label).
 const MAP_ROWS: [(&str, &str, &str); 2] = [
-    (
-        "damage_midplane",
-        "damage",
-        "damage",
-    ),
+    ("damage_midplane", "damage", "damage"),
     (
         "strain_final_midplane",
         "cumulative deviatoric strain",
@@ -169,7 +165,12 @@ fn draw_index<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, s: &Series, tit
 
 /// The map sections and shared scales: per row, (row title, colour label, scale, per run
 /// the section or None when that run has no such field).
-type MapGrid = Vec<(String, String, (f64, f64), Vec<(String, Option<MidplaneMap>)>)>;
+type MapGrid = Vec<(
+    String,
+    String,
+    (f64, f64),
+    Vec<(String, Option<MidplaneMap>)>,
+)>;
 
 fn map_grid(runs: &[CompareRun]) -> MapGrid {
     MAP_ROWS
@@ -204,9 +205,7 @@ fn draw_maps<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, grid: &MapGrid) 
         let cols = row.split_evenly((1, cells.len().max(1)));
         for ((head, m), cell) in cells.iter().zip(cols) {
             match m {
-                Some(m) if !m.values.is_empty() => {
-                    draw_map(&cell, m, head, label, Some(*scale))?
-                }
+                Some(m) if !m.values.is_empty() => draw_map(&cell, m, head, label, Some(*scale))?,
                 _ => {
                     cell.fill(&WHITE).map_err(e)?;
                     cell.draw(&Text::new(

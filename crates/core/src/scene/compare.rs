@@ -259,7 +259,10 @@ pub fn load_compare<M: MethodSpec, E: EffectEntry>(
                         .into(),
                 });
             }
-            compare = parse_compare(&edited, &format!("{file} (with --set {})", shared.join(" ")))?;
+            compare = parse_compare(
+                &edited,
+                &format!("{file} (with --set {})", shared.join(" ")),
+            )?;
         }
         for (k, s) in per_block.iter().enumerate() {
             if s.is_empty() {
