@@ -47,6 +47,7 @@ fn cfg(gradient_refresh: f64) -> GpdConfig {
         boundary: Default::default(),
         dimension: 3,
         gradient_refresh,
+        auto_correction: true,
     }
 }
 

@@ -52,6 +52,7 @@ fn bench(c: &mut Criterion) {
         boundary: Default::default(),
         dimension: 3,
         gradient_refresh: 0.0,
+        auto_correction: true,
     };
     let fx = [
         ef(KernelCorrection),

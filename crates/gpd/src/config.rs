@@ -218,7 +218,9 @@ pub struct GpdConfig {
     /// Kernel.
     #[serde(default = "default_kernel")]
     pub kernel: KernelKind,
-    /// Smoothing length over lattice spacing, h/dx (1.2–1.5).
+    /// Smoothing length over the particle spacing, h/dx (1.2–1.5): the lattice spacing dx,
+    /// or on a packing or an import each particle's cell size V_i^(1/3) (h_i = h_over_dx·
+    /// V_i^(1/3), pairs use (h_i + h_j)/2; `solver::setup`).
     #[serde(default = "default_h")]
     pub h_over_dx: f64,
     /// Courant factor C of dt = C·min h/(c_p + |v|).
@@ -249,6 +251,12 @@ pub struct GpdConfig {
     /// the current positions and velocities. Range [0, 0.1].
     #[serde(default)]
     pub gradient_refresh: f64,
+    /// Kernel correction on irregular sets (default true): on a specimen that is not a
+    /// lattice (a packing or an import) the kernel-gradient correction runs even when the
+    /// effect list does not name `KernelCorrection` (`saxum info` lists it as automatic);
+    /// false leaves it to the effect list. On a lattice it runs only when listed.
+    #[serde(default = "yes")]
+    pub auto_correction: bool,
 }
 
 fn default_dimension() -> u32 {
@@ -378,16 +386,16 @@ impl MethodSpec for GpdConfig {
     fn validate(&self, v: &mut Validator, path: &str) {
         GpdConfig::validate(self, v, path)
     }
-    /// GPD particles carry the cell volume of a regular lattice: the specimen must be a
-    /// `Lattice`.
+    /// GPD runs on every specimen kind in 3D; a 2D run (`dimension: 2`) needs a `Lattice`
+    /// (the volumes of an irregular set are shares of a 3D volume).
     fn validate_specimen(&self, specimen: &SpecimenConfig, v: &mut Validator) {
         let kind = match specimen {
             SpecimenConfig::Lattice { .. } => return,
             SpecimenConfig::Packing { .. } => "Packing",
             SpecimenConfig::Import { .. } => "Import",
         };
-        v.check("specimen", false, || {
-            format!("the gpd method needs a Lattice specimen (particle volumes are lattice cells), got {kind}")
+        v.check("specimen", self.dimension == 3, || {
+            format!("the gpd method with dimension 2 needs a Lattice specimen, got {kind}")
         });
     }
     fn accepts(&self, effect: &dyn EffectParams) -> bool {

@@ -24,6 +24,8 @@ pub struct Kernel {
     pub dim: usize,
     inv_h: f64,
     norm: f64,
+    /// σ_d (W = σ_d/h^d · f(q)).
+    sigma: f64,
 }
 
 impl Kernel {
@@ -43,6 +45,19 @@ impl Kernel {
             dim,
             inv_h: 1.0 / h,
             norm: c / h.powi(dim as i32),
+            sigma: c,
+        }
+    }
+
+    /// The same family and dimension with smoothing length `h` (the pair kernel of an
+    /// irregular particle set, h = h_ij).
+    #[inline(always)]
+    pub fn with_h(&self, h: f64) -> Kernel {
+        Kernel {
+            h,
+            inv_h: 1.0 / h,
+            norm: self.sigma / h.powi(self.dim as i32),
+            ..*self
         }
     }
 

@@ -4,7 +4,9 @@
 //! & Ren 2011) is an SPH solid with a strength criterion, elastic-brittle damage and
 //! statistical heterogeneity. This crate implements it behind [`saxum_core::Solver`]:
 //!
-//! * [`kernel`] — cubic B-spline and Wendland C2 kernels, support 2h, h = h_over_dx·dx;
+//! * [`kernel`] — cubic B-spline and Wendland C2 kernels, support 2h, h = h_over_dx·dx on a
+//!   lattice; on a packing or an import h_i = h_over_dx·V_i^(1/3) per particle and
+//!   h_ij = (h_i + h_j)/2 per pair (volumes: the specimen volume shared ∝ r³, `solver::setup`);
 //! * [`state`] — per-particle material constants and state, the state that effects act on
 //!   ([`GpdState`]);
 //! * [`solver`] — continuity, momentum (σ/ρ² symmetric form), velocity gradient, Jaumann
@@ -26,7 +28,7 @@
 //! | closed cracks carry pressure (unilateral) | `DamageConfig::unilateral` | true |
 //! | post-peak branch: RFPA drop or linear softening over κ = ε_r/ε0 | `DamageConfig::softening` | `Drop` |
 //! | Weibull scale = input value (RFPA) vs. mean = input | `WeibullConfig::normalize_mean` | false |
-//! | kernel-gradient correction | effect `KernelCorrection` | off unless listed |
+//! | kernel-gradient correction | effect `KernelCorrection`; `GpdConfig::auto_correction` | off unless listed on a lattice; on for packings and imports |
 //! | walls: mirror images (frictionless symmetry planes); or the half-cell penalty | `GpdBoundaryConfig::{Mirror, Penalty}` | `Mirror { factor: 1.0 }` |
 //! | 2D plane strain for verification | `GpdConfig::dimension` | 3 |
 
@@ -47,8 +49,6 @@ pub use state::GpdState;
 pub enum GpdError {
     /// An effect that does not apply to GPD (named).
     UnsupportedEffect(&'static str),
-    /// The specimen is not a lattice (GPD needs `lattice_spacing`).
-    NoLatticeSpacing,
     /// The specimen has no particle.
     EmptySpecimen,
     /// An invalid parameter.
@@ -60,9 +60,6 @@ impl std::fmt::Display for GpdError {
         match self {
             GpdError::UnsupportedEffect(e) => {
                 write!(f, "effect {e} does not apply to the gpd method")
-            }
-            GpdError::NoLatticeSpacing => {
-                f.write_str("gpd needs a lattice specimen (lattice_spacing is missing)")
             }
             GpdError::EmptySpecimen => f.write_str("the specimen has no particle"),
             GpdError::Config(m) => write!(f, "invalid gpd parameter: {m}"),

@@ -5,7 +5,8 @@
 //! compressive) stress of its damaged particles. The artificial stress is off across broken
 //! pairs. One [`CrackEvent`] is logged per pair that breaks (pairs within the support 2h in
 //! the reference configuration), with the mode of the branch that damaged the particle
-//! completing the pair.
+//! completing the pair, and the area s̄_ij^(d−1) of the pair's mean cell size
+//! (s̄_ij = (s_i + s_j)/2: dx on a lattice).
 
 use super::GpdSolver;
 use saxum_core::{CrackEvent, CrackMode, Vec3};
@@ -14,8 +15,7 @@ impl GpdSolver {
     pub(super) fn log_cracks(&mut self) {
         let p = &self.st.particles;
         let cd = self.law.crack_damage;
-        let sup2 = self.kernel.support().powi(2);
-        let area = self.st.dx.powi(self.st.dim as i32 - 1);
+        let dim = self.st.dim as i32;
         for i in 0..p.len() {
             let c = self.st.mat[i].crossed;
             if c == 0 {
@@ -23,7 +23,9 @@ impl GpdSolver {
             }
             for &j in self.list.neighbours(i) {
                 let j = j as usize;
-                if self.st.dmg[j] < cd || (p.pos0[i] - p.pos0[j]).norm_squared() >= sup2 {
+                if self.st.dmg[j] < cd
+                    || (p.pos0[i] - p.pos0[j]).norm_squared() >= self.support(i, j).powi(2)
+                {
                     continue;
                 }
                 let cj = self.st.mat[j].crossed;
@@ -44,7 +46,7 @@ impl GpdSolver {
                         CrackMode::Shear
                     },
                     normal: [xij.x / r, xij.y / r, xij.z / r],
-                    area,
+                    area: (0.5 * (self.cell(i) + self.cell(j))).powi(dim - 1),
                     ids: [p.id[i].min(p.id[j]), p.id[i].max(p.id[j])],
                 });
             }

@@ -9,12 +9,14 @@
 //! wall has a full support, so an elastic cube between platens measures the input E, ν and K
 //! (tests/loading.rs: within 0.1% at 6 layers).
 //!
-//! A wall comes into contact when a particle's deformed cell face (λ_i·dx/2 from the centre,
-//! λ_i the stretch along the normal integrated from L_aa) reaches it; the wall loads and the
-//! release of a wall that would pull are in `walls.rs`.
+//! A wall comes into contact when a particle's deformed cell face (λ_i·s_i/2 from the centre,
+//! s_i the cell size: dx on a lattice, V_i^(1/3) on an irregular set; λ_i the stretch along
+//! the normal integrated from L_aa) reaches it; the wall loads and the release of a wall
+//! that would pull are in `walls.rs`. An image pair (i, j') has the kernel of the real pair
+//! (i, j): h_ij = (h_i + h_j)/2 on an irregular set.
 
 use super::tensor::mat_vec;
-use super::terms::Viscosity;
+use super::terms::{pair_h, Viscosity};
 use super::{GpdSolver, WallFace};
 use rayon::prelude::*;
 use saxum_core::neighbor::VerletList;
@@ -33,7 +35,6 @@ impl GpdSolver {
             return;
         }
         let p = &self.st.particles;
-        let half = 0.5 * self.st.dx;
         self.gon.resize(b.walls.len(), false);
         for (k, w) in b.walls.iter().enumerate() {
             self.gwall.push((w.axis, w.pos, w.vel));
@@ -41,12 +42,14 @@ impl GpdSolver {
                 self.gon[k] = false;
             } else if !self.gon[k] {
                 let tol = 1e-9 * self.st.dx;
-                self.gon[k] =
-                    (0..n).any(|i| face_gap(&p.pos[i], &self.st.mat[i].stretch, w, half) <= tol);
+                self.gon[k] = (0..n).any(|i| {
+                    face_gap(&p.pos[i], &self.st.mat[i].stretch, w, 0.5 * self.cell(i)) <= tol
+                });
             }
         }
-        let sup = self.kernel.support();
+        let sup_max = self.max_support();
         let kern = self.kernel;
+        let hs = self.irr.as_ref().map_or(&[][..], |g| &g.h);
         let gwall = &self.gwall;
         let (gon, list, walls) = (&self.gon, &self.list, &b.walls);
         // Candidate image pairs within sup + 2·skin, rebuilt with the neighbour list, when a
@@ -69,7 +72,7 @@ impl GpdSolver {
         };
         let nchunks = n.div_ceil(IMAGE_CHUNK);
         self.gbuf.resize_with(nchunks, Default::default);
-        let reach = sup + 2.0 * skin;
+        let reach = sup_max + 2.0 * skin;
         // Fixed chunks of particles in parallel, each into its own reused buffers, then
         // concatenated in particle order (same lists whatever the thread count).
         self.gbuf.par_iter_mut().enumerate().for_each(|(c, buf)| {
@@ -93,9 +96,15 @@ impl GpdSolver {
                     debug_assert_eq!(ii as usize, i);
                     let xij = p.pos[i] - image_pos(p.pos[j as usize], unpack(code), gwall);
                     let r = xij.norm();
-                    if r < sup && r > 0.0 {
+                    let k = if hs.is_empty() {
+                        kern
+                    } else {
+                        kern.with_h(pair_h(hs, kern.h, i, j as usize))
+                    };
+                    // 2h_ij (= kernel.support() on a lattice).
+                    if r < k.support() && r > 0.0 {
                         buf.pairs.push((ii, j, code));
-                        buf.grads.push(xij * kern.dw_over_r(r));
+                        buf.grads.push(xij * k.dw_over_r(r));
                     }
                 }
                 at += cn as usize;
@@ -132,7 +141,7 @@ impl GpdSolver {
         let (dens, props, sr) = (&self.dens, &self.st.props, &self.st.sig_rho2);
         let bm = self.bmat.as_deref();
         let (gpair, ggrad, gwall) = (&self.gpair, &self.ggrad, &self.gwall);
-        let h = self.kernel.h;
+        let (h, hs) = (self.kernel.h, self.irr.as_ref().map_or(&[][..], |g| &g.h));
         self.gforce.par_iter_mut().enumerate().for_each(|(k, f)| {
             let (i, j, code) = gpair[k];
             let (i, j, code) = (i as usize, j as usize, unpack(code));
@@ -149,7 +158,7 @@ impl GpdSolver {
                 let xij = pos[i] - image_pos(pos[j], code, gwall);
                 let vij = vel[i] - image_vel(vel[j], code, gwall);
                 let cp = (props[i].cp, props[j].cp);
-                if let Some(pi) = v.pi(xij, vij, cp, (dens[i], dens[j]), h) {
+                if let Some(pi) = v.pi(xij, vij, cp, (dens[i], dens[j]), pair_h(hs, h, i, j)) {
                     a -= g * pi;
                 }
             }

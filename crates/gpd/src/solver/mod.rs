@@ -74,6 +74,23 @@ enum WallFace {
     HalfCell,
 }
 
+/// Per-particle geometry of an irregular set (a specimen that is not a lattice; `setup.rs`),
+/// in slot order.
+#[derive(Debug, Clone)]
+struct Irregular {
+    /// Cell size s_i = V_i^(1/3) (m).
+    cell: Vec<f64>,
+    /// Smoothing length h_i = h_over_dx·s_i (m).
+    h: Vec<f64>,
+    /// Mean and smallest cell size (m).
+    mean_cell: f64,
+    min_cell: f64,
+    /// Largest h_i (m).
+    h_max: f64,
+    /// h_i/r_i (one constant: V_i ∝ r_i³), the neighbour cutoff h_i + h_j on the radii.
+    h_over_r: f64,
+}
+
 /// The GPD solver.
 pub struct GpdSolver {
     st: GpdState,
@@ -132,6 +149,9 @@ pub struct GpdSolver {
     time: f64,
     steps: u64,
     timers: StageTimers,
+    /// Per-particle cell sizes and smoothing lengths (None on a lattice: uniform dx and h).
+    irr: Option<Irregular>,
+    h_over_dx: f64,
 }
 
 impl GpdSolver {
@@ -150,7 +170,38 @@ impl GpdSolver {
         &self.kernel
     }
 
-    /// Smallest distance between listed neighbours over dx (a clumping measure).
+    /// The kernel support 2h_ij of the pair (i, j) (2h on a lattice).
+    #[inline]
+    fn support(&self, i: usize, j: usize) -> f64 {
+        match &self.irr {
+            None => self.kernel.support(),
+            Some(g) => g.h[i] + g.h[j],
+        }
+    }
+
+    /// The cell size of particle i: dx on a lattice, V_i^(1/3) otherwise (m).
+    #[inline]
+    fn cell(&self, i: usize) -> f64 {
+        match &self.irr {
+            None => self.st.dx,
+            Some(g) => g.cell[i],
+        }
+    }
+
+    /// The per-particle smoothing lengths (empty on a lattice: one h).
+    fn h_slice(&self) -> &[f64] {
+        self.irr.as_ref().map_or(&[], |g| &g.h)
+    }
+
+    /// Largest kernel support of any pair (m).
+    fn max_support(&self) -> f64 {
+        self.irr
+            .as_ref()
+            .map_or(self.kernel.support(), |g| 2.0 * g.h_max)
+    }
+
+    /// Smallest distance between listed neighbours over dx (the lattice spacing, or the mean
+    /// cell size of an irregular set; a clumping measure).
     pub fn min_pair_distance_over_dx(&self) -> f64 {
         let p = &self.st.particles;
         let mut m = f64::INFINITY;
@@ -270,11 +321,13 @@ impl Solver for GpdSolver {
     fn particles_mut(&mut self) -> &mut ParticleSet {
         &mut self.st.particles
     }
+    /// C·min_i h_i/(c_p,i + |v_i|).
     fn stable_dt(&self) -> f64 {
         let h = self.kernel.h;
+        let hs = self.h_slice();
         let p = &self.st.particles;
         let m = (0..p.len())
-            .map(|i| h / (self.st.props[i].cp + p.vel[i].norm()))
+            .map(|i| hs.get(i).copied().unwrap_or(h) / (self.st.props[i].cp + p.vel[i].norm()))
             .fold(f64::INFINITY, f64::min);
         self.courant * m
     }

@@ -29,6 +29,7 @@ impl GpdSolver {
             ra,
             sf,
             h: self.kernel.h,
+            hs: self.irr.as_ref().map_or(&[][..], |g| &g.h),
         };
         p.force.par_iter_mut().enumerate().for_each(|(i, f)| {
             let ci = cmat[i];

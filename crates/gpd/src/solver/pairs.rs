@@ -5,7 +5,10 @@
 //! (directed) pairs within the support 2h to the front of the row, with ∇_iW_ij (and the
 //! W-ratio f_ijⁿ = (W(r_ij)/W(dx))ⁿ when the artificial stress is on), and the active count in
 //! the row's last slot; the Verlet skin pairs drop out here. The following passes read the
-//! active part of each row.
+//! active part of each row. On an irregular set (`setup.rs`) the pair kernel has the
+//! symmetric h_ij = (h_i + h_j)/2, support 2h_ij, and f_ij = W(r_ij; h_ij)/W(h_ij/h_over_dx;
+//! h_ij) (the reference distance is the pair's mean cell size); on a lattice one kernel of
+//! uniform h serves every pair (the same loop without the per-pair kernel).
 //!
 //! **Gradient cache** (`gradient_refresh` ε > 0): the pass is skipped until some particle has
 //! moved more than ε·dx/2 since it last ran or the neighbour list was rebuilt: no pair
@@ -55,8 +58,19 @@ impl GpdSolver {
     /// Pair pass: the listed pairs within the support, with ∇_iW_ij (and f_ijⁿ), compacted
     /// to the front of each particle's row.
     pub(super) fn pair_pass(&mut self) {
+        if self.irr.is_some() {
+            self.pair_pass_with::<true>();
+        } else {
+            self.pair_pass_with::<false>();
+        }
+    }
+
+    /// The pair pass with one kernel (`VAR` false) or the pair kernels of h_ij.
+    fn pair_pass_with<const VAR: bool>(&mut self) {
         let pos = &self.st.particles.pos;
         let kern = self.kernel;
+        let hs = self.irr.as_ref().map_or(&[][..], |g| &g.h);
+        let q_ref = 1.0 / self.h_over_dx;
         let list = &self.list;
         let sup2 = kern.support().powi(2);
         let art = self.opts.art_stress.map(|(_, n)| (n, 1.0 / self.w_dx));
@@ -76,13 +90,20 @@ impl GpdSolver {
                 for &j in list.neighbours(i) {
                     let xij = xi - pos[j as usize];
                     let r2 = xij.norm_squared();
+                    let (k, sup2) = if VAR {
+                        let k = kern.with_h(0.5 * (hs[i] + hs[j as usize]));
+                        (k, (2.0 * k.h).powi(2))
+                    } else {
+                        (kern, sup2)
+                    };
                     let on = r2 < sup2 && r2 > 0.0;
                     let r = r2.max(f64::MIN_POSITIVE).sqrt();
                     let s = &mut row[c];
                     s.j = j;
-                    s.g = xij * kern.dw_over_r(r);
+                    s.g = xij * k.dw_over_r(r);
                     if let Some((nexp, inv)) = art {
-                        rf[c] = (kern.w(r) * inv).powf(nexp);
+                        let inv = if VAR { 1.0 / k.w(k.h * q_ref) } else { inv };
+                        rf[c] = (k.w(r) * inv).powf(nexp);
                     }
                     c += on as usize;
                 }
@@ -100,7 +121,7 @@ impl GpdSolver {
 
     /// True when the cached pair gradients must be recomputed: always without a tolerance,
     /// after a neighbour-list rebuild, or when some particle moved more than ε·dx/2 since
-    /// the last refresh (a max-reduction, independent of the thread count).
+    /// the last refresh (dx: the smallest cell size of an irregular set) (a max-reduction, independent of the thread count).
     pub(super) fn gradients_stale(&self) -> bool {
         if self.grad_tol2 <= 0.0 || self.grad_epoch != Some(self.list_epoch) {
             return true;

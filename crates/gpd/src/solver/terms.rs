@@ -5,7 +5,8 @@
 //!
 //! * [`Viscosity`] — Monaghan's artificial viscosity, `t_ij −= Π_ij·I` with
 //!   `Π_ij = (−α c̄ μ_ij + β μ_ij²)/ρ̄_ij` when `v_ij·x_ij < 0`,
-//!   `μ_ij = h v_ij·x_ij/(r_ij² + 0.01h²)` ([`Viscosity::pi`], also used for the wall images);
+//!   `μ_ij = h v_ij·x_ij/(r_ij² + 0.01h²)` (h = h_ij on an irregular set; [`Viscosity::pi`],
+//!   also used for the wall images);
 //! * [`ArtStress`] — the Monaghan–Gray artificial stress `t_ij += f_ijⁿ(R_i + R_j)`, off
 //!   across closed broken pairs.
 
@@ -22,8 +23,28 @@ pub(super) struct PairCtx<'a> {
     pub ra: Option<&'a [Mat3]>,
     /// `f_ijⁿ` per pair slot (artificial stress).
     pub sf: &'a [f64],
-    /// Smoothing length h (m).
+    /// Smoothing length h (m) on a lattice.
     pub h: f64,
+    /// Per-particle smoothing lengths h_i of an irregular set (empty on a lattice).
+    pub hs: &'a [f64],
+}
+
+impl PairCtx<'_> {
+    /// The pair's smoothing length: h, or h_ij = (h_i + h_j)/2 on an irregular set.
+    #[inline(always)]
+    pub fn h_pair(&self, i: usize, j: usize) -> f64 {
+        pair_h(self.hs, self.h, i, j)
+    }
+}
+
+/// h_ij = (h_i + h_j)/2 from the per-particle lengths `hs`, or `h` when `hs` is empty.
+#[inline(always)]
+pub(super) fn pair_h(hs: &[f64], h: f64, i: usize, j: usize) -> f64 {
+    if hs.is_empty() {
+        h
+    } else {
+        0.5 * (hs[i] + hs[j])
+    }
 }
 
 /// A term of the pair tensor `t_ij` of the momentum sum `F_i = m_i Σ_j m_j t_ij·∇W_ij`
@@ -81,7 +102,7 @@ impl MomentumTerm for Viscosity {
         let xij = c.pos[i] - c.pos[j];
         let vij = c.vel[i] - c.vel[j];
         let cp = (c.props[i].cp, c.props[j].cp);
-        if let Some(pi) = self.pi(xij, vij, cp, (c.dens[i], c.dens[j]), c.h) {
+        if let Some(pi) = self.pi(xij, vij, cp, (c.dens[i], c.dens[j]), c.h_pair(i, j)) {
             // t −= Π·I (the diagonal only).
             for d in 0..3 {
                 t[(d, d)] -= pi;

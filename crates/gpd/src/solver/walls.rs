@@ -4,7 +4,8 @@
 //! components of the image forces (slot order, serial). A wall holds while its load is
 //! compressive; when it would pull, that step's image forces are taken back and it lets go
 //! until a particle's deformed cell face reaches it again. `wall.stiffness` reports
-//! factor·2(K + 4G/3)·A/dx per first-layer particle.
+//! factor·2(K + 4G/3)·A/s per first-layer particle (s its cell size: dx on a lattice,
+//! V_i^(1/3) on an irregular set; A = s^(d−1)).
 //!
 //! **Rough platens \[reconstructed\]**: a wall with friction μ > 0 (`platen_friction`) also
 //! holds the tangential velocity of its first particle layer at zero (full stick, like the
@@ -14,7 +15,7 @@
 //! frictionless platens, and the apparent modulus rises 5.7% (end constraint).
 //!
 //! **Penalty wall** (`GpdBoundaryConfig::Penalty`): F = k δ on particles whose half cell
-//! overlaps the wall, δ = dx/2 − distance, k = factor·E_i·dx^(d−1)/(dx/2), the spring
+//! overlaps the wall, δ = s_i/2 − distance, k = factor·E_i·s_i^(d−1)/(s_i/2), the spring
 //! standing for the half cell of material. The mirror wall is the default because the SPH
 //! particle already carries that half cell's energy and the near-wall particles have a
 //! one-sided support, so the penalty wall is too stiff (measured in docs/validation.md).
@@ -27,8 +28,8 @@ use saxum_core::Boundary;
 
 impl GpdSolver {
     /// Rough platens \[reconstructed\]: a wall with friction μ > 0 that is in contact holds
-    /// the particles of its first layer (cell face within dx/2 of the wall, as for the
-    /// contact test) without tangential velocity, like the end nodes of a finite-element
+    /// the particles of its first layer (cell face within s_i/2 of the wall, s_i the cell
+    /// size, as for the contact test) without tangential velocity, like the end nodes of a finite-element
     /// model with rough platens; the normal direction stays with the mirror images. The
     /// Coulomb limit μσ_n is not enforced (full stick), and the work of the holding forces
     /// is not in the energy account. Frictionless walls (μ = 0) are untouched.
@@ -37,13 +38,16 @@ impl GpdSolver {
             return;
         }
         let p = &mut self.st.particles;
-        let (half, mat) = (0.5 * self.st.dx, &self.st.mat);
+        let mat = &self.st.mat;
+        let cells = self.irr.as_ref().map(|g| &g.cell);
+        let dx = self.st.dx;
         for (k, w) in b.walls.iter().enumerate() {
             if !(w.active && w.friction > 0.0 && self.gon.get(k).copied().unwrap_or(false)) {
                 continue;
             }
             let ax = w.axis;
             for i in 0..p.len() {
+                let half = 0.5 * cells.map_or(dx, |c| c[i]);
                 if face_gap(&p.pos[i], &mat[i].stretch, w, half) <= half {
                     for c in 0..3 {
                         if c != ax {
@@ -58,8 +62,13 @@ impl GpdSolver {
     pub(super) fn walls_and_grips(&mut self, b: &mut Boundary) {
         b.clear_measurements();
         let p = &mut self.st.particles;
-        let half = 0.5 * self.st.dx;
-        let area = self.st.dx.powi(self.st.dim as i32 - 1);
+        let cells = self.irr.as_ref().map(|g| &g.cell);
+        let (dx, dim) = (self.st.dx, self.st.dim as i32);
+        // Half cell and face area of particle i.
+        let cell = |i: usize| {
+            let s = cells.map_or(dx, |c| c[i]);
+            (0.5 * s, s.powi(dim - 1))
+        };
         let mut contacts = 0;
         if self.wall_face == WallFace::Mirror {
             for (k, &(i, j, code)) in self.gpair.iter().enumerate() {
@@ -72,6 +81,7 @@ impl GpdSolver {
                     let wall = &mut b.walls[slot as usize];
                     wall.force[ax] -= self.gforce[k][ax];
                     let i = i as usize;
+                    let (half, area) = cell(i);
                     if single
                         && i == j as usize
                         && wall.sign() * (p.pos[i][ax] - wall.pos) < 2.0 * half
@@ -107,6 +117,7 @@ impl GpdSolver {
             let (ax, sg) = (w.axis, w.sign());
             for i in 0..p.len() {
                 let pr = &self.st.props[i];
+                let (half, area) = cell(i);
                 let k = self.wall_factor * pr.young * area / half;
                 let d = sg * (p.pos[i][ax] - w.pos);
                 if d > 2.0 * half {

@@ -59,5 +59,18 @@ pub fn elastic(young: f64, poisson: f64) -> GpdConfig {
         boundary: Default::default(),
         dimension: 3,
         gradient_refresh: 0.0,
+        auto_correction: true,
     }
+}
+
+/// A compacted random packing of `count` spheres (radius ratio `ratio`) in a box of edges
+/// `size`, from the project's packer.
+pub fn packing(size: [f64; 3], count: usize, ratio: f64, seed: u64) -> Specimen {
+    use saxum_core::specimen::{generate, Shape, SpecimenConfig};
+    let cfg = SpecimenConfig::Packing {
+        shape: Shape::Box { size },
+        count,
+        radius_ratio: ratio,
+    };
+    generate(&cfg, seed, std::path::Path::new(".")).expect("packing")
 }
