@@ -22,35 +22,10 @@ fn bar_period_cached(nx: usize, nyz: usize, nu: f64, grad: f64) -> (f64, f64, u6
     cfg.gradient_refresh = grad;
     let mut s = GpdSolver::new(&spec, 2000.0, &cfg, &[ef(KernelCorrection)], 1).unwrap();
     let l = nx as f64 * dx;
-    {
-        let p = s.particles_mut();
-        for i in 0..p.len() {
-            p.vel[i].x = 1e-3 * (PI * p.pos[i].x / l).cos();
-        }
-    }
-    let mut b = Boundary::default();
-    let dt = s.stable_dt();
     let t_exp = 2.0 * l / (1e9f64 / 2000.0).sqrt();
-    let modal = |s: &GpdSolver| {
-        let p = s.particles();
-        (0..p.len())
-            .map(|i| p.vel[i].x * (PI * p.pos0[i].x / l).cos())
-            .sum::<f64>()
-    };
-    let mut prev = modal(&s);
-    let mut cross = Vec::new();
-    let mut t = 0.0;
-    while cross.len() < 5 && t < 5.0 * t_exp {
-        s.step(dt, &mut b);
-        t += dt;
-        let e = modal(&s);
-        if prev.signum() != e.signum() {
-            cross.push(t - dt * e / (e - prev));
-        }
-        prev = e;
-    }
+    let t = first_mode_period(&mut s, 0.0, l, t_exp);
     (
-        (cross[4] - cross[0]) / 2.0,
+        t,
         t_exp,
         s.gradient_refreshes(),
         s.steps(),

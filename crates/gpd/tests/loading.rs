@@ -5,59 +5,21 @@ mod common;
 use common::*;
 use saxum_core::effect::entry as ef;
 use saxum_core::effects::ViscousDamping;
-use saxum_core::record::CurveRow;
 use saxum_core::scene::{Axis, LoadingConfig, Rate, ServoConfig};
 use saxum_core::specimen::Specimen;
-use saxum_core::{Boundary, Solver, Vec3};
+use saxum_core::{Solver, Vec3};
 use saxum_gpd::config::GpdConfig;
 use saxum_gpd::effects::KernelCorrection;
 use saxum_gpd::GpdSolver;
-use saxum_loading::Controller;
 
 const E: f64 = 1e9;
 const NU: f64 = 0.25;
 const RHO: f64 = 2000.0;
 
-/// A solver and its controller, driven as `saxum::run` does.
-struct Test {
-    s: GpdSolver,
-    c: Controller,
-    b: Boundary,
-    dt: f64,
-}
-
-impl Test {
-    fn new(spec: &Specimen, cfg: &GpdConfig, loading: &LoadingConfig) -> Test {
-        let fx = [ef(KernelCorrection), ef(ViscousDamping { ratio: 0.5 })];
-        let mut s = GpdSolver::new(spec, RHO, cfg, &fx, 1).unwrap();
-        let k = cfg.young / (3.0 * (1.0 - 2.0 * cfg.poisson));
-        let g = cfg.young / (2.0 * (1.0 + cfg.poisson));
-        let (c, b) = Controller::new(
-            loading,
-            spec.bbox_min,
-            spec.bbox_max,
-            s.particles_mut(),
-            k + 4.0 * g / 3.0,
-        )
-        .unwrap();
-        let dt = s.stable_dt();
-        Test { s, c, b, dt }
-    }
-
-    /// One step: control, advance the walls, step the solver.
-    fn step(&mut self) {
-        self.c.control(&mut self.b, self.dt, self.s.time());
-        self.b.advance(self.dt);
-        self.s.step(self.dt, &mut self.b);
-    }
-
-    /// The curve row after the last step (boundary and particle strains).
-    fn row(&self) -> CurveRow {
-        let mut r = CurveRow::default();
-        self.c.measure(&self.b, &mut r);
-        self.c.measure_particles(self.s.particles(), &mut r);
-        r
-    }
+/// The loading tests' solver: kernel correction and viscous damping 0.5.
+fn test(spec: &Specimen, cfg: &GpdConfig, loading: &LoadingConfig) -> Test {
+    let fx = [ef(KernelCorrection), ef(ViscousDamping { ratio: 0.5 })];
+    Test::new(spec, RHO, cfg, &fx, loading)
 }
 
 fn stable_dt(spec: &Specimen, cfg: &GpdConfig) -> f64 {
@@ -77,7 +39,7 @@ fn uniaxial(n: usize, cfg: &GpdConfig) -> (f64, f64) {
     // Strain rate: 1e-4 over 1500 steps, ramped over the first 300.
     let dt = stable_dt(&spec, cfg);
     let rate = 1e-4 / (1500.0 * dt);
-    let mut t = Test::new(
+    let mut t = test(
         &spec,
         cfg,
         &LoadingConfig::Uniaxial {
@@ -129,7 +91,7 @@ fn wall_models_compared() {
 fn hydrostatic(n: usize, cfg: &GpdConfig) -> (f64, bool) {
     let spec = cube(n);
     let p = 1e5;
-    let mut t = Test::new(
+    let mut t = test(
         &spec,
         cfg,
         &LoadingConfig::Hydrostatic {
@@ -170,7 +132,7 @@ fn triaxial_servo_reaches_and_holds_confining_stress() {
     let s3 = 1e5;
     let dt = stable_dt(&spec, &cfg);
     let rate = 2e-4 / (2000.0 * dt);
-    let mut t = Test::new(
+    let mut t = test(
         &spec,
         &cfg,
         &LoadingConfig::Triaxial {

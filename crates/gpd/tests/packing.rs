@@ -1,35 +1,50 @@
 //! GPD on irregular particle sets (compacted random packings from the project's packer):
 //! volumes shared in proportion to r³, per-particle smoothing lengths, symmetric h_ij and the
-//! automatic kernel correction (`saxum_gpd::solver` setup). Verification: a linear velocity
-//! field gives a uniform strain rate, the P-wave speed, and the homogeneous cube's peaks
-//! against its strength criterion.
+//! automatic kernel correction (`saxum_gpd::solver` setup). Verification on an 8,000-sphere
+//! packing (radius ratio 1.5): a linear velocity field gives a uniform strain rate, the
+//! P-wave speed, and the homogeneous cube's uniaxial and true-triaxial peaks against its
+//! strength criterion (a 1,000-sphere cube in the default suite, 8,000 `#[ignore]`).
 mod common;
 use common::*;
-use saxum_core::effect::{entry as ef, Entry, NONE};
-use saxum_core::{Boundary, Mat3, Solver, Vec3};
+use saxum_core::effect::{entry as ef, NONE};
+use saxum_core::effects::ViscousDamping;
+use saxum_core::scene::{Axis, LoadingConfig, Rate, ServoConfig};
+use saxum_core::specimen::Specimen;
+use saxum_core::{Boundary, Mat3, Solver};
+use saxum_gpd::config::{CriterionConfig, GpdConfig};
+use saxum_gpd::effects::ArtificialViscosity;
 use saxum_gpd::GpdSolver;
-use std::f64::consts::PI;
+use std::sync::OnceLock;
+
+/// The 8,000-sphere packing of a 0.1 m cube (radius ratio 1.5, seed 11), generated once for
+/// the tests of this file.
+fn cube_8000() -> &'static Specimen {
+    static P: OnceLock<Specimen> = OnceLock::new();
+    P.get_or_init(|| packing([0.1, 0.1, 0.1], 8000, 1.5, 11))
+}
 
 /// One step of a linear velocity field v = A·x on a free specimen: the stress after the step
-/// is the elastic response to the strain ε = sym(A)·dt, the same in every particle when the
-/// velocity gradient is exact. Returns the largest deviation over |σ_exact| and the particle
-/// count.
-fn linear_field_error(spec: &saxum_core::specimen::Specimen, auto: bool) -> f64 {
+/// is the elastic response to ε = sym(L)·dt with L the exact velocity gradient at the drifted
+/// positions. Returns the largest deviation over |σ_exact|.
+fn linear_field_error(spec: &Specimen, auto: bool) -> f64 {
     let (young, nu) = (10e9, 0.25);
     let mut cfg = elastic(young, nu);
     cfg.auto_correction = auto;
     let mut s = GpdSolver::new(spec, 2500.0, &cfg, NONE, 1).unwrap();
-    let a = Mat3::new(1.0, 0.3, -0.2, 0.1, -0.5, 0.4, 0.25, -0.15, 0.7);
+    let dt = s.stable_dt();
+    // A strain of order 1e-4 in one step.
+    let a = Mat3::new(1.0, 0.3, -0.2, 0.1, -0.5, 0.4, 0.25, -0.15, 0.7) * (1e-4 / dt);
     {
         let p = s.particles_mut();
         for i in 0..p.len() {
             p.vel[i] = a * p.pos[i];
         }
     }
-    let dt = 1e-3 * s.stable_dt();
-    let mut b = Boundary::default();
-    s.step(dt, &mut b);
-    let eps = 0.5 * (a + a.transpose()) * dt;
+    s.step(dt, &mut Boundary::default());
+    // Updated Lagrangian: the gradient is taken at the drifted positions x' = (I + A dt)x,
+    // where v = A(I + A dt)⁻¹x'.
+    let l = a * (Mat3::identity() + a * dt).try_inverse().unwrap();
+    let eps = 0.5 * (l + l.transpose()) * dt;
     let k = young / (3.0 * (1.0 - 2.0 * nu));
     let g = young / (2.0 * (1.0 + nu));
     let tr = eps.trace();
@@ -41,18 +56,187 @@ fn linear_field_error(spec: &saxum_core::specimen::Specimen, auto: bool) -> f64 
         .fold(0.0, f64::max)
 }
 
-/// A linear velocity field on an 8,000-sphere packing (radius ratio 1.5): with the automatic
-/// kernel correction every particle, surface ones included, gets the exact strain rate (to
-/// 1e-6 of the stress); without it the error is of order one at the surface.
+/// A linear velocity field on the 8,000-sphere packing: with the automatic kernel correction
+/// every particle, surface and corner ones included, gets the exact strain rate (stress to
+/// 1e-6); without it (`auto_correction: false`) the surface particles are off by O(1).
 #[test]
 fn linear_field_gives_uniform_strain_on_a_packing() {
-    let spec = packing([0.1, 0.1, 0.1], 8000, 1.5, 11);
-    let with = linear_field_error(&spec, true);
-    let without = linear_field_error(&spec, false);
+    let spec = cube_8000();
+    let with = linear_field_error(spec, true);
+    let without = linear_field_error(spec, false);
     println!(
         "8000-sphere packing, linear field: max stress error {with:.3e} with the automatic \
          kernel correction, {without:.3e} without"
     );
     assert!(with < 1e-6, "{with}");
     assert!(without > 1e-2, "{without}");
+}
+
+/// First longitudinal mode of the free 8,000-sphere cube with ν = 0 (no lateral coupling, so
+/// the mode is one-dimensional and travels at the P-wave speed c_p = sqrt((K + 4G/3)/ρ) =
+/// sqrt(E/ρ)): period 2L/c_p within 3%.
+#[test]
+fn p_wave_speed_on_a_packing_within_3_percent() {
+    let spec = cube_8000();
+    let (young, rho) = (1e9, 2000.0);
+    let mut s = GpdSolver::new(spec, rho, &elastic(young, 0.0), NONE, 1).unwrap();
+    let (x0, l) = (spec.bbox_min.x, spec.bbox_max.x - spec.bbox_min.x);
+    let t_exp = 2.0 * l / (young / rho).sqrt();
+    let t = first_mode_period(&mut s, x0, l, t_exp);
+    let err = t_exp / t - 1.0;
+    println!(
+        "8000-sphere cube, first mode: T = {t:.6e} s, 2L/c_p = {t_exp:.6e} s, c_p error {:.3}%",
+        100.0 * err
+    );
+    assert!(err.abs() < 0.03, "wave speed error {err}");
+}
+
+/// The homogeneous rock of the peak tests: E = 10 GPa, ν = 0.25, nonlinear unified criterion
+/// σc = 40 MPa, m = 10, b = 0.5, σt = 4 MPa, no heterogeneity.
+fn rock() -> GpdConfig {
+    let mut cfg = elastic(10e9, 0.25);
+    cfg.criterion = Some(CriterionConfig::NonlinearUnified {
+        sigma_c: 40e6,
+        m: 10.0,
+        s: 1.0,
+        b: 0.5,
+        tensile_strength: std::env::var("FT").ok().and_then(|v| v.parse().ok()).unwrap_or(4e6),
+    });
+    cfg
+}
+
+/// Loads the homogeneous cube `spec` to failure: returns (peak σ1, σ2 and σ3 at the peak,
+/// the criterion's σ1 at those σ2, σ3). The axial strain rate is set so that the peak
+/// strain (σ_crit/E) is reached in about `steps` steps; the run stops at a 20% drop.
+fn peak(spec: &Specimen, loading: impl Fn(f64) -> LoadingConfig, steps: f64) -> [f64; 4] {
+    let cfg = rock();
+    let crit = saxum_gpd::criterion::from_config(cfg.criterion.as_ref().unwrap());
+    let mut fx = vec![
+        ef(ArtificialViscosity {
+            alpha: 0.5,
+            beta: 0.0,
+        }),
+        ef(ViscousDamping { ratio: 0.2 }),
+    ];
+    if std::env::var("KC").is_ok() {
+        fx.push(ef(saxum_gpd::effects::KernelCorrection));
+    }
+    if std::env::var("NOAV").is_ok() {
+        fx.remove(0);
+    }
+    let dt = GpdSolver::new(spec, 2500.0, &cfg, NONE, 1)
+        .unwrap()
+        .stable_dt();
+    let rate = 40e6 / cfg.young / (steps * dt);
+    let mut t = Test::new(spec, 2500.0, &cfg, &fx, &loading(rate));
+    let mut best = [0.0f64; 4];
+    for _ in 0..(4.0 * steps) as usize {
+        t.step();
+        let r = t.row();
+        if r.sig[0] > best[0] {
+            best = [
+                r.sig[0],
+                r.sig[1],
+                r.sig[2],
+                crit.strength(r.sig[1], r.sig[2], 1.0),
+            ];
+        } else if r.sig[0] < 0.8 * best[0] {
+            break;
+        }
+    }
+    best
+}
+
+fn uniaxial(rate: f64) -> LoadingConfig {
+    LoadingConfig::Uniaxial {
+        axis: Axis::Y,
+        rate: Rate::StrainRate(rate),
+        ramp_time: 0.0,
+        platen_friction: 0.0,
+    }
+}
+
+fn true_triaxial(rate: f64) -> LoadingConfig {
+    LoadingConfig::TrueTriaxial {
+        axis1: Axis::Y,
+        axis2: Axis::X,
+        sigma2: 20e6,
+        sigma3: 5e6,
+        rate: Rate::StrainRate(rate),
+        ramp_time: 0.0,
+        servo: ServoConfig::default(),
+        platen_friction: 0.0,
+    }
+}
+
+/// Uniaxial and true-triaxial (σ2 = 20, σ3 = 5 MPa) peaks of a homogeneous cube of `n`
+/// spheres against the criterion, within `tol`.
+fn peaks_within(spec: &Specimen, steps: f64, tol: f64) {
+    for (name, lc) in [
+        ("uniaxial", uniaxial as fn(f64) -> LoadingConfig),
+        ("true triaxial", true_triaxial),
+    ] {
+        let [s1, s2, s3, want] = peak(spec, lc, steps);
+        let err = s1 / want - 1.0;
+        println!(
+            "{} spheres, {name}: peak σ1 = {:.3} MPa at σ2 = {:.3}, σ3 = {:.3} MPa; criterion \
+             {:.3} MPa; error {:.2}%",
+            spec.len(),
+            s1 / 1e6,
+            s2 / 1e6,
+            s3 / 1e6,
+            want / 1e6,
+            100.0 * err
+        );
+        assert!(err.abs() < tol, "{name}: peak error {err}");
+    }
+}
+
+/// The homogeneous 1,000-sphere cube (the default suite's size of the peak test).
+#[test]
+fn homogeneous_packing_peaks_match_the_criterion() {
+    let spec = packing([0.1, 0.1, 0.1], 1000, 1.5, 11);
+    peaks_within(&spec, 1500.0, 0.03);
+}
+
+/// The homogeneous 8,000-sphere cube.
+#[test]
+#[ignore]
+fn homogeneous_packing_peaks_match_the_criterion_8000() {
+    peaks_within(cube_8000(), 3000.0, 0.03);
+}
+
+#[test]
+#[ignore]
+fn diag_peaks() {
+    let lat = box_lattice([10, 10, 10], 0.01, saxum_core::Vec3::zeros());
+    println!("lattice uniaxial {:?}", peak(&lat, uniaxial, 1500.0));
+    let spec = packing([0.1, 0.1, 0.1], 1000, 1.5, 11);
+    println!("packing uniaxial {:?}", peak(&spec, uniaxial, 1500.0));
+}
+
+#[test]
+#[ignore]
+fn diag_stress_scatter() {
+    let spec = packing([0.1, 0.1, 0.1], 1000, 1.5, 11);
+    let mut cfg = elastic(10e9, 0.25);
+    cfg.h_over_dx = std::env::var("H").ok().and_then(|v| v.parse().ok()).unwrap_or(1.3);
+    let fx = vec![ef(ArtificialViscosity { alpha: 0.5, beta: 0.0 }), ef(ViscousDamping { ratio: 0.2 })];
+    let dt = GpdSolver::new(&spec, 2500.0, &cfg, NONE, 1).unwrap().stable_dt();
+    let rate = 6e-3 / (1500.0 * dt);
+    let mut t = Test::new(&spec, 2500.0, &cfg, &fx, &uniaxial(rate));
+    for k in 0..1500 {
+        t.step();
+        if k % 300 == 299 {
+            let r = t.row();
+            let mut st = Vec::new();
+            t.s.stress(&mut st);
+            let mut yy: Vec<f64> = st.iter().map(|m| -m[(1, 1)] / r.sig[0]).collect();
+            let mut xx: Vec<f64> = st.iter().map(|m| -m[(0, 0)] / r.sig[0]).collect();
+            yy.sort_by(f64::total_cmp);
+            xx.sort_by(f64::total_cmp);
+            let n = yy.len();
+            println!("k {k} sig1 {:.3e} yy/sig1 min {:.3} p5 {:.3} med {:.3} p95 {:.3} max {:.3}; xx/sig1 min {:.3} p5 {:.3} med {:.3} p95 {:.3} max {:.3}", r.sig[0], yy[0], yy[n/20], yy[n/2], yy[n*19/20], yy[n-1], xx[0], xx[n/20], xx[n/2], xx[n*19/20], xx[n-1]);
+        }
+    }
 }

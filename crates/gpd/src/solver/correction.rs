@@ -1,7 +1,11 @@
 //! Kernel-gradient correction (effect `KernelCorrection`, when listed): B_i =
 //! (Σ_j V_j (x_j − x_i) ⊗ ∇_iW_ij)^(−T) over the active pairs and the image pairs (in 2D the
-//! zz entry is set to 1 before the inversion; B_i = I where |det| ≤ 1e-2); opening broken
-//! pairs are left out. L and continuity use B_i∇W; the momentum equation uses the
+//! zz entry is set to 1 before the inversion); opening broken pairs are left out. Where the
+//! moment matrix is degenerate (the neighbours of a particle nearly coplanar, as in a
+//! fragment) B_i = I: on a lattice where |det| ≤ 1e-2, on an irregular set where its
+//! condition number ‖A‖_F‖A⁻¹‖_F exceeds [`MAX_CONDITION`] (scale-free: a surface or corner
+//! particle of a packing has a well-conditioned moment matrix of small determinant, since
+//! its support is cut by the free faces, and its correction is exact for linear fields). L and continuity use B_i∇W; the momentum equation uses the
 //! work-conjugate form Σ m_j (σ_i/ρ_i² B_i + σ_j/ρ_j² B_j)∇W, antisymmetric in i, j, so
 //! momentum is conserved. The cross form ½(B_i + B_j)(σ_i + σ_j) is not used: it is unstable
 //! at walls and too stiff.
@@ -13,6 +17,10 @@ use super::GpdSolver;
 use rayon::prelude::*;
 use saxum_core::Mat3;
 
+/// Largest condition number ‖A‖_F‖A⁻¹‖_F of the moment matrix that an irregular set inverts
+/// (3 for a full support).
+pub(super) const MAX_CONDITION: f64 = 1e3;
+
 impl GpdSolver {
     pub(super) fn correction_pass<const DMG: bool>(&mut self) {
         let Some(bm) = &mut self.bmat else { return };
@@ -23,6 +31,7 @@ impl GpdSolver {
         let (gstart, gpair, ggrad, gwall) = (&self.gstart, &self.gpair, &self.ggrad, &self.gwall);
         let cd = self.law.crack_damage;
         let dim = self.st.dim;
+        let irregular = self.irr.is_some();
         bm.par_iter_mut().enumerate().for_each(|(i, b)| {
             let mut a = Mat3::zeros();
             for sl in Self::active(slots, sstart, i) {
@@ -43,7 +52,10 @@ impl GpdSolver {
                 a[(2, 2)] = 1.0;
             }
             *b = match a.try_inverse() {
-                Some(inv) if a.determinant().abs() > 1e-2 => inv.transpose(),
+                Some(inv) if !irregular && a.determinant().abs() > 1e-2 => inv.transpose(),
+                Some(inv) if irregular && a.norm() * inv.norm() <= MAX_CONDITION => {
+                    inv.transpose()
+                }
                 _ => Mat3::identity(),
             };
         });
