@@ -9,6 +9,14 @@
 //! (the smallest ratio whose prefix holds `⌈N·n/2⌉` pairs). Ties at γ are all bonded, so the
 //! reached N can exceed the target by the tie count; both are reported. If the range is too
 //! small the search range doubles, up to γ = 3 (the scene validation bound).
+//!
+//! **Ties within round-off**: a ratio counts as ≤ γ when `ρ ≤ γ·(1 + RATIO_TIE)`
+//! ([`RATIO_TIE`] = 1e-9). On a regular lattice (equal spheres, radius = spacing/2) the
+//! neighbours sit at exactly γ = 1 (or √2, √3, ...) but their computed distances differ by a
+//! few ulps, so without the tolerance `Range(1.0)` bonded an arbitrary subset of the touching
+//! neighbours (576 of the 1,344 face pairs of an 8³ simple-cubic lattice) and a coordination
+//! target split the tied shell. On a random packing a ratio within 1e-9 of γ does not occur
+//! in practice.
 
 use crate::config::Interaction;
 use crate::DemError;
@@ -18,6 +26,9 @@ use saxum_core::Vec3;
 
 /// Largest interaction range searched when solving for a coordination.
 pub const GAMMA_MAX: f64 = 3.0;
+
+/// Relative tolerance of the ratio test `D/(R_x + R_y) ≤ γ` (ties within round-off).
+pub const RATIO_TIE: f64 = 1e-9;
 
 /// Result of bond detection: pairs `(a, b)` with `a < b`, sorted by `(a, b)`.
 #[derive(Debug, Clone)]
@@ -30,7 +41,8 @@ pub struct BondSet {
     pub coordination: f64,
 }
 
-/// All pairs `i < j` with `D ≤ γ(R_i + R_j)`, as `(ratio, i, j)`, in `(i, j)` order.
+/// All pairs `i < j` with `D ≤ γ(1 + RATIO_TIE)(R_i + R_j)`, as `(ratio, i, j)`, in `(i, j)`
+/// order.
 pub fn candidate_pairs(
     index: &PointIndex,
     pos: &[Vec3],
@@ -42,12 +54,13 @@ pub fn candidate_pairs(
         .into_par_iter()
         .map(|i| {
             let mut row = Vec::new();
-            for j in index.within(&pos[i], gamma * (radius[i] + rmax)) {
+            let lim = gamma * (1.0 + RATIO_TIE);
+            for j in index.within(&pos[i], lim * (radius[i] + rmax)) {
                 if j <= i {
                     continue;
                 }
                 let ratio = (pos[j] - pos[i]).norm() / (radius[i] + radius[j]);
-                if ratio <= gamma {
+                if ratio <= lim {
                     row.push((ratio, i as u32, j as u32));
                 }
             }
@@ -99,7 +112,7 @@ pub fn detect_bonds(pos: &[Vec3], radius: &[f64], rule: Interaction) -> Result<B
                     };
                     let mut pairs: Vec<(u32, u32)> = c
                         .iter()
-                        .take_while(|p| p.0 <= gamma)
+                        .take_while(|p| p.0 <= gamma * (1.0 + RATIO_TIE))
                         .map(|&(_, i, j)| (i, j))
                         .collect();
                     pairs.sort_unstable();
