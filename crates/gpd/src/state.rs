@@ -55,7 +55,7 @@ pub struct GpdState {
     pub vol: Vec<f64>,
     /// Damage per slot (copy of `mat[i].d` for the pair loops).
     pub dmg: Vec<f64>,
-    /// Lattice spacing dx (m).
+    /// Lattice spacing dx, or the mean cell size V_i^(1/3) of an irregular set (m).
     pub dx: f64,
     /// Spatial dimension.
     pub dim: usize,

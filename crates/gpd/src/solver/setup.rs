@@ -22,7 +22,7 @@
 //!   h_i + h_j = 2h_ij (`Cutoff::RadiusSum` on the sphere radii, h_i/r_i being one
 //!   constant). The wall contact face of a particle is s_i/2 from its centre. The
 //!   quantities that need one length use the mean cell size s̄ = mean of V_i^(1/3)
-//!   ([`GpdState::dx`]): the Verlet skin 0.3·s̄, the spatial sort, the clumping and
+//!   ([`GpdState::dx`]): the Verlet skin 0.3·s̄, the clumping and
 //!   fragment measures; the gradient-cache tolerance uses the smallest cell size (so the
 //!   bound on the change of every pair separation holds for the smallest pair); the
 //!   artificial-stress reference W(Δ) is taken per pair at Δ_ij = h_ij/h_over_dx; the time
