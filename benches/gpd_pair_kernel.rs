@@ -48,6 +48,7 @@ fn cfg(gradient_refresh: f64) -> GpdConfig {
         dimension: 3,
         gradient_refresh,
         auto_correction: true,
+        momentum: Default::default(),
     }
 }
 

@@ -53,6 +53,7 @@ fn bench(c: &mut Criterion) {
         dimension: 3,
         gradient_refresh: 0.0,
         auto_correction: true,
+        momentum: Default::default(),
     };
     let fx = [
         ef(KernelCorrection),

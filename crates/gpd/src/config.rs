@@ -257,6 +257,56 @@ pub struct GpdConfig {
     /// false leaves it to the effect list. On a lattice it runs only when listed.
     #[serde(default = "yes")]
     pub auto_correction: bool,
+    /// Form of the stress divergence in the momentum equation (default `Auto`: `Symmetric`
+    /// on a lattice, `Consistent` on a packing or an import).
+    #[serde(default)]
+    pub momentum: MomentumForm,
+}
+
+/// Form of the stress divergence of the momentum equation.
+///
+/// `Symmetric` is F_i = m_i Σ_j m_j (σ_i/ρ_i² B_i + σ_j/ρ_j² B_j)·∇_iW_ij (B = I without the
+/// kernel correction): work-conjugate to the corrected velocity gradient and antisymmetric in
+/// i, j, so it conserves linear momentum exactly (Bonet & Lok 1999, "Variational and momentum
+/// preservation aspects of Smooth Particle Hydrodynamic formulations", CMAME 180, 97–115).
+/// It is zeroth-order inconsistent: for a uniform stress σ it leaves
+/// F_i = m_i (σ/ρ²)·q_i with q_i = Σ_j m_j (B_i + B_j)∇_iW_ij, which vanishes inside a
+/// lattice (by symmetry) and at its free faces gives the surface traction, but on an
+/// irregular set is a random force of order σ·V_i/h_i on every particle: a packing under
+/// uniform loading settles with a scattered stress (σ_yy/σ1 from 0.57 to 1.36 between the 5th
+/// and 95th percentiles on a 1,000-sphere cube; docs/validation.md) and fails early.
+///
+/// `Consistent` subtracts that residual: F_i = F_i^sym − m_i (σ̄_i/ρ̄_i²)·q_i, with
+/// q_i = Σ_j m_j (B_i + B_j)∇_iW_ij over the real pairs, the images of the walls in contact
+/// and virtual mirror images across the free faces of the specimen (of these only the
+/// components along the axes they are mirrored across, i.e. the traction normal to the
+/// face), and σ̄/ρ̄² the Shepard average Σ_j V_j W_ij (σ_j/ρ_j²)/Σ_j V_j W_ij over the
+/// support (the particle itself included). A uniform stress then exerts no force on a
+/// particle with a full support, and at a free face only the normal traction of the
+/// mirrored exterior; the stress divergence is exact for constant fields, the zeroth-order
+/// consistency that Randles & Libersky 1996 ("Smoothed particle hydrodynamics: some recent
+/// improvements and applications", CMAME 139, 375–408) obtain with the difference form
+/// Σ_j V_j (σ_j − σ_i)·∇̃W_ij, which would lose the free-face traction. The averaged
+/// stress keeps the correction off the particle-scale modes, which it otherwise drives
+/// (docs/validation.md). The correction is left out on particles
+/// whose damage reached the crack damage, and q is computed when the wall contacts change
+/// (small strains and rotations; `solver/consistency.rs`). On a cylinder the curved face
+/// has no mirror, so q_i = 0 on the particles whose support reaches it. The form is not
+/// antisymmetric: total momentum is conserved to Σ_i m_i (σ̄_i/ρ̄_i²)·q_i (measured: the two
+/// platen loads of a 1,000-sphere cube differ by 5e-5 of their mean, docs/validation.md).
+/// The mirror-wall loads are scaled by κ = A/A^img (the face area over the image load of a
+/// unit stress), since with this form the near-wall particles balance a uniform stress
+/// against their residual and the bare image load of a rough packing face reads about 15%
+/// low.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MomentumForm {
+    /// `Symmetric` on a lattice, `Consistent` on any other specimen.
+    #[default]
+    Auto,
+    /// The antisymmetric (momentum-conserving) form.
+    Symmetric,
+    /// The symmetric form less its zeroth-order residual on the undeformed specimen.
+    Consistent,
 }
 
 fn default_dimension() -> u32 {
@@ -283,6 +333,11 @@ impl GpdConfig {
             || format!("must be in (-1, 0.5), got {}", self.poisson),
         );
         v.in_range(&format!("{p}.h_over_dx"), self.h_over_dx, 0.8, 3.0);
+        v.check(
+            &format!("{p}.momentum"),
+            !(self.dimension == 2 && self.momentum == MomentumForm::Consistent),
+            || "Consistent needs dimension 3 (its mirror images are 3D)".to_string(),
+        );
         v.check(
             &format!("{p}.courant"),
             self.courant > 0.0 && self.courant <= 1.0,

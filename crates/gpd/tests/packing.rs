@@ -1,11 +1,10 @@
 //! GPD on irregular particle sets (compacted random packings from the project's packer):
-//! volumes shared in proportion to r³, per-particle smoothing lengths, symmetric h_ij and the
-//! automatic kernel correction (`saxum_gpd::solver` setup). Verification on an 8,000-sphere
-//! packing (radius ratio 1.5): a linear velocity field gives a uniform strain rate, the
-//! P-wave speed (default suite), and the homogeneous cube's uniaxial and true-triaxial peaks
-//! against its strength criterion (`#[ignore]`: on packings they do not reach the criterion
-//! yet, see the doc of [`homogeneous_lattice_peaks_match_the_criterion`] and
-//! docs/validation.md).
+//! volumes shared in proportion to r³, per-particle smoothing lengths, symmetric h_ij, the
+//! automatic kernel correction and the `Consistent` momentum form (`saxum_gpd::solver`
+//! setup, `GpdConfig::momentum`). Verification on an 8,000-sphere packing (radius ratio
+//! 1.5): a linear velocity field gives a uniform strain rate and the P-wave speed; the
+//! homogeneous cube's uniaxial and true-triaxial peaks against its strength criterion on a
+//! 1,000-sphere packing (default suite) and on the 8,000-sphere one (`#[ignore]`).
 mod common;
 use common::*;
 use saxum_core::effect::{entry as ef, NONE};
@@ -128,12 +127,18 @@ fn peak(spec: &Specimen, loading: impl Fn(f64) -> LoadingConfig, steps: f64) -> 
     let rate = 40e6 / cfg.young / (steps * dt);
     let mut t = Test::new(spec, 2500.0, &cfg, &fx, &loading(rate));
     let mut best = [0.0f64; 4];
+    let mut seen_half = false;
     for _ in 0..(6.0 * steps) as usize {
         t.step();
         if t.c.phase() != 1 {
             continue; // consolidation and the σ2 raise
         }
         let r = t.row();
+        let half = 0.5 * (crit.strength(r.sig[1], r.sig[2], 1.0) - r.sig[2]);
+        if !seen_half && r.sig[0] - r.sig[2] > half {
+            seen_half = true;
+            report_scatter(&t, r.sig[0]);
+        }
         if r.sig[0] > best[0] {
             best = [
                 r.sig[0],
@@ -146,6 +151,37 @@ fn peak(spec: &Specimen, loading: impl Fn(f64) -> LoadingConfig, steps: f64) -> 
         }
     }
     best
+}
+
+/// Prints the stress scatter of the particles (5th, 50th and 95th percentiles and the
+/// largest of −σ_yy/σ1, σ1 the platen stress) and the platen force balance (the axial loads of
+/// the two y walls and their difference over their mean: the momentum the form does not
+/// conserve, plus the inertia of the specimen).
+fn report_scatter(t: &Test, sig1: f64) {
+    let mut st = Vec::new();
+    t.s.stress(&mut st);
+    let mut r: Vec<f64> = st.iter().map(|s| -s[(1, 1)] / sig1).collect();
+    r.sort_by(f64::total_cmp);
+    let q = |f: f64| r[((r.len() - 1) as f64 * f).round() as usize];
+    let loads: Vec<f64> = t
+        .b
+        .walls
+        .iter()
+        .filter(|w| w.axis == 1)
+        .map(|w| w.normal_load())
+        .collect();
+    let (a, b) = (loads[0], loads[1]);
+    println!(
+        "  at σ1 = {:.2} MPa: σ_yy/σ1 p5 {:.3} p50 {:.3} p95 {:.3} max {:.3}; y-wall loads {:.4e} / {:.4e} N, imbalance {:.2e}",
+        sig1 / 1e6,
+        q(0.05),
+        q(0.5),
+        q(0.95),
+        r[r.len() - 1],
+        a,
+        b,
+        (a - b) / (0.5 * (a + b))
+    );
 }
 
 fn uniaxial(rate: f64) -> LoadingConfig {
@@ -203,23 +239,23 @@ fn homogeneous_lattice_peaks_match_the_criterion() {
     peaks_within(&lat, 1500.0, 0.03);
 }
 
-/// The homogeneous 1,000-sphere packing. **Fails at present** (measured: uniaxial peak
-/// 17.5 MPa against σc = 40 MPa): on an irregular set the antisymmetric corrected momentum
-/// sum Σ_j m_j(C_iB_i + C_jB_j)∇W_ij does not vanish for a uniform stress, so the particles
-/// settle into equilibrium with a scattered stress (σ_yy/σ1 from 0.57 to 1.36 between the
-/// 5th and 95th percentiles, up to 1.95, in the elastic range of this cube) and the most
-/// loaded particles fail first. Kept as the target of that open item.
+/// The homogeneous 1,000-sphere packing with the default momentum form (`Consistent` on
+/// packings): uniaxial and true-triaxial peaks within 3% of the criterion (measured −0.70%
+/// and −1.49%; the `Symmetric` form peaks at −56% uniaxially, its stress scattering from
+/// 0.57 to 1.36 of σ1 between the 5th and 95th percentiles in the elastic range, against
+/// 0.993–1.006 with `Consistent`).
 #[test]
-#[ignore]
 fn homogeneous_packing_peaks_match_the_criterion() {
     let spec = packing([0.1, 0.1, 0.1], 1000, 1.5, 11);
     peaks_within(&spec, 1500.0, 0.03);
 }
 
-/// The homogeneous 8,000-sphere cube (as above; fails at present).
+/// The homogeneous 8,000-sphere cube (as above; about 15 min on 2 loaded cores, so
+/// `#[ignore]`).
 #[test]
 #[ignore]
 fn homogeneous_packing_peaks_match_the_criterion_8000() {
     peaks_within(cube_8000(), 3000.0, 0.03);
 }
+
 

@@ -282,7 +282,7 @@ pub(super) fn image_vel(mut v: Vec3, code: [u8; 3], walls: &[(usize, f64, f64)])
 /// `R m R` with `R` the product of the reflections in `code`: `r_ab = s_a s_b m_ab` with
 /// `s_a = −1` on a mirrored axis (sign changes only, so exact).
 #[inline]
-fn image_tensor(m: &Mat3, code: [u8; 3]) -> Mat3 {
+pub(super) fn image_tensor(m: &Mat3, code: [u8; 3]) -> Mat3 {
     let s = code.map(|c| if c != NONE { -1.0 } else { 1.0 });
     let mut r = *m;
     for (col, sc) in r.data.0.iter_mut().zip(s) {

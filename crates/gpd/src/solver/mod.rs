@@ -19,6 +19,9 @@
 //! 5. momentum (`momentum.rs`): dv_i/dt = Σ_j m_j (C_i + C_j − Π_ij I + f_ijⁿ(R_i + R_j))·∇W_ij
 //!    with C_i = σ_i/ρ_i² (or σ_i/ρ_i² B_i with kernel correction), formed once per particle
 //!    at the end of the particle pass; the forces of the image pairs (`images.rs`) are added;
+//!    with the `Consistent` form (`GpdConfig::momentum`, `consistency.rs`) less
+//!    m_i (σ̄_i/ρ̄_i²)·q_i, the zeroth-order residual (recomputed when the wall contacts
+//!    change) times the Shepard-averaged σ/ρ²;
 //! 6. walls and grips (the wall loads, `walls.rs`); after the step, the crack log
 //!    (`cracks.rs`).
 //!
@@ -37,6 +40,7 @@
 //! grow only when more images are needed).
 
 mod art_stress;
+mod consistency;
 mod correction;
 mod cracks;
 mod images;
@@ -152,6 +156,9 @@ pub struct GpdSolver {
     /// Per-particle cell sizes and smoothing lengths (None on a lattice: uniform dx and h).
     irr: Option<Irregular>,
     h_over_dx: f64,
+    /// The residual q_i and wall-load factors of the `Consistent` momentum form
+    /// (`consistency.rs`; None: the symmetric form).
+    q0: Option<consistency::Residual>,
 }
 
 impl GpdSolver {
@@ -436,6 +443,7 @@ impl Stages for GpdSolver {
     }
     /// The SPH passes, then the wall loads and the grip forces.
     fn forces(&mut self, dt: f64, boundary: &mut Boundary) {
+        self.refresh_residual(boundary);
         self.sph_passes(dt);
         let t0 = std::time::Instant::now();
         self.walls_and_grips(boundary);

@@ -4,6 +4,9 @@
 //! viscosity Π_ij, artificial stress R) and damage (an opening broken pair drops out, a closed
 //! one carries no artificial stress); without terms and damage it forms
 //! C_i·Σ_j m_j ∇W_ij + Σ_j C_j (m_j ∇W_ij) in scalar accumulators (fewer operations per pair).
+//! With the `Consistent` form (`consistency.rs`) each particle's force is reduced by
+//! m_i (σ̄_i/ρ̄_i²)·q_i, σ̄/ρ̄² the Shepard average of σ/ρ² over the support, except on
+//! particles whose damage reached the crack damage.
 
 use super::tensor::mat_vec;
 use super::terms::{MomentumTerm, PairCtx};
@@ -20,6 +23,21 @@ impl GpdSolver {
         let sf = &self.sf;
         let (gstart, gforce) = (&self.gstart, &self.gforce);
         let ra = self.rart.as_deref();
+        let q0 = self.q0.as_ref().map(|r| &r.q[..]);
+        let sbar = if q0.is_some() {
+            smoothed(
+                &self.st.sig_rho2,
+                pos,
+                &self.st.vol,
+                slots,
+                sstart,
+                &self.kernel,
+                self.irr.as_ref().map_or(&[][..], |g| &g.h),
+            )
+        } else {
+            Vec::new()
+        };
+        let sr = &sbar;
         let cd = self.law.crack_damage;
         let ctx = PairCtx {
             pos,
@@ -76,9 +94,42 @@ impl GpdSolver {
                 acc += a * mass[j];
             }
             *f = acc * mass[i];
+            if let Some(q) = q0 {
+                if !(DMG && dmg[i] >= cd) {
+                    *f -= mat_vec(&sr[i], &q[i]) * mass[i];
+                }
+            }
             for gf in &gforce[gstart[i] as usize..gstart[i + 1] as usize] {
                 *f += gf;
             }
         });
     }
+}
+
+/// The Shepard average of `c` over each particle's support (itself included).
+fn smoothed(
+    c: &[saxum_core::Mat3],
+    pos: &[Vec3],
+    vol: &[f64],
+    slots: &[super::pairs::Slot],
+    sstart: &[u32],
+    kern: &crate::kernel::Kernel,
+    hs: &[f64],
+) -> Vec<saxum_core::Mat3> {
+    (0..c.len())
+        .into_par_iter()
+        .map(|i| {
+            let k0 = kern.with_h(super::terms::pair_h(hs, kern.h, i, i));
+            let w0 = vol[i] * k0.w(0.0);
+            let (mut a, mut ws) = (c[i] * w0, w0);
+            for sl in GpdSolver::active(slots, sstart, i) {
+                let j = sl.j as usize;
+                let k = kern.with_h(super::terms::pair_h(hs, kern.h, i, j));
+                let w = vol[j] * k.w((pos[i] - pos[j]).norm());
+                a += c[j] * w;
+                ws += w;
+            }
+            a / ws
+        })
+        .collect()
 }

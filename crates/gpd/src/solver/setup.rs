@@ -39,7 +39,7 @@
 //! mean is 1.
 
 use super::{GpdSolver, Irregular, WallFace};
-use crate::config::{GpdBoundaryConfig, GpdConfig};
+use crate::config::{GpdBoundaryConfig, GpdConfig, MomentumForm};
 use crate::criterion;
 use crate::damage::DamageLaw;
 use crate::kernel::Kernel;
@@ -232,9 +232,23 @@ impl GpdSolver {
             timers: StageTimers::default(),
             irr,
             h_over_dx: cfg.h_over_dx,
+            q0: None,
             st,
         };
         s.rebuild_if_needed(true);
+        let consistent = match cfg.momentum {
+            MomentumForm::Auto => s.irr.is_some(),
+            MomentumForm::Symmetric => false,
+            MomentumForm::Consistent => true,
+        };
+        if consistent {
+            let h = s.kernel.h;
+            let hs = s.h_slice();
+            let r = super::consistency::Residual::new(specimen, &s.st.particles.pos, |i| {
+                hs.get(i).copied().unwrap_or(h)
+            });
+            s.q0 = Some(r);
+        }
         let p = &s.st.particles;
         s.bonds_initial = (0..n)
             .map(|i| {

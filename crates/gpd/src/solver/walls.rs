@@ -70,6 +70,9 @@ impl GpdSolver {
             (0.5 * s, s.powi(dim - 1))
         };
         let mut contacts = 0;
+        // The load factor of a wall (`consistency.rs`; 1 with the symmetric form).
+        let kappas = self.q0.as_ref().map(|r| &r.kappa);
+        let kappa = |k: usize| kappas.and_then(|c| c.get(k).copied()).unwrap_or(1.0);
         if self.wall_face == WallFace::Mirror {
             for (k, &(i, j, code)) in self.gpair.iter().enumerate() {
                 let code = unpack(code);
@@ -79,7 +82,7 @@ impl GpdSolver {
                         continue;
                     }
                     let wall = &mut b.walls[slot as usize];
-                    wall.force[ax] -= self.gforce[k][ax];
+                    wall.force[ax] -= self.gforce[k][ax] * kappa(slot as usize);
                     let i = i as usize;
                     let (half, area) = cell(i);
                     if single

@@ -65,6 +65,7 @@ pub fn elastic(young: f64, poisson: f64) -> GpdConfig {
         dimension: 3,
         gradient_refresh: 0.0,
         auto_correction: true,
+        momentum: Default::default(),
     }
 }
 

@@ -1,0 +1,220 @@
+//! Zeroth-order residual of the momentum sum (`GpdConfig::momentum` = `Consistent`; the
+//! equations and sources in [`crate::config::MomentumForm`]).
+//!
+//! q_i = Σ_j m_j (B_i + B_j)∇_iW_ij over the real pairs, the images of the walls in contact
+//! and virtual mirror images across every free face of the specimen (the image machinery of
+//! `images.rs` with six walls: the walls in contact where they are, and on the faces without
+//! one a plane at the outermost deformed cell face of the particles, λ_i·s_i/2 from the
+//! centre, as the wall contact rule puts a wall), with the B_i of the run (the kernel
+//! correction over the real pairs and the images of the walls in contact). Of a virtual
+//! image only the components along the axes it is mirrored across count. A uniform stress σ
+//! then leaves F_i^sym − m_i (σ/ρ²)·q_i = −m_i (σ/ρ²)·Σ_{virtual images} (normal part): zero
+//! on a particle with a full support, and at a free face the normal traction of the
+//! mirrored exterior without the particle-scale noise of the irregular set. q and the
+//! wall-load factors κ are computed when the wall contacts change (at the first step and
+//! when a wall comes into or out of contact) and kept in between (a small-strain,
+//! small-rotation approximation). On a cylinder, whose curved face is not a box face,
+//! q_i = 0 on the particles whose support reaches that face.
+
+use super::images::{face_gap, image_tensor, unpack, NONE};
+use super::tensor::mat_vec;
+use super::GpdSolver;
+use rayon::prelude::*;
+use saxum_core::boundary::{Side, Wall};
+use saxum_core::specimen::{Shape, Specimen};
+use saxum_core::{Boundary, Mat3, Vec3};
+
+/// The residual of the `Consistent` form and when it was computed.
+#[derive(Debug, Clone)]
+pub(super) struct Residual {
+    /// q_i in slot order.
+    pub q: Vec<Vec3>,
+    /// The wall contact flags q was computed for (None: not yet).
+    key: Option<Vec<bool>>,
+    /// Particles left without the correction (support reaching a curved face).
+    skip: Vec<bool>,
+    /// Per wall slot: the face area over the image load of a unit uniform normal stress
+    /// (1 for a wall out of contact), the factor of the wall's measured load.
+    pub kappa: Vec<f64>,
+}
+
+impl Residual {
+    /// The residual state of the particles at `pos` with smoothing lengths `h_of(i)`.
+    pub(super) fn new(spec: &Specimen, pos: &[Vec3], h_of: impl Fn(usize) -> f64) -> Residual {
+        let skip = (0..pos.len())
+            .map(|i| match spec.shape {
+                Some(Shape::Cylinder { radius, axis, .. }) => {
+                    let a = axis.min(2);
+                    let (u, v) = ((a + 1) % 3, (a + 2) % 3);
+                    (pos[i][u] - radius).hypot(pos[i][v] - radius) + 2.0 * h_of(i) > radius
+                }
+                _ => false,
+            })
+            .collect();
+        Residual {
+            q: vec![Vec3::zeros(); pos.len()],
+            key: None,
+            skip,
+            kappa: Vec::new(),
+        }
+    }
+}
+
+impl GpdSolver {
+    /// Recomputes q when the wall contacts differ from those it was computed for (after the
+    /// images of the step are built).
+    pub(super) fn refresh_residual(&mut self, boundary: &Boundary) {
+        let Some(res) = &self.q0 else { return };
+        if res.key.as_deref() == Some(self.gon.as_slice()) {
+            return;
+        }
+        // B of the run: the real pairs and the images of the walls in contact.
+        self.pair_pass();
+        if self.opts.correction {
+            self.correction_pass::<false>();
+        }
+        let b_run = self.bmat.clone();
+        let gon_run = self.gon.clone();
+        let (b6, free) = self.mirror_box(boundary);
+        self.gon = vec![true; b6.walls.len()];
+        self.gkey = None;
+        self.build_images(&b6);
+        let p = &self.st.particles;
+        let mass = &p.mass;
+        let bm = b_run.as_deref();
+        let (slots, sstart) = (&self.slots, &self.sstart);
+        let (gstart, gpair, ggrad) = (&self.gstart, &self.gpair, &self.ggrad);
+        let b_of = |i: usize| bm.map_or(Mat3::identity(), |b| b[i]);
+        let res = self.q0.as_mut().expect("checked above");
+        let skip = &res.skip;
+        res.q.par_iter_mut().enumerate().for_each(|(i, q)| {
+            *q = Vec3::zeros();
+            if skip[i] {
+                return;
+            }
+            let bi = b_of(i);
+            for sl in Self::active(slots, sstart, i) {
+                let j = sl.j as usize;
+                *q += mat_vec(&(bi + b_of(j)), &sl.g) * mass[j];
+            }
+            for k in gstart[i] as usize..gstart[i + 1] as usize {
+                let (_, j, code) = gpair[k];
+                let j = j as usize;
+                let code = unpack(code);
+                let bj = image_tensor(&b_of(j), code);
+                let mut c = mat_vec(&(bi + bj), &ggrad[k]) * mass[j];
+                // An image across a free face: only its components along the free axes
+                // it is mirrored across (the traction normal to the face).
+                let across = code.map(|w| w != NONE && free[w as usize]);
+                if across.iter().any(|&a| a) {
+                    for (a, &on) in across.iter().enumerate() {
+                        if !on {
+                            c[a] = 0.0;
+                        }
+                    }
+                }
+                *q += c;
+            }
+        });
+        res.key = Some(gon_run.clone());
+        // Back to the images of the run.
+        self.gon = gon_run;
+        self.gkey = None;
+        self.build_images(boundary);
+        let kappa = self.wall_load_factors(boundary, &b6, b_run.as_deref());
+        self.q0.as_mut().expect("checked above").kappa = kappa;
+        if let Some(b) = b_run {
+            self.bmat = Some(b);
+        }
+    }
+
+    /// Per wall slot of `boundary`: κ_k = A_k/A_k^img, A_k the face area of the mirror box
+    /// `b6` across the wall's axis and A_k^img the normal image load (images of this step)
+    /// of a unit uniform normal stress e_a⊗e_a, Σ m_i m_j (N/ρ_i² B_i + N/ρ_j² B_j')∇W_ij'
+    /// over the image pairs across wall k. The images of a packing's rough face under-count
+    /// its area (the surface particles do not all reach the wall), so the bare image load
+    /// of the `Consistent` form, whose near-wall particles balance a uniform stress against
+    /// their residual rather than against the images, reads low; κ_k makes it σ·A_k.
+    fn wall_load_factors(&self, boundary: &Boundary, b6: &Boundary, bm: Option<&[Mat3]>) -> Vec<f64> {
+        let p = &self.st.particles;
+        let (mass, mat) = (&p.mass, &self.st.mat);
+        let b_of = |i: usize| bm.map_or(Mat3::identity(), |b| b[i]);
+        let mut load = vec![0.0; boundary.walls.len()];
+        for (k, &(i, j, code)) in self.gpair.iter().enumerate() {
+            let (i, j, code) = (i as usize, j as usize, unpack(code));
+            for (ax, &slot) in code.iter().enumerate() {
+                if slot == NONE {
+                    continue;
+                }
+                let bj = image_tensor(&b_of(j), code);
+                let g = self.ggrad[k];
+                // Row `ax` of (N/ρ_i² B_i + N/ρ_j² B_j')·g, N = e_a⊗e_a.
+                let (ri, rj) = (mat[i].rho, mat[j].rho);
+                let f = mat_vec(&b_of(i), &g)[ax] / (ri * ri) + mat_vec(&bj, &g)[ax] / (rj * rj);
+                load[slot as usize] += f * mass[i] * mass[j];
+            }
+        }
+        boundary
+            .walls
+            .iter()
+            .zip(&load)
+            .map(|(w, &l)| {
+                let ax = w.axis;
+                let (u, v) = ((ax + 1) % 3, (ax + 2) % 3);
+                let ext = |a: usize| (b6.walls[2 * a + 1].pos - b6.walls[2 * a].pos).abs();
+                let area = ext(u) * ext(v);
+                if l.abs() > 0.0 {
+                    area / l.abs()
+                } else {
+                    1.0
+                }
+            })
+            .collect()
+    }
+
+    /// Six walls for the mirror images of q: a wall of `boundary` in contact where there is
+    /// one, otherwise a wall at the outermost deformed cell face of the particles.
+    fn mirror_box(&self, boundary: &Boundary) -> (Boundary, Vec<bool>) {
+        let p = &self.st.particles;
+        let mat = &self.st.mat;
+        let mut b = Boundary::default();
+        let mut free = Vec::with_capacity(6);
+        for ax in 0..3 {
+            for side in [Side::Low, Side::High] {
+                let held = boundary
+                    .walls
+                    .iter()
+                    .zip(&self.gon)
+                    .find(|(w, &on)| on && w.active && w.axis == ax && w.side == side);
+                free.push(held.is_none());
+                let w = match held {
+                    Some((w, _)) => w.clone(),
+                    None => {
+                        let mut w = Wall::new(ax, side, 0.0);
+                        // The plane where the first cell face touches: gap 0 at the
+                        // outermost particle.
+                        w.pos = match side {
+                            Side::Low => f64::INFINITY,
+                            Side::High => f64::NEG_INFINITY,
+                        };
+                        for i in 0..p.len() {
+                            // face_gap(x, λ, w, half) = sign·(x − pos) − half·λ; solve = 0.
+                            let half = 0.5 * self.cell(i) * mat[i].stretch[ax];
+                            let at = p.pos[i][ax] - w.sign() * half;
+                            w.pos = match side {
+                                Side::Low => w.pos.min(at),
+                                Side::High => w.pos.max(at),
+                            };
+                        }
+                        debug_assert!((0..p.len())
+                            .all(|i| face_gap(&p.pos[i], &mat[i].stretch, &w, 0.5 * self.cell(i))
+                                >= -1e-12));
+                        w
+                    }
+                };
+                b.walls.push(w);
+            }
+        }
+        (b, free)
+    }
+}
