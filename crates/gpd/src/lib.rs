@@ -29,6 +29,7 @@
 //! | post-peak branch: RFPA drop or linear softening over κ = ε_r/ε0 | `DamageConfig::softening` | `Drop` |
 //! | Weibull scale = input value (RFPA) vs. mean = input | `WeibullConfig::normalize_mean` | false |
 //! | kernel-gradient correction | effect `KernelCorrection`; `GpdConfig::auto_correction` | off unless listed on a lattice; on for packings and imports |
+//! | momentum form: antisymmetric, or less its zeroth-order residual | `GpdConfig::momentum` (`MomentumForm`) | `Auto`: `Symmetric` on a lattice, `Consistent` on packings and imports |
 //! | walls: mirror images (frictionless symmetry planes); or the half-cell penalty | `GpdBoundaryConfig::{Mirror, Penalty}` | `Mirror { factor: 1.0 }` |
 //! | 2D plane strain for verification | `GpdConfig::dimension` | 3 |
 

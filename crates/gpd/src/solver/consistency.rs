@@ -27,8 +27,9 @@ use saxum_core::{Boundary, Mat3, Vec3};
 /// The residual of the `Consistent` form and when it was computed.
 #[derive(Debug, Clone)]
 pub(super) struct Residual {
-    /// q_i in slot order.
-    pub q: Vec<Vec3>,
+    /// q_i = n_i + t_i in slot order: n_i over the real pairs and all the images (the
+    /// particle-scale noise), t_i the tangential parts of the virtual images, taken back.
+    pub q: Vec<(Vec3, Vec3)>,
     /// The wall contact flags q was computed for (None: not yet).
     key: Option<Vec<bool>>,
     /// Particles left without the correction (support reaching a curved face).
@@ -52,7 +53,7 @@ impl Residual {
             })
             .collect();
         Residual {
-            q: vec![Vec3::zeros(); pos.len()],
+            q: vec![(Vec3::zeros(), Vec3::zeros()); pos.len()],
             key: None,
             skip,
             kappa: Vec::new(),
@@ -79,42 +80,54 @@ impl GpdSolver {
         self.gon = vec![true; b6.walls.len()];
         self.gkey = None;
         self.build_images(&b6);
+        // B with every face mirrored (B of the run inside and at the walls in contact).
+        if self.opts.correction {
+            self.correction_pass::<false>();
+        }
+        let b_box = self.bmat.clone();
         let p = &self.st.particles;
         let mass = &p.mass;
         let bm = b_run.as_deref();
+        let bx = b_box.as_deref();
+        let bx_of = |i: usize| bx.map_or(Mat3::identity(), |b| b[i]);
         let (slots, sstart) = (&self.slots, &self.sstart);
         let (gstart, gpair, ggrad) = (&self.gstart, &self.gpair, &self.ggrad);
         let b_of = |i: usize| bm.map_or(Mat3::identity(), |b| b[i]);
         let res = self.q0.as_mut().expect("checked above");
         let skip = &res.skip;
-        res.q.par_iter_mut().enumerate().for_each(|(i, q)| {
-            *q = Vec3::zeros();
+        res.q.par_iter_mut().enumerate().for_each(|(i, qi)| {
+            *qi = (Vec3::zeros(), Vec3::zeros());
             if skip[i] {
                 return;
             }
-            let bi = b_of(i);
+            // q over the run's B (accumulated in t), n over the mirrored B; t = q − n.
+            let (n, t) = (&mut qi.0, &mut qi.1);
+            let (bi, bxi) = (b_of(i), bx_of(i));
             for sl in Self::active(slots, sstart, i) {
                 let j = sl.j as usize;
-                *q += mat_vec(&(bi + b_of(j)), &sl.g) * mass[j];
+                *t += mat_vec(&(bi + b_of(j)), &sl.g) * mass[j];
+                *n += mat_vec(&(bxi + bx_of(j)), &sl.g) * mass[j];
             }
             for k in gstart[i] as usize..gstart[i + 1] as usize {
                 let (_, j, code) = gpair[k];
                 let j = j as usize;
                 let code = unpack(code);
                 let bj = image_tensor(&b_of(j), code);
-                let mut c = mat_vec(&(bi + bj), &ggrad[k]) * mass[j];
+                let c = mat_vec(&(bi + bj), &ggrad[k]) * mass[j];
+                *t += c;
+                *n += mat_vec(&(bxi + image_tensor(&bx_of(j), code)), &ggrad[k]) * mass[j];
                 // An image across a free face: only its components along the free axes
-                // it is mirrored across (the traction normal to the face).
+                // it is mirrored across count (the traction normal to the face).
                 let across = code.map(|w| w != NONE && free[w as usize]);
                 if across.iter().any(|&a| a) {
                     for (a, &on) in across.iter().enumerate() {
                         if !on {
-                            c[a] = 0.0;
+                            t[a] -= c[a];
                         }
                     }
                 }
-                *q += c;
             }
+            *t -= *n;
         });
         res.key = Some(gon_run.clone());
         // Back to the images of the run.
