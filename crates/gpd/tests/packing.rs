@@ -184,13 +184,12 @@ fn report_scatter(t: &Test, sig1: f64) {
     let mut r: Vec<f64> = st.iter().map(|s| -s[(1, 1)] / sig1).collect();
     r.sort_by(f64::total_cmp);
     let q = |f: f64| r[((r.len() - 1) as f64 * f).round() as usize];
-    let loads: Vec<f64> = t
-        .b
-        .walls
-        .iter()
-        .filter(|w| w.axis == 1)
-        .map(|w| w.normal_load())
-        .collect();
+    let loads: Vec<f64> =
+        t.b.walls
+            .iter()
+            .filter(|w| w.axis == 1)
+            .map(|w| w.normal_load())
+            .collect();
     let (a, b) = (loads[0], loads[1]);
     println!(
         "  at σ1 = {:.2} MPa: σ_yy/σ1 p5 {:.3} p50 {:.3} p95 {:.3} max {:.3}; y-wall loads {:.4e} / {:.4e} N, imbalance {:.2e}",
@@ -278,8 +277,6 @@ fn homogeneous_packing_peaks_match_the_criterion() {
 fn homogeneous_packing_peaks_match_the_criterion_8000() {
     peaks_within(cube_8000(), 3000.0, 0.03);
 }
-
-
 
 /// The homogeneous 2,000-sphere cube of radius ratio 2 (as above; `#[ignore]`).
 #[test]

@@ -148,7 +148,12 @@ impl GpdSolver {
     /// its area (the surface particles do not all reach the wall), so the bare image load
     /// of the `Consistent` form, whose near-wall particles balance a uniform stress against
     /// their residual rather than against the images, reads low; κ_k makes it σ·A_k.
-    fn wall_load_factors(&self, boundary: &Boundary, b6: &Boundary, bm: Option<&[Mat3]>) -> Vec<f64> {
+    fn wall_load_factors(
+        &self,
+        boundary: &Boundary,
+        b6: &Boundary,
+        bm: Option<&[Mat3]>,
+    ) -> Vec<f64> {
         let p = &self.st.particles;
         let (mass, mat) = (&p.mass, &self.st.mat);
         let b_of = |i: usize| bm.map_or(Mat3::identity(), |b| b[i]);
@@ -219,9 +224,12 @@ impl GpdSolver {
                                 Side::High => w.pos.max(at),
                             };
                         }
-                        debug_assert!((0..p.len())
-                            .all(|i| face_gap(&p.pos[i], &mat[i].stretch, &w, 0.5 * self.cell(i))
-                                >= -1e-12));
+                        debug_assert!((0..p.len()).all(|i| face_gap(
+                            &p.pos[i],
+                            &mat[i].stretch,
+                            &w,
+                            0.5 * self.cell(i)
+                        ) >= -1e-12));
                         w
                     }
                 };
