@@ -130,7 +130,8 @@ fn rock() -> GpdConfig {
 /// Loads the homogeneous cube `spec` to failure: returns (peak σ1, σ2 and σ3 at the peak,
 /// the criterion's σ1 at those σ2, σ3). The axial strain rate is set so that the peak
 /// strain (σ_crit/E) is reached in about `steps` steps; the peak is taken in the axial phase,
-/// and the run stops at a 20% drop.
+/// and the run stops at a 20% drop from a peak above a quarter of the criterion (not on the
+/// ringing of the first platen contact).
 fn peak(spec: &Specimen, loading: impl Fn(f64) -> LoadingConfig, steps: f64) -> [f64; 4] {
     let cfg = rock();
     let crit = saxum_gpd::criterion::from_config(cfg.criterion.as_ref().unwrap());
@@ -167,7 +168,7 @@ fn peak(spec: &Specimen, loading: impl Fn(f64) -> LoadingConfig, steps: f64) -> 
                 r.sig[2],
                 crit.strength(r.sig[1], r.sig[2], 1.0),
             ];
-        } else if r.sig[0] < 0.8 * best[0] {
+        } else if r.sig[0] < 0.8 * best[0] && best[0] > 0.25 * best[3] {
             break;
         }
     }
