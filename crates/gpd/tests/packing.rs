@@ -271,15 +271,17 @@ fn homogeneous_packing_peaks_match_the_criterion() {
     peaks_within(&spec, 1500.0, 0.03);
 }
 
-/// The homogeneous 8,000-sphere cube (as above; about 15 min on 2 loaded cores, so
-/// `#[ignore]`).
+/// The homogeneous 8,000-sphere cube (as above; `#[ignore]`: minutes). **Fails at
+/// present**: uniform stress in the elastic range (σ_yy/σ1 0.993–1.003 at 20 MPa), but the
+/// uniaxial peak is 25.0 MPa (−37%); docs/validation.md.
 #[test]
 #[ignore]
 fn homogeneous_packing_peaks_match_the_criterion_8000() {
     peaks_within(cube_8000(), 3000.0, 0.03);
 }
 
-/// The homogeneous 2,000-sphere cube of radius ratio 2 (as above; `#[ignore]`).
+/// The homogeneous 2,000-sphere cube of radius ratio 2 (as above; `#[ignore]`: 4 min).
+/// **Fails at present**: uniaxial −1.14%, true triaxial −34% (docs/validation.md).
 #[test]
 #[ignore]
 fn homogeneous_packing_peaks_match_the_criterion_2000_ratio_2() {
