@@ -47,6 +47,8 @@ fn cfg(gradient_refresh: f64) -> GpdConfig {
         boundary: Default::default(),
         dimension: 3,
         gradient_refresh,
+        auto_correction: true,
+        momentum: Default::default(),
     }
 }
 

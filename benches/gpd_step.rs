@@ -52,6 +52,8 @@ fn bench(c: &mut Criterion) {
         boundary: Default::default(),
         dimension: 3,
         gradient_refresh: 0.0,
+        auto_correction: true,
+        momentum: Default::default(),
     };
     let fx = [
         ef(KernelCorrection),
