@@ -240,12 +240,36 @@ fn gpd_triaxial_at_150_mpa() {
     assert!(r.summary.peak_stress > 150e6);
 }
 
-/// An imported packing whose spheres overlap (every radius 1.3×, one sphere 3× among small
-/// ones): the bonds are made at the initial distances, so the overlaps are stress-free and
-/// the specimen is relaxed, not blown apart.
+/// An imported packing whose spheres overlap (every radius 1.1×: overlaps up to ≈ 0.3 of the
+/// smaller radius) is relaxed, not blown apart: the bonds are made at the initial distances,
+/// so the overlaps are stress-free. One sphere grown 3× among the small ones overlaps its
+/// neighbours by more than half their radius: the import refuses it up front, naming both
+/// lines (`saxum_core::specimen::read_xyzr`).
 #[test]
-fn dem_overlapping_and_large_among_small_spheres_relax() {
-    let dir = tmp("overlap");
+fn dem_overlapping_and_large_among_small_spheres_relax_or_are_refused() {
+    let (path, _) = overlapping_packing("overlap", None);
+    let r = run_file(&path, "overlap-run", &["stop.max_strain=0.004"]);
+    assert_stable(&r, "overlapping spheres");
+    // Relaxed: no kinetic energy at the start of loading beyond what the platens supplied.
+    assert!(
+        r.curve[1].kinetic <= r.curve[1].work.abs() + 1e-6,
+        "{:?}",
+        r.curve[1]
+    );
+    let (path, _) = overlapping_packing("overlap-large", Some(250));
+    let e = scene::load_with(&path, &[]).unwrap_err().to_string();
+    assert!(
+        e.contains("p.xyzr:") && e.contains("overlap") && e.contains("specimen.Import.path"),
+        "{e}"
+    );
+}
+
+/// The small DEM scene's packing with every radius 1.1× (and sphere `large` 3×), imported.
+fn overlapping_packing(
+    name: &str,
+    large: Option<usize>,
+) -> (std::path::PathBuf, std::path::PathBuf) {
+    let dir = tmp(name);
     let packing = dir.join("p.xyzr");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_saxum"))
         .arg("export")
@@ -266,7 +290,7 @@ fn dem_overlapping_and_large_among_small_spheres_relax() {
             lines.push(l.to_string());
             continue;
         }
-        let scale = if k == 250 { 3.0 } else { 1.3 };
+        let scale = if Some(k) == large { 3.0 } else { 1.1 };
         lines.push(format!("{} {} {} {}", f[0], f[1], f[2], f[3] * scale));
         k += 1;
     }
@@ -279,14 +303,7 @@ fn dem_overlapping_and_large_among_small_spheres_relax() {
         );
     let path = dir.join("overlap.ron");
     std::fs::write(&path, scene).unwrap();
-    let r = run_file(&path, "overlap-run", &["stop.max_strain=0.004"]);
-    assert_stable(&r, "overlapping spheres");
-    // Relaxed: no kinetic energy at the start of loading beyond what the platens supplied.
-    assert!(
-        r.curve[1].kinetic <= r.curve[1].work.abs() + 1e-6,
-        "{:?}",
-        r.curve[1]
-    );
+    (path, packing)
 }
 
 /// GPD energy balance, elastic (no criterion) and cracking (Mohr–Coulomb damage), with

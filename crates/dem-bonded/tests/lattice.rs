@@ -54,7 +54,9 @@ fn range_bonds_exactly_the_lattice_neighbours() {
         let st = s.stats();
         println!(
             "SC {n}^3, {rule:?}: {} bonds (want {want}), coordination {:.4}, gamma {:.6}",
-            st.bonds_initial, st.coordination, s.gamma()
+            st.bonds_initial,
+            st.coordination,
+            s.gamma()
         );
         assert_eq!(st.bonds_initial, want, "{rule:?}");
         assert!((st.coordination - 2.0 * want as f64 / sp.len() as f64).abs() < 1e-12);

@@ -24,12 +24,7 @@ fn bar_period_cached(nx: usize, nyz: usize, nu: f64, grad: f64) -> (f64, f64, u6
     let l = nx as f64 * dx;
     let t_exp = 2.0 * l / (1e9f64 / 2000.0).sqrt();
     let t = first_mode_period(&mut s, 0.0, l, t_exp);
-    (
-        t,
-        t_exp,
-        s.gradient_refreshes(),
-        s.steps(),
-    )
+    (t, t_exp, s.gradient_refreshes(), s.steps())
 }
 
 /// [`bar_period_cached`] with the gradients computed every step: (measured, expected).

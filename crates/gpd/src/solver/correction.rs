@@ -53,9 +53,7 @@ impl GpdSolver {
             }
             *b = match a.try_inverse() {
                 Some(inv) if !irregular && a.determinant().abs() > 1e-2 => inv.transpose(),
-                Some(inv) if irregular && a.norm() * inv.norm() <= MAX_CONDITION => {
-                    inv.transpose()
-                }
+                Some(inv) if irregular && a.norm() * inv.norm() <= MAX_CONDITION => inv.transpose(),
                 _ => Mat3::identity(),
             };
         });

@@ -128,7 +128,6 @@ impl Test {
     }
 }
 
-
 /// Period of the first longitudinal mode along x of a free specimen spanning [x0, x0 + l]:
 /// starts v_x = 1e-3·cos(π(x − x0)/l) and times two periods of the modal velocity
 /// Σ v_x cos(π(X − x0)/l) (X the reference position) by its zero crossings (linear
