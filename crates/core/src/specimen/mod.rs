@@ -26,7 +26,7 @@ mod tests;
 
 use std::path::Path;
 
-pub use xyzr::{read_xyzr, write_xyzr};
+pub use xyzr::{parse_xyzr, read_xyzr, write_xyzr};
 
 type Vec3 = nalgebra::Vector3<f64>;
 

@@ -45,13 +45,21 @@ pub const COINCIDENT: f64 = 1e-6;
 /// Largest accepted pair overlap `ri + rj − d`, as a fraction of the smaller radius.
 pub const MAX_OVERLAP: f64 = 0.5;
 
-/// Reads an `x y z r` file into a [`Specimen`] with `shape = None`.
+/// Reads an `x y z r` file into a [`Specimen`] with `shape = None` ([`parse_xyzr`] on its
+/// text, errors naming the file's path).
 pub fn read_xyzr(path: &Path) -> Result<Specimen, SpecimenError> {
     let name = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|source| SpecimenError::Io {
         path: name.clone(),
         source,
     })?;
+    parse_xyzr(&text, &name)
+}
+
+/// Parses and checks `x y z r` text (the rules of this module) into a [`Specimen`] with
+/// `shape = None`; `name` is the file named in errors.
+pub fn parse_xyzr(text: &str, name: &str) -> Result<Specimen, SpecimenError> {
+    let name = name.to_string();
     let mut centers = Vec::new();
     let mut radii = Vec::new();
     let mut lines = Vec::new();
