@@ -6,7 +6,8 @@
 //!
 //! The default suite runs `SAXUM_FUZZ_CASES` cases per property (300 when unset, a few
 //! seconds in release); a long run sets it higher:
-//! `SAXUM_FUZZ_CASES=100000 cargo test --release --test fuzz`.
+//! `SAXUM_FUZZ_CASES=100000 cargo test --release --test fuzz`. The coverage-guided
+//! (cargo-fuzz) targets of the same readers and properties are in `fuzz/`.
 
 use proptest::prelude::*;
 use proptest::test_runner::Config;
