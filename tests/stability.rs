@@ -341,3 +341,31 @@ fn gpd_energy_balance_elastic_and_cracking() {
     assert!(last.cracks_tensile + last.cracks_shear > 0);
     assert!(last.fracture > 0.5 * last.work, "{last:?}");
 }
+
+/// GPD energy balance with Monaghan's artificial viscosity as the only dissipation besides
+/// damage: the viscosity's share is accounted pair by pair in the momentum pass
+/// (`viscosity` column), so |error| ≤ 2 % of W (worst 1.07 % measured: the viscosity of
+/// the wall-image pairs is not in the account) and at the end less than a fifth of the
+/// viscosity's share (error 0.0125 J against 0.242 J of viscosity, W = 29.5 J); without the
+/// term the column is 0 and the error the whole share.
+#[test]
+fn gpd_energy_balance_with_artificial_viscosity() {
+    let r = run_gpd(
+        "gpd-balance-av",
+        &[
+            "effects=[ArtificialViscosity(alpha: 1.0, beta: 1.0)]",
+            "stop.max_strain=0.006",
+        ],
+    );
+    assert_stable(&r, "artificial viscosity");
+    let last = r.curve.last().unwrap();
+    assert!(
+        last.viscosity > 0.0 && last.energy_error.abs() < 0.2 * last.viscosity,
+        "{last:?}"
+    );
+    let worst = worst_balance(&r.curve);
+    assert!(
+        worst < 2.0 * BALANCE_TOL,
+        "artificial viscosity: balance error {worst:.3e} of W"
+    );
+}

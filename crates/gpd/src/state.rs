@@ -68,6 +68,9 @@ pub struct GpdState {
     pub body_work: f64,
     /// Energy released by damage so far (J).
     pub fracture: f64,
+    /// Energy taken by the artificial viscosity of the particle pairs so far (J).
+    #[serde(default)]
+    pub viscosity: f64,
     /// Damage per slot at the end of the last step (for the released energy).
     pub dmg_prev: Vec<f64>,
 }

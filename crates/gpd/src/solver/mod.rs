@@ -136,6 +136,9 @@ pub struct GpdSolver {
     /// When the image candidates were built: list epoch, wall contact flags, wall positions.
     gkey: Option<(u64, Vec<bool>, Vec<f64>)>,
     gforce: Vec<Vec3>,
+    /// Dissipated power of the pair terms per slot (scratch of the momentum pass).
+    #[serde(skip)]
+    power: Vec<f64>,
     list: VerletList,
     /// Pairs within the support this step: one row per particle (its listed neighbours plus
     /// one spare slot, rows at `sstart`), the active pairs first, the count in the row's
@@ -310,23 +313,25 @@ impl GpdSolver {
             self.image_force_pass::<false>(visc);
         }
         // The momentum pass with the listed pair terms, in scene-independent order.
-        match (visc, self.opts.art_stress.is_some()) {
+        let power = match (visc, self.opts.art_stress.is_some()) {
             (None, false) => self.momentum(&(), dmg_on),
             (Some(v), false) => self.momentum(&v, dmg_on),
             (None, true) => self.momentum(&ArtStress, dmg_on),
             (Some(v), true) => self.momentum(&(v, ArtStress), dmg_on),
-        }
+        };
+        self.st.viscosity += power * dt;
         self.timers.add("sph momentum", t2.elapsed());
     }
 }
 
 impl GpdSolver {
     /// The momentum pass with the pair terms `t`, with or without damage.
-    fn momentum<T: MomentumTerm>(&mut self, t: &T, dmg: bool) {
+    /// Returns the power dissipated by the pair terms (W).
+    fn momentum<T: MomentumTerm>(&mut self, t: &T, dmg: bool) -> f64 {
         if dmg {
-            self.momentum_pass::<T, true>(t);
+            self.momentum_pass::<T, true>(t)
         } else {
-            self.momentum_pass::<T, false>(t);
+            self.momentum_pass::<T, false>(t)
         }
     }
 }
@@ -410,6 +415,7 @@ impl Solver for GpdSolver {
             damped: self.st.damped,
             body_work: self.st.body_work,
             fracture: self.st.fracture,
+            viscosity: self.st.viscosity,
             ..Energies::default()
         }
     }

@@ -15,7 +15,9 @@ use rayon::prelude::*;
 use saxum_core::Vec3;
 
 impl GpdSolver {
-    pub(super) fn momentum_pass<T: MomentumTerm, const DMG: bool>(&mut self, terms: &T) {
+    /// Returns the power dissipated by the pair terms (W, [`MomentumTerm::dissipation`]),
+    /// summed in slot order.
+    pub(super) fn momentum_pass<T: MomentumTerm, const DMG: bool>(&mut self, terms: &T) -> f64 {
         let p = &mut self.st.particles;
         let (pos, pos0, vel, mass) = (&p.pos, &p.pos0, &p.vel, &p.mass);
         let (dmg, props, dens) = (&self.st.dmg, &self.st.props, &self.dens);
@@ -49,61 +51,71 @@ impl GpdSolver {
             h: self.kernel.h,
             hs: self.irr.as_ref().map_or(&[][..], |g| &g.h),
         };
-        p.force.par_iter_mut().enumerate().for_each(|(i, f)| {
-            let ci = cmat[i];
-            let mut acc = Vec3::zeros();
-            if !(T::ANY || DMG) {
-                // Plain elastic pairs: Σ_j m_j (C_i + C_j) g_ij = C_i Σ_j m_j g_ij +
-                // Σ_j C_j (m_j g_ij), fewer operations per pair, accumulated in scalars.
-                let (mut sx, mut sy, mut sz) = (0.0, 0.0, 0.0);
-                let (mut ax, mut ay, mut az) = (0.0, 0.0, 0.0);
-                for sl in Self::active(slots, sstart, i) {
-                    let j = sl.j as usize;
-                    let m = mass[j];
-                    let (gx, gy, gz) = (sl.g.x * m, sl.g.y * m, sl.g.z * m);
-                    sx += gx;
-                    sy += gy;
-                    sz += gz;
-                    let c = &cmat[j];
-                    ax += c[(0, 0)] * gx + c[(0, 1)] * gy + c[(0, 2)] * gz;
-                    ay += c[(1, 0)] * gx + c[(1, 1)] * gy + c[(1, 2)] * gz;
-                    az += c[(2, 0)] * gx + c[(2, 1)] * gy + c[(2, 2)] * gz;
-                }
-                acc = Vec3::new(ax, ay, az) + ci * Vec3::new(sx, sy, sz);
-            }
-            let row0 = sstart[i] as usize;
-            for (k, sl) in Self::active(slots, sstart, i)
-                .iter()
-                .enumerate()
-                .filter(|_| T::ANY || DMG)
-            {
-                let j = sl.j as usize;
-                let mut brk = false;
-                if DMG && dmg[i] >= cd && dmg[j] >= cd {
-                    if (pos[i] - pos[j]).norm_squared() >= (pos0[i] - pos0[j]).norm_squared() {
-                        continue;
+        let power = &mut self.power;
+        power.resize(p.force.len(), 0.0);
+        p.force
+            .par_iter_mut()
+            .zip(power.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (f, pw))| {
+                let ci = cmat[i];
+                let mut acc = Vec3::zeros();
+                let mut diss = 0.0;
+                if !(T::ANY || DMG) {
+                    // Plain elastic pairs: Σ_j m_j (C_i + C_j) g_ij = C_i Σ_j m_j g_ij +
+                    // Σ_j C_j (m_j g_ij), fewer operations per pair, accumulated in scalars.
+                    let (mut sx, mut sy, mut sz) = (0.0, 0.0, 0.0);
+                    let (mut ax, mut ay, mut az) = (0.0, 0.0, 0.0);
+                    for sl in Self::active(slots, sstart, i) {
+                        let j = sl.j as usize;
+                        let m = mass[j];
+                        let (gx, gy, gz) = (sl.g.x * m, sl.g.y * m, sl.g.z * m);
+                        sx += gx;
+                        sy += gy;
+                        sz += gz;
+                        let c = &cmat[j];
+                        ax += c[(0, 0)] * gx + c[(0, 1)] * gy + c[(0, 2)] * gz;
+                        ay += c[(1, 0)] * gx + c[(1, 1)] * gy + c[(1, 2)] * gz;
+                        az += c[(2, 0)] * gx + c[(2, 1)] * gy + c[(2, 2)] * gz;
                     }
-                    brk = true;
+                    acc = Vec3::new(ax, ay, az) + ci * Vec3::new(sx, sy, sz);
                 }
-                let g = sl.g;
-                // σ_i/ρ_i² B_i + σ_j/ρ_j² B_j (work-conjugate to the corrected L), or
-                // σ_i/ρ_i² + σ_j/ρ_j² without correction.
-                let mut t = ci + cmat[j];
-                terms.add(&ctx, i, j, row0 + k, brk, &mut t);
-                let a = mat_vec(&t, &g);
-                acc += a * mass[j];
-            }
-            *f = acc * mass[i];
-            if let Some(q) = q0 {
-                if !(DMG && dmg[i] >= cd) {
-                    let (n, t) = &q[i];
-                    *f -= (mat_vec(&sbar[i], n) + mat_vec(&sr[i], t)) * mass[i];
+                let row0 = sstart[i] as usize;
+                for (k, sl) in Self::active(slots, sstart, i)
+                    .iter()
+                    .enumerate()
+                    .filter(|_| T::ANY || DMG)
+                {
+                    let j = sl.j as usize;
+                    let mut brk = false;
+                    if DMG && dmg[i] >= cd && dmg[j] >= cd {
+                        if (pos[i] - pos[j]).norm_squared() >= (pos0[i] - pos0[j]).norm_squared() {
+                            continue;
+                        }
+                        brk = true;
+                    }
+                    let g = sl.g;
+                    // σ_i/ρ_i² B_i + σ_j/ρ_j² B_j (work-conjugate to the corrected L), or
+                    // σ_i/ρ_i² + σ_j/ρ_j² without correction.
+                    let mut t = ci + cmat[j];
+                    terms.add(&ctx, i, j, row0 + k, brk, &mut t);
+                    let a = mat_vec(&t, &g);
+                    acc += a * mass[j];
+                    diss += terms.dissipation(&ctx, i, j, &g) * mass[j];
                 }
-            }
-            for gf in &gforce[gstart[i] as usize..gstart[i + 1] as usize] {
-                *f += gf;
-            }
-        });
+                *f = acc * mass[i];
+                *pw = 0.5 * diss * mass[i];
+                if let Some(q) = q0 {
+                    if !(DMG && dmg[i] >= cd) {
+                        let (n, t) = &q[i];
+                        *f -= (mat_vec(&sbar[i], n) + mat_vec(&sr[i], t)) * mass[i];
+                    }
+                }
+                for gf in &gforce[gstart[i] as usize..gstart[i + 1] as usize] {
+                    *f += gf;
+                }
+            });
+        self.power.iter().sum()
     }
 }
 

@@ -172,6 +172,7 @@ impl GpdSolver {
             damped: 0.0,
             body_work: 0.0,
             fracture: 0.0,
+            viscosity: 0.0,
             dmg_prev: Vec::new(),
         };
         let h = cfg.h_over_dx * dx;
@@ -214,6 +215,7 @@ impl GpdSolver {
             list_epoch: 0,
             gkey: None,
             gforce: Vec::new(),
+            power: Vec::new(),
             list: VerletList::new(cutoff, 0.3 * dx, false),
             slots: Vec::new(),
             sf: Vec::new(),

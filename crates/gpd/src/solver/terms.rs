@@ -55,6 +55,13 @@ pub(super) trait MomentumTerm: Sync {
     /// Adds the term to `t` for the pair (i, j) at pair slot `slot`; `broken`: a closed broken
     /// pair.
     fn add(&self, c: &PairCtx, i: usize, j: usize, slot: usize, broken: bool, t: &mut Mat3);
+    /// The term's dissipated power per unit m_i·m_j for the pair (i, j) with kernel gradient
+    /// `g` = ∇_iW_ij; summed over every directed pair and halved it is the power the term
+    /// takes from the particles (0 for conservative terms).
+    #[inline(always)]
+    fn dissipation(&self, _: &PairCtx, _: usize, _: usize, _: &Vec3) -> f64 {
+        0.0
+    }
 }
 
 impl MomentumTerm for () {
@@ -69,6 +76,10 @@ impl<A: MomentumTerm, B: MomentumTerm> MomentumTerm for (A, B) {
     fn add(&self, c: &PairCtx, i: usize, j: usize, slot: usize, broken: bool, t: &mut Mat3) {
         self.0.add(c, i, j, slot, broken, t);
         self.1.add(c, i, j, slot, broken, t);
+    }
+    #[inline(always)]
+    fn dissipation(&self, c: &PairCtx, i: usize, j: usize, g: &Vec3) -> f64 {
+        self.0.dissipation(c, i, j, g) + self.1.dissipation(c, i, j, g)
     }
 }
 
@@ -108,6 +119,17 @@ impl MomentumTerm for Viscosity {
                 t[(d, d)] -= pi;
             }
         }
+    }
+    /// The viscous force on i is −m_i Σ_j m_j Π_ij ∇_iW_ij, so the power taken from the
+    /// particles is ½ Σ_ij m_i m_j Π_ij v_ij·∇_iW_ij ≥ 0 (Π_ij > 0 only on approaching pairs,
+    /// where v_ij·∇_iW_ij > 0; Monaghan 1992, the dissipation of the viscous pressure).
+    #[inline(always)]
+    fn dissipation(&self, c: &PairCtx, i: usize, j: usize, g: &Vec3) -> f64 {
+        let xij = c.pos[i] - c.pos[j];
+        let vij = c.vel[i] - c.vel[j];
+        let cp = (c.props[i].cp, c.props[j].cp);
+        self.pi(xij, vij, cp, (c.dens[i], c.dens[j]), c.h_pair(i, j))
+            .map_or(0.0, |pi| pi * vij.dot(g))
     }
 }
 
