@@ -200,12 +200,12 @@ pub fn load_compare<M: MethodSpec, E: EffectEntry>(
     sets: &[String],
 ) -> Result<LoadedCompare<M, E>, SceneError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
-        file: file.clone(),
-        line: 0,
-        col: 0,
-        field: String::new(),
-        message: format!("cannot read the compare file: {e}"),
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        SceneError::unlocated(
+            file.clone(),
+            String::new(),
+            format!("cannot read the compare file: {e}"),
+        )
     })?;
     let mut compare: Compare<M, E> = parse_compare(&text, &file)?;
     if !sets.is_empty() {
@@ -213,19 +213,15 @@ pub fn load_compare<M: MethodSpec, E: EffectEntry>(
         let mut shared = Vec::new();
         let mut per_block: Vec<Vec<String>> = vec![Vec::new(); compare.methods.len()];
         for s in sets {
-            let (field, value) = s.split_once('=').ok_or_else(|| SceneError {
-                file: format!("{file} (--set)"),
-                line: 0,
-                col: 0,
-                field: s.clone(),
-                message: format!("expected path=value, got `{s}`"),
+            let (field, value) = s.split_once('=').ok_or_else(|| {
+                SceneError::unlocated(
+                    format!("{file} (--set)"),
+                    s.clone(),
+                    format!("expected path=value, got `{s}`"),
+                )
             })?;
-            validate::single_value(value).map_err(|message| SceneError {
-                file: format!("{file} (--set)"),
-                line: 0,
-                col: 0,
-                field: field.trim().to_string(),
-                message,
+            validate::single_value(value).map_err(|message| {
+                SceneError::unlocated(format!("{file} (--set)"), field.trim().to_string(), message)
             })?;
             let field = field.trim();
             let (head, tail) = field.split_once('.').unwrap_or((field, ""));

@@ -241,6 +241,24 @@ impl std::fmt::Display for SceneError {
 
 impl std::error::Error for SceneError {}
 
+impl SceneError {
+    /// An error without a place in the text (unreadable file, a `--set` argument): line and
+    /// column 0.
+    pub fn unlocated(
+        file: impl Into<String>,
+        field: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        SceneError {
+            file: file.into(),
+            line: 0,
+            col: 0,
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
 /// A scene with the file it came from.
 #[derive(Debug, Clone)]
 pub struct LoadedScene<M, E> {
@@ -267,12 +285,12 @@ pub fn load_with<M: MethodSpec, E: EffectEntry>(
     sets: &[String],
 ) -> Result<LoadedScene<M, E>, SceneError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
-        file: file.clone(),
-        line: 0,
-        col: 0,
-        field: String::new(),
-        message: format!("cannot read the scene file: {e}"),
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        SceneError::unlocated(
+            file.clone(),
+            String::new(),
+            format!("cannot read the scene file: {e}"),
+        )
     })?;
     // Editors may write a UTF-8 byte-order mark; it is not part of the scene.
     let text = match text.strip_prefix('\u{feff}') {
@@ -284,12 +302,8 @@ pub fn load_with<M: MethodSpec, E: EffectEntry>(
         // Overrides of fields written in the file edit the text (any RON value, enums
         // included) and re-parse it; the others go through the serialised scene.
         for set in sets {
-            let err = |field: &str, message: String| SceneError {
-                file: format!("{file} (--set)"),
-                line: 0,
-                col: 0,
-                field: field.to_string(),
-                message,
+            let err = |field: &str, message: String| {
+                SceneError::unlocated(format!("{file} (--set)"), field.to_string(), message)
             };
             // A malformed argument is located at the flag itself.
             let Some((field, value)) = set.split_once('=') else {

@@ -488,12 +488,8 @@ pub(super) fn apply_sets<M: MethodSpec, E: EffectEntry>(
     sets: &[String],
     file: &str,
 ) -> Result<Scene<M, E>, SceneError> {
-    let err = |field: &str, message: String| SceneError {
-        file: format!("{file} (--set)"),
-        line: 0,
-        col: 0,
-        field: field.to_string(),
-        message,
+    let err = |field: &str, message: String| {
+        SceneError::unlocated(format!("{file} (--set)"), field.to_string(), message)
     };
     let mut json = serde_json::to_value(&scene).map_err(|e| err("", e.to_string()))?;
     for s in sets {
