@@ -241,6 +241,7 @@ fn check_version(path: &Path, h: &Header) -> Result<(), String> {
 /// Continues the interrupted run in `dir` from its `checkpoint.bin`, with the scene of its
 /// `scene.ron`: to the same outputs, byte for byte, as the run never stopped.
 pub fn resume(dir: &Path, opts: &RunOptions) -> Result<RunResult, String> {
+    crate::lock::ensure_free(dir)?;
     let header = read_header(dir)?;
     let scene_path = dir.join("scene.ron");
     let mut loaded = crate::scene::load(&scene_path).map_err(|e| e.to_string())?;

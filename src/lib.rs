@@ -16,6 +16,7 @@
 pub mod checkpoint;
 pub mod compare;
 pub mod effects;
+pub mod lock;
 pub mod run;
 pub mod scene;
 

@@ -329,10 +329,12 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
     let t_start = Instant::now();
     let scene = &loaded.scene;
     let dir = scene.output_dir(opts.out.as_deref());
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    // Held to the end of the run, taken before anything in the folder is touched.
+    let _lock = crate::lock::RunLock::acquire(&dir)?;
     if !opts.resume {
         claim_run_dir(&dir, opts.overwrite)?;
     }
-    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let wr = |name: &str, bytes: &[u8]| -> Result<(), String> {
         let p = dir.join(name);
         write_atomic(&p, bytes).map_err(|e| format!("{}: {e}", p.display()))

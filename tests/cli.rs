@@ -364,6 +364,64 @@ fn run_refuses_an_earlier_run_unless_overwrite() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// One process at a time writes a run folder: while a run lives, a second `run --overwrite`
+/// and a `resume` of its folder are refused with the owner's pid and leave its files alone;
+/// after the owner is killed (`kill -9`, its lock left behind) the stale lock is taken over.
+#[test]
+fn a_live_run_folder_is_locked_and_a_killed_runs_lock_is_taken_over() {
+    let dir = tmp("lock");
+    let run = |steps: &str| {
+        let mut c = saxum();
+        c.arg("run")
+            .arg(root().join("tests/scenes/good/small-dem.ron"))
+            .arg("--out")
+            .arg(&dir)
+            .args(["--threads", "1", "--overwrite"])
+            .args(["--set", &format!("stop.max_steps={steps}")])
+            .args(["--set", "stop.max_strain=None", "--set", "stop.post_peak_fraction=None"])
+            .args(["--set", "output.plots=false"]);
+        c
+    };
+    let mut first = run("100000000")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let lock = dir.join(saxum::lock::FILE);
+    let t0 = std::time::Instant::now();
+    while !dir.join("curve.csv").exists() {
+        assert!(t0.elapsed().as_secs() < 120, "the first run never started");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert!(lock.is_file());
+    let scene_before = std::fs::read(dir.join("scene.ron")).unwrap();
+    for out in [
+        run("300").output().unwrap(),
+        saxum().arg("resume").arg(&dir).output().unwrap(),
+    ] {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains("being written by saxum process")
+                && err.contains(&first.id().to_string()),
+            "{err}"
+        );
+    }
+    assert!(dir.join("curve.csv").is_file(), "the live run's files were touched");
+    assert_eq!(std::fs::read(dir.join("scene.ron")).unwrap(), scene_before);
+    first.kill().unwrap();
+    first.wait().unwrap();
+    assert!(lock.is_file(), "a killed run leaves its lock");
+    let out = run("300").output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!lock.exists(), "the lock is removed at the end of a run");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Plausibility warnings reach stderr from `check` (which still succeeds), located.
 #[test]
 fn check_prints_located_plausibility_warnings() {
