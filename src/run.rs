@@ -372,6 +372,7 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
     // The axial stress and strain and the peak of the last state that passed the guard.
     let mut good_axial = sim.controller.axial(&sim.boundary);
     let mut good_stop = stop_state.clone();
+    let mut good_step = sim.solver.steps();
     let reason = loop {
         let dt = sim.solver.stable_dt();
         advance(&mut sim, dt);
@@ -399,6 +400,7 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
             snap.keep(&sim);
             good_axial = (stress, strain);
             good_stop = stop_state.clone();
+            good_step = steps;
             if record {
                 curve.push(record_row_with(&sim, &e));
             }
@@ -419,8 +421,16 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
     progress.finish();
 
     wr("curve.csv", &curve_csv(&curve))?;
+    // A diverged run reports the cracks up to the last state that passed the guard.
+    let cracks: Vec<_> = sim
+        .solver
+        .cracks()
+        .iter()
+        .filter(|c| trip.is_none() || c.step <= good_step)
+        .cloned()
+        .collect();
     if scene.output.cracks {
-        wr("cracks.csv", &cracks_csv(sim.solver.cracks()))?;
+        wr("cracks.csv", &cracks_csv(&cracks))?;
     }
     let interrupted = reason == StopReason::Interrupted;
     if !interrupted {
@@ -465,7 +475,7 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
         peak_strain: stop_state.peak_strain,
         final_stress,
         final_strain,
-        cracks: CrackCounts::of(sim.solver.cracks()),
+        cracks: CrackCounts::of(&cracks),
         performance: Performance {
             wall_s: t_start.elapsed().as_secs_f64(),
             setup_s: sim.setup_s,

@@ -4,7 +4,7 @@
 
 use saxum::run::{check_guard, prepare, run_scene, RunOptions, StopReason};
 use saxum::scene;
-use saxum_core::record::read_curve;
+use saxum_core::record::{read_cracks, read_curve};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -69,6 +69,26 @@ fn assert_diverged(out: &Output, dir: &Path, quantity: &str) -> serde_json::Valu
             r.step
         );
         assert!(r.step < s["guard"]["step"].as_u64().unwrap());
+    }
+    // cracks.csv and the summary's counts stop at the last state that passed the guard.
+    if let Ok(text) = std::fs::read_to_string(dir.join("cracks.csv")) {
+        let cracks = read_cracks(&text).unwrap();
+        // The last state that passed: the last curve row or the last frame.
+        let frame = std::fs::read_to_string(dir.join("vtu/particles.pvd"))
+            .ok()
+            .and_then(|pvd| {
+                pvd.lines()
+                    .filter_map(|l| l.split("particles_").nth(1)?.split('.').next()?.parse().ok())
+                    .max()
+            })
+            .unwrap_or(0u64);
+        let last_good = rows.last().unwrap().step.max(frame);
+        assert!(cracks.iter().all(|c| c.step <= last_good));
+        let counted: u64 = ["tensile", "shear"]
+            .iter()
+            .map(|m| s["cracks"][m].as_u64().unwrap())
+            .sum();
+        assert_eq!(counted, cracks.len() as u64, "{text}");
     }
     s
 }
