@@ -190,12 +190,13 @@ const HEADER: &str = "# saxum-specimen";
 /// generating shape and the lattice spacing, so [`read_specimen`] restores it exactly (numbers
 /// in shortest round-trip form). Other readers see a plain `x y z r` file.
 pub fn write_specimen(path: &Path, s: &Specimen) -> Result<(), String> {
+    write_atomic(path, specimen_text(s)?.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The text [`write_specimen`] writes.
+pub fn specimen_text(s: &Specimen) -> Result<String, String> {
     let mut t = String::with_capacity(80 * s.len() + 200);
-    let _ = writeln!(
-        t,
-        "# {} spheres: x y z r (m), written by saxum compare",
-        s.len()
-    );
+    let _ = writeln!(t, "# {} spheres: x y z r (m), written by saxum", s.len());
     if let Some(shape) = &s.shape {
         let _ = writeln!(
             t,
@@ -209,7 +210,7 @@ pub fn write_specimen(path: &Path, s: &Specimen) -> Result<(), String> {
     for (c, r) in s.centers.iter().zip(&s.radii) {
         let _ = writeln!(t, "{} {} {} {}", c.x, c.y, c.z, r);
     }
-    write_atomic(path, t.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))
+    Ok(t)
 }
 
 /// Reads a specimen written by [`write_specimen`] (or any `x y z r` file: then without shape
@@ -340,7 +341,7 @@ pub fn run_compare(plan: &Plan, opts: &CompareOptions) -> Result<CompareResult, 
     // a method that cannot run on it fails here, not after the others have run.
     let first = &plan.runs[0].1;
     let t0 = Instant::now();
-    let sp = specimen::generate(&first.specimen, first.seed, &plan.base_dir)
+    let (sp, _) = crate::specimen_cache::specimen_for(&first.specimen, first.seed, &plan.base_dir)
         .map_err(|e| format!("{}: specimen: {e}", plan.source))?;
     let gen_s = t0.elapsed().as_secs_f64();
     let sp_path = dir.join(SPECIMEN_FILE);

@@ -19,6 +19,7 @@ pub mod effects;
 pub mod lock;
 pub mod run;
 pub mod scene;
+pub mod specimen_cache;
 
 pub use saxum_analysis as analysis;
 pub use saxum_core as core;

@@ -443,7 +443,7 @@ fn fit(inputs: &[PathBuf]) -> Result<(), String> {
 fn export(path: &Path, out: &Path, sets: &[String]) -> Result<(), String> {
     let loaded = load(path, sets)?;
     let s = &loaded.scene;
-    let sp = saxum_core::specimen::generate(&s.specimen, s.seed, &loaded.base_dir)
+    let (sp, _) = saxum::specimen_cache::specimen_for(&s.specimen, s.seed, &loaded.base_dir)
         .map_err(|e| format!("{}: specimen: {e}", path.display()))?;
     saxum_core::specimen::write_xyzr(out, &sp).map_err(|e| format!("{}: {e}", out.display()))?;
     println!(
@@ -490,6 +490,7 @@ fn info(path: &Path, sets: &[String]) -> Result<(), String> {
         println!("{head:<16}{} ({})", e.name, e.placement);
     }
     println!("particles       {}", sp.len());
+    println!("specimen        {}", sim.specimen_origin.describe());
     println!(
         "radii           {:.4e} .. {:.4e} m (ratio {:.3})",
         sp.rmin(),

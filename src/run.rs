@@ -12,13 +12,14 @@
 
 use crate::checkpoint::{CheckpointEvery, Checkpointer};
 use crate::scene::LoadedScene;
+use crate::specimen_cache::{specimen_for, Origin};
 use crate::{build_solver, modulus_hint};
 use saxum_core::crack::CrackCounts;
 use saxum_core::energy::BoundaryWork;
 use saxum_core::guard::{Guard, GuardLimits, Trip};
 use saxum_core::io::write_atomic;
 use saxum_core::record::{cracks_csv, curve_csv, CurveRow};
-use saxum_core::specimen::{self, Specimen};
+use saxum_core::specimen::Specimen;
 use saxum_core::{Boundary, Solver};
 use saxum_loading::Controller;
 use serde::{Deserialize, Serialize};
@@ -176,6 +177,8 @@ pub struct Simulation {
     pub boundary: Boundary,
     /// Setup wall time (s).
     pub setup_s: f64,
+    /// Whether the specimen was generated, reused from the packing cache or built.
+    pub specimen_origin: Origin,
     /// Work of the walls and grips so far.
     pub work: BoundaryWork,
     /// Run-time checks of the state.
@@ -192,9 +195,9 @@ pub fn prepare_on(loaded: &LoadedScene, given: Option<Specimen>) -> Result<Simul
     let t0 = Instant::now();
     let scene = &loaded.scene;
     let file = loaded.path.display();
-    let specimen = match given {
-        Some(s) => s,
-        None => specimen::generate(&scene.specimen, scene.seed, &loaded.base_dir)
+    let (specimen, specimen_origin) = match given {
+        Some(s) => (s, Origin::Built),
+        None => specimen_for(&scene.specimen, scene.seed, &loaded.base_dir)
             .map_err(|e| format!("{file}: specimen: {e}"))?,
     };
     let mut solver = build_solver(scene, &specimen).map_err(|e| format!("{file}: {e}"))?;
@@ -215,6 +218,7 @@ pub fn prepare_on(loaded: &LoadedScene, given: Option<Specimen>) -> Result<Simul
         controller,
         boundary,
         setup_s: t0.elapsed().as_secs_f64(),
+        specimen_origin,
         work,
         guard,
     })

@@ -378,7 +378,12 @@ fn a_live_run_folder_is_locked_and_a_killed_runs_lock_is_taken_over() {
             .arg(&dir)
             .args(["--threads", "1", "--overwrite"])
             .args(["--set", &format!("stop.max_steps={steps}")])
-            .args(["--set", "stop.max_strain=None", "--set", "stop.post_peak_fraction=None"])
+            .args([
+                "--set",
+                "stop.max_strain=None",
+                "--set",
+                "stop.post_peak_fraction=None",
+            ])
             .args(["--set", "output.plots=false"]);
         c
     };
@@ -402,12 +407,14 @@ fn a_live_run_folder_is_locked_and_a_killed_runs_lock_is_taken_over() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{err}");
         assert!(
-            err.contains("being written by saxum process")
-                && err.contains(&first.id().to_string()),
+            err.contains("being written by saxum process") && err.contains(&first.id().to_string()),
             "{err}"
         );
     }
-    assert!(dir.join("curve.csv").is_file(), "the live run's files were touched");
+    assert!(
+        dir.join("curve.csv").is_file(),
+        "the live run's files were touched"
+    );
     assert_eq!(std::fs::read(dir.join("scene.ron")).unwrap(), scene_before);
     first.kill().unwrap();
     first.wait().unwrap();
@@ -420,6 +427,67 @@ fn a_live_run_folder_is_locked_and_a_killed_runs_lock_is_taken_over() {
     );
     assert!(!lock.exists(), "the lock is removed at the end of a run");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The packing cache: `saxum info` generates a 1,000-sphere packing and stores it, says so,
+/// then reuses it; the run on the reused packing gives the same curve as with the cache off.
+#[test]
+fn info_says_whether_the_packing_was_generated_or_reused() {
+    let cache = tmp("cache");
+    let scene = root().join("tests/scenes/good/small-dem.ron");
+    let sets = ["--set", "specimen.Packing.count=1000"];
+    let info = || {
+        let out = saxum()
+            .arg("info")
+            .arg(&scene)
+            .args(sets)
+            .env("SAXUM_CACHE_DIR", &cache)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = String::from_utf8_lossy(&out.stdout).into_owned();
+        text.lines()
+            .find(|l| l.starts_with("specimen "))
+            .unwrap_or_else(|| panic!("{text}"))
+            .to_string()
+    };
+    let first = info();
+    assert!(
+        first.contains("generated in") && first.contains("cached as"),
+        "{first}"
+    );
+    let second = info();
+    assert!(second.contains("reused from the packing cache"), "{second}");
+    let curve = |cache_env: &std::ffi::OsStr, name: &str| {
+        let dir = tmp(name);
+        let out = saxum()
+            .arg("run")
+            .arg(&scene)
+            .args(sets)
+            .args(["--out"])
+            .arg(&dir)
+            .args(["--set", "stop.max_steps=400", "--set", "output.plots=false"])
+            .env("SAXUM_CACHE_DIR", cache_env)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let c = std::fs::read(dir.join("curve.csv")).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        c
+    };
+    assert_eq!(
+        curve(cache.as_os_str(), "cached-run"),
+        curve("off".as_ref(), "fresh-run")
+    );
+    let _ = std::fs::remove_dir_all(&cache);
 }
 
 /// Plausibility warnings reach stderr from `check` (which still succeeds), located.

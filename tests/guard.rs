@@ -78,7 +78,14 @@ fn assert_diverged(out: &Output, dir: &Path, quantity: &str) -> serde_json::Valu
             .ok()
             .and_then(|pvd| {
                 pvd.lines()
-                    .filter_map(|l| l.split("particles_").nth(1)?.split('.').next()?.parse().ok())
+                    .filter_map(|l| {
+                        l.split("particles_")
+                            .nth(1)?
+                            .split('.')
+                            .next()?
+                            .parse()
+                            .ok()
+                    })
                     .max()
             })
             .unwrap_or(0u64);

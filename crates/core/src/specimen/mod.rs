@@ -671,6 +671,12 @@ pub fn preview(cfg: &SpecimenConfig, base_dir: &Path) -> Result<Preview, Specime
     }
 }
 
+/// Version of the packer's output: raised whenever a change to [`packing`] changes the
+/// spheres it places for some input, so that packings cached by an earlier version (the
+/// `saxum` packing cache keys on it) are not reused. The test
+/// `packing_output_is_that_of_its_version` holds a checksum of one packing per version.
+pub const PACKING_VERSION: u32 = 1;
+
 /// Generates (or imports) the specimen described by `cfg`.
 ///
 /// `seed` drives every random choice (ChaCha8), so the same seed gives the

@@ -570,3 +570,38 @@ fn tiny_and_degenerate_packings_do_not_panic() {
     assert!(flat.max_overlap() <= 0.01 * flat.rmin());
     assert!(flat.max_protrusion() <= 1e-3 * flat.rmin());
 }
+
+/// The packer's output for one input, as a checksum of the bit patterns of its centres and
+/// radii, recorded per [`PACKING_VERSION`]: a change of the packer that moves any sphere
+/// fails here until the version is raised (and the checksum recorded), so that packing caches
+/// keyed on the version never hand out packings of an earlier packer.
+#[test]
+fn packing_output_is_that_of_its_version() {
+    let s = packing(
+        Shape::Box {
+            size: [1.0, 1.0, 1.0],
+        },
+        300,
+        2.0,
+        11,
+    );
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for (c, r) in s.centers.iter().zip(&s.radii) {
+        for x in [c.x, c.y, c.z, *r] {
+            for b in x.to_bits().to_le_bytes() {
+                h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    let recorded: &[(u32, u64)] = &[(1, 0xe469_8afe_3f69_539f)];
+    let expected = recorded
+        .iter()
+        .find(|(v, _)| *v == PACKING_VERSION)
+        .map(|&(_, c)| c);
+    assert_eq!(
+        Some(h),
+        expected,
+        "the packer's output changed: raise PACKING_VERSION and record ({}, {h:#018x})",
+        PACKING_VERSION + 1
+    );
+}
