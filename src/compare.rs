@@ -880,6 +880,7 @@ mod tests {
             shape,
             count: 3,
             radius_ratio: 2.0,
+            compaction: Default::default(),
         };
         let e = check_specimen(&other, &r, &p).unwrap_err();
         assert!(e.contains("27 spheres") && e.contains("count is 3"), "{e}");

@@ -183,6 +183,7 @@ mod tests {
             },
             count,
             radius_ratio: 1.5,
+            compaction: Default::default(),
         }
     }
 

@@ -436,6 +436,7 @@ fn validate_specimen(s: &SpecimenConfig, v: &mut Validator) {
             shape,
             count,
             radius_ratio,
+            ..
         } => {
             validate_shape(shape, v, "specimen.Packing.shape");
             v.check("specimen.Packing.count", *count >= 2, || {

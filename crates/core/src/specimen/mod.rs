@@ -49,6 +49,9 @@ pub enum SpecimenConfig {
         count: usize,
         /// Rmax/Rmin; radii are uniform in [Rmin, Rmax] (>= 1).
         radius_ratio: f64,
+        /// Compaction protocol ([`Compaction`]; `Auto` when absent).
+        #[serde(default)]
+        compaction: Compaction,
     },
     /// Regular lattice: particle radius = spacing/2.
     Lattice {
@@ -65,6 +68,38 @@ pub enum SpecimenConfig {
         /// File path, relative to the scene file's folder (or absolute).
         path: String,
     },
+}
+
+/// Compaction protocol of a `Packing` (`packing` module docs). Both compact radius growth
+/// against the specimen's frictionless walls and end with the same overlap limit; they place
+/// different spheres for the same seed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Compaction {
+    /// `Growth` below [`PRESSURE_FROM`] spheres, `Pressure` from there on.
+    #[default]
+    Auto,
+    /// Radius growth in steps, each relaxed to the overlap tolerance, the step halved after a
+    /// jammed relaxation, then over-compression cycles (porosity 0.376 for 10,000 spheres of
+    /// radius ratio 2 in a box). The iteration count grows quickly with the sphere count.
+    Growth,
+    /// Continuous radius growth steered to a target overlap, then over-compression and
+    /// decompression cycles through decreasing targets (porosity 0.374 for 10,000 and 0.360
+    /// for 100,000 spheres of radius ratio 2 in a box), in about a third of the iterations.
+    Pressure,
+}
+
+/// `Compaction::Auto` uses `Pressure` from this many spheres.
+pub const PRESSURE_FROM: usize = 20_000;
+
+impl Compaction {
+    /// The protocol used for `count` spheres (`Auto` resolved).
+    pub fn resolve(self, count: usize) -> Compaction {
+        match self {
+            Compaction::Auto if count >= PRESSURE_FROM => Compaction::Pressure,
+            Compaction::Auto => Compaction::Growth,
+            c => c,
+        }
+    }
 }
 
 /// Geometric region of a specimen.
@@ -511,6 +546,7 @@ pub fn validate(cfg: &SpecimenConfig) -> Result<(), SpecimenError> {
             shape,
             count,
             radius_ratio,
+            ..
         } => {
             validate_shape(shape)?;
             if *count < 2 {
@@ -601,6 +637,7 @@ pub fn preview(cfg: &SpecimenConfig, base_dir: &Path) -> Result<Preview, Specime
             shape,
             count,
             radius_ratio: q,
+            ..
         } => {
             // E[ρ³] for ρ uniform in [1, q].
             let mean_r3 = if *q > 1.0 {
@@ -693,7 +730,14 @@ pub fn generate(
             shape,
             count,
             radius_ratio,
-        } => packing::pack(shape, *count, *radius_ratio, seed),
+            compaction,
+        } => packing::pack(
+            shape,
+            *count,
+            *radius_ratio,
+            compaction.resolve(*count),
+            seed,
+        ),
         SpecimenConfig::Lattice {
             shape,
             kind,

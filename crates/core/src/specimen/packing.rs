@@ -25,6 +25,20 @@
 //!    by the smallest common factor that brings every pair overlap below
 //!    `FINAL_OVERLAP · Rmin`.
 //!
+//! Steps 2–3 are the `Growth` protocol ([`Compaction`]). The `Pressure`
+//! protocol replaces them by one FIRE run in which the scale changes every
+//! iteration, `s ← s (1 + g)`, `g = G_MAX · clamp(1 − d/τ, −1, 1)`, steering
+//! the overlap measure `d = √(2E/N) / Rmin` (E the overlap energy) to a target
+//! τ, the way a stress-controlled radius growth steers the pressure. A target
+//! is held until the state is quasi-static at it (`|d/τ − 1| < 0.2` and the
+//! r.m.s. force below `F_TOL · τ · Rmin`) or for `STAGE_ITER` iterations; the
+//! targets are τ₀ once (compression from the dilute start), then
+//! `PRESSURE_CYCLES` times τ_high (an over-compression that rearranges the
+//! jammed structure) followed by τ₀, τ₀/2, … down to τ_min. The densest
+//! quasi-static state whose largest overlap is below `ACCEPT_OVERLAP · Rmin`
+//! is kept. Jamming is approached at a controlled rate instead of by
+//! bisection, so no iteration is spent on relaxations that fail.
+//!
 //! Overlaps are found through a Verlet neighbour list (CSR, both directions
 //! of every pair; cut-off `s (ri + rj) + skin`) built on a cell grid in
 //! parallel, rebuilt when the displacement and growth since the last build
@@ -40,7 +54,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use super::grid::CellGrid;
-use super::{Shape, Specimen, SpecimenError, Vec3};
+use super::{Compaction, Shape, Specimen, SpecimenError, Vec3};
 
 /// Relaxation succeeds below this largest overlap (fraction of Rmin).
 const ACCEPT_OVERLAP: f64 = 0.006;
@@ -76,6 +90,23 @@ const SKIN: f64 = 0.4;
 /// Spheres per parallel work item; fixed, so every float reduction has the
 /// same order whatever the number of threads.
 const CHUNK: usize = 256;
+
+/// `Pressure`: largest relative growth of the scale per iteration.
+const G_MAX: f64 = 2e-4;
+/// `Pressure`: target overlap measure of the compression and of each descent's start.
+const TAU_START: f64 = 4e-3;
+/// `Pressure`: target of the over-compressions.
+const TAU_HIGH: f64 = 0.3;
+/// `Pressure`: the lowest target of a descent.
+const TAU_MIN: f64 = 5e-4;
+/// `Pressure`: ratio of successive targets of a descent.
+const TAU_DEC: f64 = 0.5;
+/// `Pressure`: over-compression cycles.
+const PRESSURE_CYCLES: usize = 3;
+/// `Pressure`: iterations after which a target is left even if not reached.
+const STAGE_ITER: usize = 2000;
+/// `Pressure`: quasi-static when the r.m.s. force is below this fraction of τ·Rmin.
+const F_TOL: f64 = 0.1;
 
 /// Geometry of the container in a form convenient for the wall forces.
 #[derive(Clone, Copy)]
@@ -145,6 +176,7 @@ pub(crate) fn pack(
     shape: &Shape,
     count: usize,
     ratio: f64,
+    compaction: Compaction,
     seed: u64,
 ) -> Result<Specimen, SpecimenError> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -205,7 +237,10 @@ pub(crate) fn pack(
         grid: CellGrid::default(),
         iterations: 0,
     };
-    p.compact();
+    match compaction {
+        Compaction::Pressure => p.compact_pressure(),
+        Compaction::Growth | Compaction::Auto => p.compact(),
+    }
     p.finish();
     let mut centers = vec![Vec3::zeros(); count];
     let mut radii = vec![0.0; count];
@@ -328,6 +363,59 @@ impl Packer {
         }
         self.pos.copy_from_slice(&best_pos);
         self.s = best_s;
+    }
+
+    /// The `Pressure` protocol (module docs): continuous growth steered to a
+    /// sequence of target overlaps; leaves the densest accepted state.
+    fn compact_pressure(&mut self) {
+        let n = self.pos.len() as f64;
+        let descent: Vec<f64> = std::iter::successors(Some(TAU_START), |t| Some(t * TAU_DEC))
+            .take_while(|&t| t >= TAU_MIN)
+            .collect();
+        let targets: Vec<f64> = std::iter::once(TAU_START)
+            .chain(
+                (0..PRESSURE_CYCLES)
+                    .flat_map(|_| std::iter::once(TAU_HIGH).chain(descent.iter().copied())),
+            )
+            .collect();
+        let mut fire = Fire::new();
+        for v in self.vel.iter_mut() {
+            *v = Vec3::zeros();
+        }
+        self.build_list();
+        let mut best: Option<(Vec<Vec3>, f64)> = None;
+        let mut stage = 0;
+        let mut stage_iter = 0;
+        while stage < targets.len() && self.iterations < MAX_TOTAL_ITER {
+            let tau = targets[stage];
+            self.iterations += 1;
+            stage_iter += 1;
+            let st = self.compute_forces();
+            let rmin = self.rmin_abs();
+            let d = (2.0 * st.energy / n).sqrt() / rmin;
+            let quiet = (st.f2 / n).sqrt() < F_TOL * tau * rmin;
+            if quiet
+                && st.max_ov <= ACCEPT_OVERLAP * rmin
+                && best.as_ref().is_none_or(|b| self.s > b.1)
+            {
+                best = Some((self.pos.clone(), self.s));
+            }
+            if (quiet && (d / tau - 1.0).abs() < 0.2) || stage_iter >= STAGE_ITER {
+                stage += 1;
+                stage_iter = 0;
+            }
+            let g = G_MAX * (1.0 - d / tau).clamp(-1.0, 1.0);
+            let (dt, alpha, mix, reset) = fire.step(&st);
+            self.fire_update(dt, alpha, mix, reset);
+            self.s = (self.s * (1.0 + g)).min(self.s_cap);
+            if !self.list_valid() {
+                self.build_list();
+            }
+        }
+        if let Some((pos, s)) = best {
+            self.pos.copy_from_slice(&pos);
+            self.s = s;
+        }
     }
 
     /// Grows radii from the current (relaxed) state, restoring the last
@@ -546,15 +634,7 @@ impl Packer {
 
     /// FIRE relaxation with an iteration cap.
     fn relax_capped(&mut self, max_iter: usize) -> Outcome {
-        const N_MIN: usize = 5;
-        const F_INC: f64 = 1.1;
-        const F_DEC: f64 = 0.5;
-        const ALPHA0: f64 = 0.1;
-        const F_ALPHA: f64 = 0.99;
-        const DT_MAX: f64 = 0.25;
-        let mut dt = 0.05;
-        let mut alpha = ALPHA0;
-        let mut n_pos = 0usize;
+        let mut fire = Fire::new();
         for v in self.vel.iter_mut() {
             *v = Vec3::zeros();
         }
@@ -580,35 +660,68 @@ impl Packer {
             if st.fmax2 < stall * stall {
                 return Outcome::Jammed;
             }
-            let reset = !(st.power > 0.0);
-            if reset {
-                n_pos = 0;
-                dt *= F_DEC;
-                alpha = ALPHA0;
-            } else {
-                n_pos += 1;
-                if n_pos > N_MIN {
-                    dt = (dt * F_INC).min(DT_MAX);
-                    alpha *= F_ALPHA;
-                }
-            }
-            // |v + F dt|² summed, from the sums of the force pass.
-            let v2 = if reset {
-                dt * dt * st.f2
-            } else {
-                (st.v2 + 2.0 * dt * st.power + dt * dt * st.f2).max(0.0)
-            };
-            let mix = if st.f2 > 0.0 {
-                alpha * (v2 / st.f2).sqrt()
-            } else {
-                0.0
-            };
+            let (dt, alpha, mix, reset) = fire.step(&st);
             self.fire_update(dt, alpha, mix, reset);
             if !self.list_valid() {
                 self.build_list();
             }
         }
         Outcome::Jammed
+    }
+}
+
+/// The FIRE 2.0 step control (Guénolé et al., Comput. Mater. Sci. 175, 109584
+/// (2020)): time step and mixing from the power of the last force pass.
+struct Fire {
+    dt: f64,
+    alpha: f64,
+    n_pos: usize,
+}
+
+impl Fire {
+    const N_MIN: usize = 5;
+    const F_INC: f64 = 1.1;
+    const F_DEC: f64 = 0.5;
+    const ALPHA0: f64 = 0.1;
+    const F_ALPHA: f64 = 0.99;
+    const DT_MAX: f64 = 0.25;
+
+    fn new() -> Fire {
+        Fire {
+            dt: 0.05,
+            alpha: Self::ALPHA0,
+            n_pos: 0,
+        }
+    }
+
+    /// `(dt, alpha, mix, reset)` of the next update from the sums `st` of the
+    /// force pass; `reset` when the power was not positive.
+    fn step(&mut self, st: &ForceStats) -> (f64, f64, f64, bool) {
+        let reset = !(st.power > 0.0);
+        if reset {
+            self.n_pos = 0;
+            self.dt *= Self::F_DEC;
+            self.alpha = Self::ALPHA0;
+        } else {
+            self.n_pos += 1;
+            if self.n_pos > Self::N_MIN {
+                self.dt = (self.dt * Self::F_INC).min(Self::DT_MAX);
+                self.alpha *= Self::F_ALPHA;
+            }
+        }
+        let dt = self.dt;
+        // |v + F dt|² summed, from the sums of the force pass.
+        let v2 = if reset {
+            dt * dt * st.f2
+        } else {
+            (st.v2 + 2.0 * dt * st.power + dt * dt * st.f2).max(0.0)
+        };
+        let mix = if st.f2 > 0.0 {
+            self.alpha * (v2 / st.f2).sqrt()
+        } else {
+            0.0
+        };
+        (dt, self.alpha, mix, reset)
     }
 }
 

@@ -11,6 +11,7 @@ fn packing(shape: Shape, count: usize, ratio: f64, seed: u64) -> Specimen {
         shape,
         count,
         radius_ratio: ratio,
+        compaction: Default::default(),
     };
     generate(&cfg, seed, Path::new(".")).expect("packing")
 }
@@ -103,7 +104,7 @@ fn packing_100k_timing() {
         1,
     );
     report("box 100000", &s, t.elapsed().as_secs_f64());
-    check_packing(&s, 100_000, 2.0, 0.40);
+    check_packing(&s, 100_000, 2.0, 0.38);
 }
 
 #[test]
@@ -419,6 +420,7 @@ fn bad_configs_name_the_field() {
         shape,
         count,
         radius_ratio,
+        compaction: Compaction::Auto,
     };
     let lt = |shape, spacing| SpecimenConfig::Lattice {
         shape,
@@ -530,7 +532,8 @@ fn config_parses_from_ron() {
                 axis: 2
             },
             count: 5000,
-            radius_ratio: 2.0
+            radius_ratio: 2.0,
+            compaction: Compaction::Auto,
         }
     );
     let l: SpecimenConfig =
@@ -571,37 +574,101 @@ fn tiny_and_degenerate_packings_do_not_panic() {
     assert!(flat.max_protrusion() <= 1e-3 * flat.rmin());
 }
 
-/// The packer's output for one input, as a checksum of the bit patterns of its centres and
-/// radii, recorded per [`PACKING_VERSION`]: a change of the packer that moves any sphere
-/// fails here until the version is raised (and the checksum recorded), so that packing caches
-/// keyed on the version never hand out packings of an earlier packer.
+/// The packer's output for one input per protocol, as a checksum of the bit patterns of its
+/// centres and radii, recorded per [`PACKING_VERSION`]: a change of the packer that moves any
+/// sphere fails here until the version is raised (and the checksums recorded), so that
+/// packing caches keyed on the version never hand out packings of an earlier packer.
 #[test]
 fn packing_output_is_that_of_its_version() {
-    let s = packing(
-        Shape::Box {
-            size: [1.0, 1.0, 1.0],
-        },
-        300,
-        2.0,
-        11,
-    );
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for (c, r) in s.centers.iter().zip(&s.radii) {
-        for x in [c.x, c.y, c.z, *r] {
-            for b in x.to_bits().to_le_bytes() {
-                h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+    let recorded: &[(u32, Compaction, u64)] = &[
+        (1, Compaction::Growth, 0xe469_8afe_3f69_539f),
+        (1, Compaction::Pressure, 0x07e1_5459_49f9_2fb4),
+    ];
+    for protocol in [Compaction::Growth, Compaction::Pressure] {
+        let cfg = SpecimenConfig::Packing {
+            shape: Shape::Box {
+                size: [1.0, 1.0, 1.0],
+            },
+            count: 300,
+            radius_ratio: 2.0,
+            compaction: protocol,
+        };
+        let s = generate(&cfg, 11, Path::new(".")).unwrap();
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for (c, r) in s.centers.iter().zip(&s.radii) {
+            for x in [c.x, c.y, c.z, *r] {
+                for b in x.to_bits().to_le_bytes() {
+                    h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+                }
             }
         }
+        let expected = recorded
+            .iter()
+            .find(|(v, p, _)| *v == PACKING_VERSION && *p == protocol)
+            .map(|&(_, _, c)| c);
+        assert_eq!(
+            Some(h),
+            expected,
+            "the {protocol:?} packer's output changed: raise PACKING_VERSION and record \
+             ({}, Compaction::{protocol:?}, {h:#018x})",
+            PACKING_VERSION + 1
+        );
     }
-    let recorded: &[(u32, u64)] = &[(1, 0xe469_8afe_3f69_539f)];
-    let expected = recorded
-        .iter()
-        .find(|(v, _)| *v == PACKING_VERSION)
-        .map(|&(_, c)| c);
-    assert_eq!(
-        Some(h),
-        expected,
-        "the packer's output changed: raise PACKING_VERSION and record ({}, {h:#018x})",
-        PACKING_VERSION + 1
+}
+
+fn pressure(shape: Shape, count: usize, ratio: f64, seed: u64) -> Specimen {
+    let cfg = SpecimenConfig::Packing {
+        shape,
+        count,
+        radius_ratio: ratio,
+        compaction: Compaction::Pressure,
+    };
+    generate(&cfg, seed, Path::new(".")).expect("packing")
+}
+
+/// The `Pressure` protocol in a box and a cylinder: as dense as `Growth` (the same box and
+/// seed: `Pressure` 0.3925, `Growth` 0.3946), inside, overlaps below 1% of Rmin, independent
+/// of the thread count.
+#[test]
+fn pressure_packing_dense_inside_and_thread_independent() {
+    let t = Instant::now();
+    let b = Shape::Box {
+        size: [1.0, 2.0, 1.0],
+    };
+    let s = pressure(b, 2000, 2.0, 7);
+    report("pressure box 2000", &s, t.elapsed().as_secs_f64());
+    check_packing(&s, 2000, 2.0, 0.40);
+    let c = Shape::Cylinder {
+        radius: 0.5,
+        height: 2.0,
+        axis: 1,
+    };
+    let t = Instant::now();
+    let s = pressure(c, 2000, 2.0, 3);
+    report("pressure cylinder 2000", &s, t.elapsed().as_secs_f64());
+    check_packing(&s, 2000, 2.0, 0.42);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| pressure(b, 600, 1.5, 5))
+    };
+    assert_eq!(run(1), run(3));
+}
+
+#[test]
+#[ignore]
+fn packing_10k_pressure_timing() {
+    let t = Instant::now();
+    let s = pressure(
+        Shape::Box {
+            size: [1.0, 2.0, 1.0],
+        },
+        10_000,
+        2.0,
+        1,
     );
+    report("pressure box 10000", &s, t.elapsed().as_secs_f64());
+    check_packing(&s, 10_000, 2.0, 0.38);
 }

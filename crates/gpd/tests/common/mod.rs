@@ -77,6 +77,7 @@ pub fn packing(size: [f64; 3], count: usize, ratio: f64, seed: u64) -> Specimen 
         shape: Shape::Box { size },
         count,
         radius_ratio: ratio,
+        compaction: Default::default(),
     };
     generate(&cfg, seed, std::path::Path::new(".")).expect("packing")
 }
