@@ -58,10 +58,10 @@ fn run_file(path: &std::path::Path, name: &str, sets: &[&str]) -> RunResult {
     .unwrap()
 }
 
-/// No NaN, a stop that is not a failure, and energy bounded by the work supplied: the stored
-/// energy never exceeds 1.25 × the work of the platens (+ 1 mJ). The margin covers the work
-/// of GPD's artificial stress, which is not in the account (9 % of W in the tension case:
-/// docs/validation.md); a blow-up exceeds it by orders of magnitude.
+/// No NaN, a stop that is not a failure, and energy bounded by the energy supplied: the
+/// stored energy never exceeds 1.25 × the work of the platens and body forces plus the
+/// energy GPD's artificial stress supplied (−`artificial_stress`, 9 % of W in the tension
+/// case: docs/validation.md), + 1 mJ; a blow-up exceeds it by orders of magnitude.
 fn assert_stable(r: &RunResult, what: &str) {
     assert!(
         !matches!(
@@ -79,6 +79,7 @@ fn assert_stable(r: &RunResult, what: &str) {
             row.work,
             row.dissipated,
             row.energy_error,
+            row.artificial_stress,
         ];
         let mut all = row.sig.iter().chain(&row.eps).chain(&energies);
         assert!(
@@ -87,8 +88,9 @@ fn assert_stable(r: &RunResult, what: &str) {
             row.step
         );
         let stored = row.kinetic + row.strain_energy;
+        let supplied = (row.work + row.body_work).abs() - row.artificial_stress.min(0.0);
         assert!(
-            stored <= 1.25 * (row.work + row.body_work).abs() + 1e-3,
+            stored <= 1.25 * supplied + 1e-3,
             "{what}: step {}: stored {stored:.4e} J > work {:.4e} J",
             row.step,
             row.work
@@ -307,8 +309,8 @@ fn overlapping_packing(
 }
 
 /// GPD energy balance, elastic (no criterion) and cracking (Mohr–Coulomb damage), with
-/// viscous damping: |error| ≤ 1 % of W. The artificial viscosity is left out: its
-/// dissipation is not in the account.
+/// viscous damping: |error| ≤ 1 % of W. The artificial viscosity is left out (its balance:
+/// `gpd_energy_balance_with_artificial_viscosity`).
 #[test]
 fn gpd_energy_balance_elastic_and_cracking() {
     let elastic = run_gpd(
@@ -343,11 +345,11 @@ fn gpd_energy_balance_elastic_and_cracking() {
 }
 
 /// GPD energy balance with Monaghan's artificial viscosity as the only dissipation besides
-/// damage: the viscosity's share is accounted pair by pair in the momentum pass
-/// (`viscosity` column), so |error| ≤ 2 % of W (worst 1.07 % measured: the viscosity of
-/// the wall-image pairs is not in the account) and at the end less than a fifth of the
-/// viscosity's share (error 0.0125 J against 0.242 J of viscosity, W = 29.5 J); without the
-/// term the column is 0 and the error the whole share.
+/// damage: the viscosity's share is accounted pair by pair in the momentum pass and in the
+/// wall-image pass (`viscosity` column). Measured (docs/validation.md): before the damage
+/// the error is at most 2.4 % of the viscosity's share (0.08 % of W; without the image pairs
+/// in the account 34 %), and |error| ≤ 0.30 % of W over the run (the post-peak rows: the
+/// damage account's error), tolerance 0.5 % (0.93 % without the image pairs).
 #[test]
 fn gpd_energy_balance_with_artificial_viscosity() {
     let r = run_gpd(
@@ -355,17 +357,65 @@ fn gpd_energy_balance_with_artificial_viscosity() {
         &[
             "effects=[ArtificialViscosity(alpha: 1.0, beta: 1.0)]",
             "stop.max_strain=0.006",
+            "output.curve_every=10",
         ],
     );
     assert_stable(&r, "artificial viscosity");
-    let last = r.curve.last().unwrap();
-    assert!(
-        last.viscosity > 0.0 && last.energy_error.abs() < 0.2 * last.viscosity,
-        "{last:?}"
-    );
+    let rows = &r.curve[r.curve.len() / 4..];
+    let intact: Vec<_> = rows.iter().filter(|r| r.fracture == 0.0).collect();
+    assert!(intact.len() > 10, "{} rows before the damage", intact.len());
+    for row in intact {
+        assert!(
+            row.viscosity > 0.0 && row.energy_error.abs() < 0.05 * row.viscosity,
+            "{row:?}"
+        );
+    }
     let worst = worst_balance(&r.curve);
     assert!(
-        worst < 2.0 * BALANCE_TOL,
+        worst < 0.5 * BALANCE_TOL,
         "artificial viscosity: balance error {worst:.3e} of W"
+    );
+}
+
+/// GPD energy balance in direct tension with the Monaghan–Gray artificial stress as the only
+/// effect: the work done against the artificial-stress pair forces is accounted in the
+/// momentum pass (`artificial_stress` column, negative here: the term pulls the pairs in
+/// tension together and supplies 9 % of W by the peak). Measured (docs/validation.md):
+/// before the damage |error| ≤ 0.16 % of W (−9.2 % with the term left out of the account),
+/// over the run ≤ 0.84 % (the post-peak rows: the damage account's error, 1.05 % in the same
+/// test without the artificial stress); tolerances 0.5 % and 1.5 %.
+#[test]
+fn gpd_energy_balance_in_tension_with_artificial_stress() {
+    let r = run_gpd(
+        "gpd-balance-as",
+        &[
+            "loading=DirectTension(axis: Y, rate: Velocity(0.05), grip: 0.01, ramp_time: 1e-4)",
+            "effects=[ArtificialStress(epsilon: 0.3, n: 4.0)]",
+            "stop.max_strain=0.01",
+            "output.curve_every=10",
+        ],
+    );
+    assert_stable(&r, "GPD tension, artificial stress");
+    assert_eq!(r.summary.stop, StopReason::PostPeakDrop);
+    let rows = &r.curve[r.curve.len() / 4..];
+    let intact: Vec<_> = rows.iter().filter(|r| r.fracture == 0.0).collect();
+    assert!(intact.len() > 10, "{} rows before the damage", intact.len());
+    for row in &intact {
+        assert!(
+            row.energy_error.abs() < 0.5 * BALANCE_TOL * row.work,
+            "before the damage: {row:?}"
+        );
+    }
+    // The artificial stress's share is far above the tolerance: leaving it out fails.
+    let at_peak = intact.last().unwrap();
+    assert!(
+        at_peak.artificial_stress < -5.0 * BALANCE_TOL * at_peak.work,
+        "{at_peak:?}"
+    );
+    assert!(r.curve.last().unwrap().fracture > 0.0);
+    let worst = worst_balance(&r.curve);
+    assert!(
+        worst < 1.5 * BALANCE_TOL,
+        "artificial stress: balance error {worst:.3e} of W"
     );
 }

@@ -8,13 +8,17 @@
 //!
 //! The energy columns (J) close the balance
 //!
-//! `work + body_work = (kinetic + strain_energy − E0) + dissipated + energy_error`,
+//! `work + body_work = (kinetic + strain_energy − E0) + dissipated + artificial_stress +
+//! energy_error`,
 //!
 //! `dissipated = damped + friction + fracture + viscosity`, with E0 the kinetic plus strain
 //! energy of the first row: `work` is the work of the walls and grips
-//! ([`crate::energy::BoundaryWork`]), `body_work` that of gravity and body forces, and each
-//! dissipation term is accounted by the solver where it arises ([`crate::Energies`]), so
-//! `energy_error` measures the solver's energy error (tolerance in docs/validation.md).
+//! ([`crate::energy::BoundaryWork`]), `body_work` that of gravity and body forces,
+//! `artificial_stress` the work done against GPD's artificial-stress pair forces (not a
+//! dissipation: it can be negative), and each term is accounted by the solver where it
+//! arises ([`crate::Energies`]), so `energy_error` measures the solver's energy error
+//! (tolerance in docs/validation.md). `artificial_stress` is the last column, after
+//! `energy_error`, so that the earlier columns keep their positions.
 
 use crate::crack::{CrackEvent, CrackMode};
 use serde::{Deserialize, Serialize};
@@ -65,21 +69,28 @@ pub struct CurveRow {
     pub fracture: f64,
     /// Energy dissipated by artificial viscosity (J).
     pub viscosity: f64,
-    /// Balance error `work + body_work − (kinetic + strain_energy − E0 + dissipated)` (J).
+    /// Balance error
+    /// `work + body_work − (kinetic + strain_energy − E0 + dissipated + artificial_stress)` (J).
     pub energy_error: f64,
+    /// Work done by the particles against the artificial-stress pair forces (J; GPD's
+    /// `ArtificialStress`, 0 without it).
+    pub artificial_stress: f64,
 }
 
 const HEADER: &str = "step,time,eps1,eps2,eps3,eps_v,sig1,sig2,sig3,cracks_tensile,cracks_shear,\
 kinetic,strain_energy,wall_x_lo,wall_x_hi,wall_y_lo,wall_y_hi,wall_z_lo,wall_z_hi,\
 force_x_lo,force_x_hi,force_y_lo,force_y_hi,force_z_lo,force_z_hi,area1,area2,area3,\
 axis1,axis2,axis3,phase,work,body_work,dissipated,damped,friction,fracture,viscosity,\
-energy_error";
+energy_error,artificial_stress";
 
-/// Columns of a `curve.csv` written before the energy columns were appended (read as such,
-/// with the energy columns 0).
+/// Columns of a `curve.csv` without the energy columns (read as such, with the energy
+/// columns 0).
 const COLUMNS_BASE: usize = 32;
+/// Columns of a `curve.csv` with the energy columns up to `energy_error` and without
+/// `artificial_stress` (read as such, with `artificial_stress` 0).
+const COLUMNS_NO_AS: usize = 40;
 /// Columns of `curve.csv`.
-const COLUMNS: usize = 40;
+const COLUMNS: usize = 41;
 
 impl CurveRow {
     /// The CSV header line (no newline).
@@ -121,7 +132,7 @@ impl CurveRow {
         writeln!(out)
     }
 
-    fn energy_columns(&self) -> [f64; 8] {
+    fn energy_columns(&self) -> [f64; COLUMNS - COLUMNS_BASE] {
         [
             self.work,
             self.body_work,
@@ -131,15 +142,16 @@ impl CurveRow {
             self.fracture,
             self.viscosity,
             self.energy_error,
+            self.artificial_stress,
         ]
     }
 
     /// Parses one CSV line written by [`write_csv`](Self::write_csv).
     pub fn parse_csv(line: &str) -> Result<CurveRow, String> {
         let f: Vec<&str> = line.trim().split(',').collect();
-        if f.len() != COLUMNS && f.len() != COLUMNS_BASE {
+        if ![COLUMNS, COLUMNS_NO_AS, COLUMNS_BASE].contains(&f.len()) {
             return Err(format!(
-                "expected {COLUMNS} (or {COLUMNS_BASE}) columns, found {}",
+                "expected {COLUMNS} (or {COLUMNS_NO_AS}, {COLUMNS_BASE}) columns, found {}",
                 f.len()
             ));
         }
@@ -174,8 +186,8 @@ impl CurveRow {
             r.wall_force[k] = num(19 + k)?;
         }
         r.phase = int(31)? as u8;
-        if f.len() == COLUMNS {
-            let e: Vec<f64> = (COLUMNS_BASE..COLUMNS).map(num).collect::<Result<_, _>>()?;
+        if f.len() >= COLUMNS_NO_AS {
+            let e: Vec<f64> = (COLUMNS_BASE..f.len()).map(num).collect::<Result<_, _>>()?;
             [
                 r.work,
                 r.body_work,
@@ -186,6 +198,7 @@ impl CurveRow {
                 r.viscosity,
                 r.energy_error,
             ] = [e[0], e[1], e[2], e[3], e[4], e[5], e[6], e[7]];
+            r.artificial_stress = e.get(8).copied().unwrap_or(0.0);
         }
         Ok(r)
     }
@@ -201,8 +214,9 @@ impl CurveRow {
         self.friction = e.friction;
         self.fracture = e.fracture;
         self.viscosity = e.viscosity;
+        self.artificial_stress = e.artificial_stress;
         self.dissipated = e.dissipated();
-        self.energy_error = work + e.body_work - (e.kinetic + e.strain - e0 + self.dissipated);
+        self.energy_error = work + e.body_work - (e.kinetic + e.strain - e0 + e.accounted());
     }
 
     /// Deviatoric stress σ1 − σ3 (Pa).
@@ -328,6 +342,7 @@ mod tests {
             fracture: 1.0,
             viscosity: 0.5,
             energy_error: 0.25,
+            artificial_stress: -0.125,
         };
         let text = String::from_utf8(curve_csv(&[r, r])).unwrap();
         assert_eq!(text.lines().nth(1).unwrap().split(',').count(), COLUMNS);
@@ -347,6 +362,14 @@ mod tests {
             .collect();
         let back = read_curve(&old).unwrap();
         assert_eq!(back[1].sig, r.sig);
+        // A curve written without the artificial_stress column reads with it 0.
+        let no_as: String = text
+            .lines()
+            .map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n")
+            .collect();
+        let back_no_as = read_curve(&no_as).unwrap();
+        assert_eq!(back_no_as[1].energy_error, r.energy_error);
+        assert_eq!(back_no_as[1].artificial_stress, 0.0);
         assert_eq!(back[1].work, 0.0);
         assert_eq!(back[0].sig, r.sig);
         assert_eq!(back[0].axes, r.axes);

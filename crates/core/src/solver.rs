@@ -13,10 +13,11 @@ use serde::{Deserialize, Serialize};
 /// Energy account of a run (J), each term accounted by the solver where it arises (none is
 /// the remainder of the others), so that the balance
 ///
-/// W_platens + W_body = K + U + D_damping + D_friction + D_fracture + D_viscosity
+/// W_platens + W_body = K + U + D_damping + D_friction + D_fracture + D_viscosity + W_AS
 ///
-/// ([`Energies::dissipated`], [`crate::energy::BoundaryWork`] for W_platens) is a check of
-/// the solver, not an identity. A term a method has no mechanism for stays 0.
+/// ([`Energies::dissipated`], [`crate::energy::BoundaryWork`] for W_platens; W_AS the work
+/// of the artificial stress, [`Energies::artificial_stress`]) is a check of the solver, not
+/// an identity. A term a method has no mechanism for stays 0.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Energies {
     /// Kinetic energy, translational and rotational.
@@ -35,6 +36,13 @@ pub struct Energies {
     /// Energy dissipated by artificial viscosity so far.
     #[serde(default)]
     pub viscosity: f64,
+    /// Work done by the particles against the artificial-stress pair forces so far (the
+    /// energy those forces took from the particles; negative when they supplied energy). The
+    /// artificial stress (Monaghan 2000) is a pair force not derived from the strain energy,
+    /// so its work is a term of its own: not a dissipation (it can return energy), not in
+    /// [`Energies::dissipated`].
+    #[serde(default)]
+    pub artificial_stress: f64,
     /// Work done on the particles by body forces (gravity, body force) so far.
     #[serde(default)]
     pub body_work: f64,
@@ -44,6 +52,12 @@ impl Energies {
     /// Total dissipated energy D = damping + friction + fracture + viscosity (J).
     pub fn dissipated(&self) -> f64 {
         self.damped + self.friction + self.fracture + self.viscosity
+    }
+
+    /// Every accounted term besides K and U: D + W_AS (J), the energy that left the
+    /// kinetic and strain energy by an accounted route.
+    pub fn accounted(&self) -> f64 {
+        self.dissipated() + self.artificial_stress
     }
 }
 

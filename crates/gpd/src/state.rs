@@ -68,9 +68,13 @@ pub struct GpdState {
     pub body_work: f64,
     /// Energy released by damage so far (J).
     pub fracture: f64,
-    /// Energy taken by the artificial viscosity of the particle pairs so far (J).
+    /// Energy taken by the artificial viscosity of the particle pairs and of the wall-image
+    /// pairs so far (J).
     #[serde(default)]
     pub viscosity: f64,
+    /// Work done by the particles against the artificial-stress pair forces so far (J).
+    #[serde(default)]
+    pub artificial_stress: f64,
     /// Damage per slot at the end of the last step (for the released energy).
     pub dmg_prev: Vec<f64>,
 }

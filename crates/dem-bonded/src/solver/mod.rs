@@ -515,6 +515,7 @@ impl Solver for DemSolver {
             friction: self.friction_work + self.contact_slip + bond_slip + cont_slip,
             fracture: released,
             viscosity: 0.0,
+            artificial_stress: 0.0,
             body_work: self.state.body_work,
         }
     }

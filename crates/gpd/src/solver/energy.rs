@@ -1,5 +1,8 @@
 //! The energy released by damage, accounted where the damage law acts (not as the remainder
-//! of the balance).
+//! of the balance), and the viscous dissipation of the wall-image pairs. (The pair terms of
+//! the momentum pass book their own share: `terms.rs`.)
+//!
+//! ## Damage
 //!
 //! The stored energy density of a particle (as [`Solver::energies`](saxum_core::Solver)
 //! sums it) is e(d) = p_n·p̃/(2K) + (1 − d)·S̃:S̃/(4G), with p_n = p̃ for a closed crack under
@@ -36,5 +39,14 @@ impl GpdSolver {
             }
         }
         st.fracture += released;
+    }
+
+    /// Adds the power the artificial viscosity of the image pairs dissipated this step
+    /// (`gpower`, from the image force pass; the pairs of a wall that let go are 0) times
+    /// `dt` to `st.viscosity` (J), summed in image-pair order.
+    pub(super) fn account_image_viscosity(&mut self, dt: f64) {
+        if !self.gpower.is_empty() {
+            self.st.viscosity += self.gpower.iter().sum::<f64>() * dt;
+        }
     }
 }

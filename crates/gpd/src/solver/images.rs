@@ -131,8 +131,19 @@ impl GpdSolver {
     }
 
     /// Forces of the images on the real particles (one entry per image pair).
-    /// `visc`: the artificial viscosity of the image pairs (the momentum pass's term).
+    /// `visc`: the artificial viscosity of the image pairs (the momentum pass's term), with
+    /// the power it dissipates per image pair in `gpower`: ½ m_i m_j Π_ij' v_ij'·∇_iW_ij',
+    /// as for a particle pair. The image pair (i, j') has its mirror (j, i') in the list (the
+    /// same distance), whose force is the reflection of (i, j')'s, so the two take
+    /// −F_ij'·v_ij' from the particles and the wall together: the wall supplies
+    /// F·v_wall in the boundary work (it carries the normal components), the particles give
+    /// the rest, and half of it is booked on each entry.
     pub(super) fn image_force_pass<const KC: bool>(&mut self, visc: Option<Viscosity>) {
+        if visc.is_some() {
+            self.gpower.resize(self.gpair.len(), 0.0);
+        } else {
+            self.gpower.clear();
+        }
         if self.gpair.is_empty() {
             return;
         }
@@ -142,7 +153,8 @@ impl GpdSolver {
         let bm = self.bmat.as_deref();
         let (gpair, ggrad, gwall) = (&self.gpair, &self.ggrad, &self.gwall);
         let (h, hs) = (self.kernel.h, self.irr.as_ref().map_or(&[][..], |g| &g.h));
-        self.gforce.par_iter_mut().enumerate().for_each(|(k, f)| {
+        // The force of image pair k on its real particle and the viscous power (W).
+        let pair = |k: usize| -> (Vec3, f64) {
             let (i, j, code) = gpair[k];
             let (i, j, code) = (i as usize, j as usize, unpack(code));
             let g = ggrad[k];
@@ -154,16 +166,31 @@ impl GpdSolver {
             } else {
                 mat_vec(&(sr[i] + sj), &g)
             };
+            let mm = mass[i] * mass[j];
+            let mut power = 0.0;
             if let Some(v) = visc {
                 let xij = pos[i] - image_pos(pos[j], code, gwall);
                 let vij = vel[i] - image_vel(vel[j], code, gwall);
                 let cp = (props[i].cp, props[j].cp);
                 if let Some(pi) = v.pi(xij, vij, cp, (dens[i], dens[j]), pair_h(hs, h, i, j)) {
                     a -= g * pi;
+                    power = 0.5 * mm * pi * vij.dot(&g);
                 }
             }
-            *f = a * (mass[i] * mass[j]);
-        });
+            (a * mm, power)
+        };
+        if visc.is_some() {
+            self.gforce
+                .par_iter_mut()
+                .zip(self.gpower.par_iter_mut())
+                .enumerate()
+                .for_each(|(k, (f, pw))| (*f, *pw) = pair(k));
+        } else {
+            self.gforce
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(k, f)| *f = pair(k).0);
+        }
     }
 }
 

@@ -22,8 +22,9 @@
 //!    with the `Consistent` form (`GpdConfig::momentum`, `consistency.rs`) less
 //!    m_i (σ̄_i/ρ̄_i²)·q_i, the zeroth-order residual (recomputed when the wall contacts
 //!    change) times the Shepard-averaged σ/ρ²;
-//! 6. walls and grips (the wall loads, `walls.rs`); after the step, the crack log
-//!    (`cracks.rs`).
+//! 6. walls and grips (the wall loads, `walls.rs`), the viscous dissipation of the image
+//!    pairs of the walls that hold (`energy.rs`); after the step, the crack log
+//!    (`cracks.rs`) and the energy released by damage (`energy.rs`).
 //!
 //! The files of this module hold, besides the passes: the state types (`crate::state`,
 //! re-exported here), construction and the Weibull heterogeneity (`setup.rs`), mirror walls
@@ -70,7 +71,7 @@ use saxum_core::{
     integrate, ActiveEffect, Boundary, CrackEvent, EffectSet, Energies, Mat3, ParticleSet, Solver,
     SolverStats, Stage, StageTimers, Vec3,
 };
-use terms::{ArtStress, MomentumTerm, Viscosity};
+use terms::{ArtStress, MomentumTerm, PairPower, Viscosity};
 
 /// Where the wall contact face of a particle lies (from
 /// [`GpdBoundaryConfig`](crate::config::GpdBoundaryConfig)).
@@ -136,9 +137,13 @@ pub struct GpdSolver {
     /// When the image candidates were built: list epoch, wall contact flags, wall positions.
     gkey: Option<(u64, Vec<bool>, Vec<f64>)>,
     gforce: Vec<Vec3>,
-    /// Dissipated power of the pair terms per slot (scratch of the momentum pass).
+    /// Power taken by the pair terms per slot (scratch of the momentum pass).
     #[serde(skip)]
-    power: Vec<f64>,
+    power: Vec<PairPower>,
+    /// Power dissipated by the artificial viscosity per image pair (scratch of the image
+    /// force pass; empty without the viscosity).
+    #[serde(skip)]
+    gpower: Vec<f64>,
     list: VerletList,
     /// Pairs within the support this step: one row per particle (its listed neighbours plus
     /// one spare slot, rows at `sstart`), the active pairs first, the count in the row's
@@ -319,15 +324,16 @@ impl GpdSolver {
             (None, true) => self.momentum(&ArtStress, dmg_on),
             (Some(v), true) => self.momentum(&(v, ArtStress), dmg_on),
         };
-        self.st.viscosity += power * dt;
+        self.st.viscosity += power.viscosity * dt;
+        self.st.artificial_stress += power.art_stress * dt;
         self.timers.add("sph momentum", t2.elapsed());
     }
 }
 
 impl GpdSolver {
     /// The momentum pass with the pair terms `t`, with or without damage.
-    /// Returns the power dissipated by the pair terms (W).
-    fn momentum<T: MomentumTerm>(&mut self, t: &T, dmg: bool) -> f64 {
+    /// Returns the power taken by the pair terms (W).
+    fn momentum<T: MomentumTerm>(&mut self, t: &T, dmg: bool) -> PairPower {
         if dmg {
             self.momentum_pass::<T, true>(t)
         } else {
@@ -416,6 +422,7 @@ impl Solver for GpdSolver {
             body_work: self.st.body_work,
             fracture: self.st.fracture,
             viscosity: self.st.viscosity,
+            artificial_stress: self.st.artificial_stress,
             ..Energies::default()
         }
     }
@@ -477,6 +484,7 @@ impl Stages for GpdSolver {
         self.sph_passes(dt);
         let t0 = std::time::Instant::now();
         self.walls_and_grips(boundary);
+        self.account_image_viscosity(dt);
         self.timers.add("walls+grips", t0.elapsed());
     }
     /// Second half kick and the rough-platen hold.

@@ -7,17 +7,22 @@
 //! With the `Consistent` form (`consistency.rs`) each particle's force is reduced by
 //! m_i ((σ̄_i/ρ̄_i²)·n_i + (σ_i/ρ_i²)·t_i) (q_i = n_i + t_i), σ̄/ρ̄² the Shepard average of
 //! σ/ρ² over the support, except on particles whose damage reached the crack damage.
+//! The pass also sums the power its pair terms take from the particles (viscous dissipation,
+//! work against the artificial stress) per particle, then serially in slot order.
 
 use super::tensor::mat_vec;
-use super::terms::{MomentumTerm, PairCtx};
+use super::terms::{MomentumTerm, PairCtx, PairPower};
 use super::GpdSolver;
 use rayon::prelude::*;
 use saxum_core::Vec3;
 
 impl GpdSolver {
-    /// Returns the power dissipated by the pair terms (W, [`MomentumTerm::dissipation`]),
-    /// summed in slot order.
-    pub(super) fn momentum_pass<T: MomentumTerm, const DMG: bool>(&mut self, terms: &T) -> f64 {
+    /// Returns the power taken from the particles by the pair terms (W, per kind,
+    /// [`MomentumTerm::power`]), summed in slot order.
+    pub(super) fn momentum_pass<T: MomentumTerm, const DMG: bool>(
+        &mut self,
+        terms: &T,
+    ) -> PairPower {
         let p = &mut self.st.particles;
         let (pos, pos0, vel, mass) = (&p.pos, &p.pos0, &p.vel, &p.mass);
         let (dmg, props, dens) = (&self.st.dmg, &self.st.props, &self.dens);
@@ -52,7 +57,7 @@ impl GpdSolver {
             hs: self.irr.as_ref().map_or(&[][..], |g| &g.h),
         };
         let power = &mut self.power;
-        power.resize(p.force.len(), 0.0);
+        power.resize(p.force.len(), PairPower::default());
         p.force
             .par_iter_mut()
             .zip(power.par_iter_mut())
@@ -60,7 +65,7 @@ impl GpdSolver {
             .for_each(|(i, (f, pw))| {
                 let ci = cmat[i];
                 let mut acc = Vec3::zeros();
-                let mut diss = 0.0;
+                let mut pp = PairPower::default();
                 if !(T::ANY || DMG) {
                     // Plain elastic pairs: Σ_j m_j (C_i + C_j) g_ij = C_i Σ_j m_j g_ij +
                     // Σ_j C_j (m_j g_ij), fewer operations per pair, accumulated in scalars.
@@ -101,10 +106,12 @@ impl GpdSolver {
                     terms.add(&ctx, i, j, row0 + k, brk, &mut t);
                     let a = mat_vec(&t, &g);
                     acc += a * mass[j];
-                    diss += terms.dissipation(&ctx, i, j, &g) * mass[j];
+                    let mut pj = PairPower::default();
+                    terms.power(&ctx, i, j, row0 + k, brk, &g, &mut pj);
+                    pp += pj.scaled(mass[j]);
                 }
                 *f = acc * mass[i];
-                *pw = 0.5 * diss * mass[i];
+                *pw = pp.scaled(0.5 * mass[i]);
                 if let Some(q) = q0 {
                     if !(DMG && dmg[i] >= cd) {
                         let (n, t) = &q[i];
@@ -115,7 +122,11 @@ impl GpdSolver {
                     *f += gf;
                 }
             });
-        self.power.iter().sum()
+        let mut total = PairPower::default();
+        for &pw in &self.power {
+            total += pw;
+        }
+        total
     }
 }
 

@@ -173,6 +173,7 @@ impl GpdSolver {
             body_work: 0.0,
             fracture: 0.0,
             viscosity: 0.0,
+            artificial_stress: 0.0,
             dmg_prev: Vec::new(),
         };
         let h = cfg.h_over_dx * dx;
@@ -216,6 +217,7 @@ impl GpdSolver {
             gkey: None,
             gforce: Vec::new(),
             power: Vec::new(),
+            gpower: Vec::new(),
             list: VerletList::new(cutoff, 0.3 * dx, false),
             slots: Vec::new(),
             sf: Vec::new(),

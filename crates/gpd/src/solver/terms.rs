@@ -9,7 +9,16 @@
 //!   also used for the wall images);
 //! * [`ArtStress`] — the Monaghan–Gray artificial stress `t_ij += f_ijⁿ(R_i + R_j)`, off
 //!   across closed broken pairs.
+//!
+//! Each term also gives the power it takes from the particles ([`MomentumTerm::power`]),
+//! for the energy account: a term `Δt_ij` adds the pair force `m_i m_j Δt_ij·∇_iW_ij` on i
+//! and its opposite on j (`Δt_ij = Δt_ji`, `∇_jW_ji = −∇_iW_ij`), so it supplies the power
+//! `Σ_i v_i·F_i = ½ Σ_ij m_i m_j v_ij·(Δt_ij ∇_iW_ij)` (every directed pair), and takes
+//! its negative. The viscosity's share is its dissipation (≥ 0), the artificial stress's the
+//! work done against it (either sign: it is not derived from the strain energy, so its work
+//! is not in the strain energy and is accounted on its own).
 
+use super::tensor::mat_vec;
 use crate::state::Props;
 use saxum_core::{Mat3, Vec3};
 
@@ -47,6 +56,35 @@ pub(super) fn pair_h(hs: &[f64], h: f64, i: usize, j: usize) -> f64 {
     }
 }
 
+/// Power taken from the particles by the pair terms, per kind: per unit m_i·m_j for one
+/// directed pair ([`MomentumTerm::power`]), or summed (W) by the momentum pass.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(super) struct PairPower {
+    /// Dissipated by the artificial viscosity.
+    pub viscosity: f64,
+    /// Taken by the artificial stress.
+    pub art_stress: f64,
+}
+
+impl PairPower {
+    /// Each kind scaled by `k`.
+    #[inline(always)]
+    pub fn scaled(self, k: f64) -> PairPower {
+        PairPower {
+            viscosity: self.viscosity * k,
+            art_stress: self.art_stress * k,
+        }
+    }
+}
+
+impl std::ops::AddAssign for PairPower {
+    #[inline(always)]
+    fn add_assign(&mut self, o: PairPower) {
+        self.viscosity += o.viscosity;
+        self.art_stress += o.art_stress;
+    }
+}
+
 /// A term of the pair tensor `t_ij` of the momentum sum `F_i = m_i Σ_j m_j t_ij·∇W_ij`
 /// (`t_ij = C_i + C_j` before the terms).
 pub(super) trait MomentumTerm: Sync {
@@ -55,19 +93,38 @@ pub(super) trait MomentumTerm: Sync {
     /// Adds the term to `t` for the pair (i, j) at pair slot `slot`; `broken`: a closed broken
     /// pair.
     fn add(&self, c: &PairCtx, i: usize, j: usize, slot: usize, broken: bool, t: &mut Mat3);
-    /// The term's dissipated power per unit m_i·m_j for the pair (i, j) with kernel gradient
-    /// `g` = ∇_iW_ij; summed over every directed pair and halved it is the power the term
-    /// takes from the particles (0 for conservative terms).
-    #[inline(always)]
-    fn dissipation(&self, _: &PairCtx, _: usize, _: usize, _: &Vec3) -> f64 {
-        0.0
-    }
+    /// Adds to `p` the power the term takes from the particles per unit m_i·m_j for the pair
+    /// (i, j) at pair slot `slot` with kernel gradient `g` = ∇_iW_ij (`broken` as in
+    /// [`add`](Self::add)): `−v_ij·(Δt_ij g)`; summed over every directed pair and halved it
+    /// is the power the term takes (module docs).
+    fn power(
+        &self,
+        c: &PairCtx,
+        i: usize,
+        j: usize,
+        slot: usize,
+        broken: bool,
+        g: &Vec3,
+        p: &mut PairPower,
+    );
 }
 
 impl MomentumTerm for () {
     const ANY: bool = false;
     #[inline(always)]
     fn add(&self, _: &PairCtx, _: usize, _: usize, _: usize, _: bool, _: &mut Mat3) {}
+    #[inline(always)]
+    fn power(
+        &self,
+        _: &PairCtx,
+        _: usize,
+        _: usize,
+        _: usize,
+        _: bool,
+        _: &Vec3,
+        _: &mut PairPower,
+    ) {
+    }
 }
 
 impl<A: MomentumTerm, B: MomentumTerm> MomentumTerm for (A, B) {
@@ -78,8 +135,18 @@ impl<A: MomentumTerm, B: MomentumTerm> MomentumTerm for (A, B) {
         self.1.add(c, i, j, slot, broken, t);
     }
     #[inline(always)]
-    fn dissipation(&self, c: &PairCtx, i: usize, j: usize, g: &Vec3) -> f64 {
-        self.0.dissipation(c, i, j, g) + self.1.dissipation(c, i, j, g)
+    fn power(
+        &self,
+        c: &PairCtx,
+        i: usize,
+        j: usize,
+        slot: usize,
+        broken: bool,
+        g: &Vec3,
+        p: &mut PairPower,
+    ) {
+        self.0.power(c, i, j, slot, broken, g, p);
+        self.1.power(c, i, j, slot, broken, g, p);
     }
 }
 
@@ -124,12 +191,22 @@ impl MomentumTerm for Viscosity {
     /// particles is ½ Σ_ij m_i m_j Π_ij v_ij·∇_iW_ij ≥ 0 (Π_ij > 0 only on approaching pairs,
     /// where v_ij·∇_iW_ij > 0; Monaghan 1992, the dissipation of the viscous pressure).
     #[inline(always)]
-    fn dissipation(&self, c: &PairCtx, i: usize, j: usize, g: &Vec3) -> f64 {
+    fn power(
+        &self,
+        c: &PairCtx,
+        i: usize,
+        j: usize,
+        _: usize,
+        _: bool,
+        g: &Vec3,
+        p: &mut PairPower,
+    ) {
         let xij = c.pos[i] - c.pos[j];
         let vij = c.vel[i] - c.vel[j];
         let cp = (c.props[i].cp, c.props[j].cp);
-        self.pi(xij, vij, cp, (c.dens[i], c.dens[j]), c.h_pair(i, j))
-            .map_or(0.0, |pi| pi * vij.dot(g))
+        if let Some(pi) = self.pi(xij, vij, cp, (c.dens[i], c.dens[j]), c.h_pair(i, j)) {
+            p.viscosity += pi * vij.dot(g);
+        }
     }
 }
 
@@ -144,6 +221,26 @@ impl MomentumTerm for ArtStress {
             let ra =
                 c.ra.expect("artificial-stress tensors are allocated with the effect");
             *t += (ra[i] + ra[j]) * c.sf[slot];
+        }
+    }
+    /// The power taken from the particles: ½ Σ_ij m_i m_j (−f_ijⁿ v_ij·(R_i + R_j)∇_iW_ij),
+    /// 0 across closed broken pairs (where the term is off).
+    #[inline(always)]
+    fn power(
+        &self,
+        c: &PairCtx,
+        i: usize,
+        j: usize,
+        slot: usize,
+        broken: bool,
+        g: &Vec3,
+        p: &mut PairPower,
+    ) {
+        if !broken {
+            let ra =
+                c.ra.expect("artificial-stress tensors are allocated with the effect");
+            let vij = c.vel[i] - c.vel[j];
+            p.art_stress -= c.sf[slot] * vij.dot(&mat_vec(&(ra[i] + ra[j]), g));
         }
     }
 }

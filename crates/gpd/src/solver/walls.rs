@@ -2,8 +2,8 @@
 //!
 //! **Mirror walls** (the images: `images.rs`): the wall load is the sum of the normal
 //! components of the image forces (slot order, serial). A wall holds while its load is
-//! compressive; when it would pull, that step's image forces are taken back and it lets go
-//! until a particle's deformed cell face reaches it again. `wall.stiffness` reports
+//! compressive; when it would pull, that step's image forces (and their viscous power) are
+//! taken back and it lets go until a particle's deformed cell face reaches it again. `wall.stiffness` reports
 //! factor·2(K + 4G/3)·A/s per first-layer particle (s its cell size: dx on a lattice,
 //! V_i^(1/3) on an irregular set; A = s^(d−1)).
 //!
@@ -106,6 +106,9 @@ impl GpdSolver {
                     for (q, &(i, _, code)) in self.gpair.iter().enumerate() {
                         if unpack(code).contains(&(k as u8)) {
                             p.force[i as usize] -= self.gforce[q];
+                            if let Some(pw) = self.gpower.get_mut(q) {
+                                *pw = 0.0;
+                            }
                         }
                     }
                     wall.clear_measurements();
