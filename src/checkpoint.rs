@@ -53,7 +53,7 @@ const MAGIC: &[u8; 8] = b"SAXUMCKP";
 
 /// Version of the checkpoint layout: raised with any change of a serialised state struct, so
 /// a checkpoint of another layout is refused by its number before it is misread.
-pub const FORMAT: u32 = 3;
+pub const FORMAT: u32 = 4;
 
 /// Wall time between appends of new lines to `curve.csv` and `cracks.csv`.
 pub const FLUSH_EVERY: Duration = Duration::from_secs(10);

@@ -38,7 +38,8 @@ fn dem_scene() -> LoadedScene {
 
 /// A GPD lattice of 6³ particles: true-triaxial servo stages (consolidation, σ2 raise), then
 /// axial loading that damages and cracks it from step ~1060 on; kernel-gradient cache,
-/// Weibull heterogeneity, mirror walls.
+/// Weibull heterogeneity, mirror walls, artificial viscosity and stress (their energy
+/// columns carried across the checkpoint).
 const GPD_SCENE: &str = r#"Scene(
     name: "ckpt-gpd",
     seed: 5,
@@ -57,7 +58,7 @@ const GPD_SCENE: &str = r#"Scene(
         rate: StrainRate(150.0), ramp_time: 0.0001,
         servo: (ramp_time: 0.00005),
     ),
-    effects: [ArtificialViscosity(alpha: 1.0, beta: 1.0), KernelCorrection],
+    effects: [ArtificialViscosity(alpha: 1.0, beta: 1.0), ArtificialStress(epsilon: 0.3, n: 4.0), KernelCorrection],
     stop: (max_steps: 1500),
     output: (curve_every: 20, snapshot_every: 500, plots: false),
 )
@@ -213,6 +214,11 @@ fn gpd_run_interrupted_twice_and_resumed_is_byte_identical() {
     let reference = tmp("gpd-ref");
     let r = run(&loaded, &reference, 2, None);
     assert!(r.summary.cracks.total() > 100);
+    let last = r.curve.last().unwrap();
+    assert!(
+        last.viscosity > 0.0 && last.artificial_stress != 0.0,
+        "{last:?}"
+    );
     let dir = tmp("gpd-parts");
     // During the σ2 servo stage at a frame step, then while the specimen cracks.
     let r = run(&loaded, &dir, 2, Some(500));
