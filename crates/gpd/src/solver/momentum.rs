@@ -11,14 +11,14 @@
 //! work against the artificial stress) per particle, then serially in slot order.
 
 use super::tensor::mat_vec;
-use super::terms::{MomentumTerm, PairCtx, PairPower};
+use super::terms::{MomentumTerm, Pair, PairCtx, PairPower};
 use super::GpdSolver;
 use rayon::prelude::*;
 use saxum_core::Vec3;
 
 impl GpdSolver {
     /// Returns the power taken from the particles by the pair terms (W, per kind,
-    /// [`MomentumTerm::power`]), summed in slot order.
+    /// [`MomentumTerm::add`]), summed in slot order.
     pub(super) fn momentum_pass<T: MomentumTerm, const DMG: bool>(
         &mut self,
         terms: &T,
@@ -103,11 +103,17 @@ impl GpdSolver {
                     // σ_i/ρ_i² B_i + σ_j/ρ_j² B_j (work-conjugate to the corrected L), or
                     // σ_i/ρ_i² + σ_j/ρ_j² without correction.
                     let mut t = ci + cmat[j];
-                    terms.add(&ctx, i, j, row0 + k, brk, &mut t);
+                    let mut pj = PairPower::default();
+                    let q = Pair {
+                        i,
+                        j,
+                        slot: row0 + k,
+                        broken: brk,
+                        g,
+                    };
+                    terms.add(&ctx, &q, &mut t, &mut pj);
                     let a = mat_vec(&t, &g);
                     acc += a * mass[j];
-                    let mut pj = PairPower::default();
-                    terms.power(&ctx, i, j, row0 + k, brk, &g, &mut pj);
                     pp += pj.scaled(mass[j]);
                 }
                 *f = acc * mass[i];

@@ -10,7 +10,7 @@
 //! * [`ArtStress`] — the Monaghan–Gray artificial stress `t_ij += f_ijⁿ(R_i + R_j)`, off
 //!   across closed broken pairs.
 //!
-//! Each term also gives the power it takes from the particles ([`MomentumTerm::power`]),
+//! Each term also gives the power it takes from the particles ([`MomentumTerm::add`]),
 //! for the energy account: a term `Δt_ij` adds the pair force `m_i m_j Δt_ij·∇_iW_ij` on i
 //! and its opposite on j (`Δt_ij = Δt_ji`, `∇_jW_ji = −∇_iW_ij`), so it supplies the power
 //! `Σ_i v_i·F_i = ½ Σ_ij m_i m_j v_ij·(Δt_ij ∇_iW_ij)` (every directed pair), and takes
@@ -57,7 +57,7 @@ pub(super) fn pair_h(hs: &[f64], h: f64, i: usize, j: usize) -> f64 {
 }
 
 /// Power taken from the particles by the pair terms, per kind: per unit m_i·m_j for one
-/// directed pair ([`MomentumTerm::power`]), or summed (W) by the momentum pass.
+/// directed pair ([`MomentumTerm::add`]), or summed (W) by the momentum pass.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub(super) struct PairPower {
     /// Dissipated by the artificial viscosity.
@@ -85,68 +85,39 @@ impl std::ops::AddAssign for PairPower {
     }
 }
 
+/// The pair a term acts on: particles i and j, the pair slot, whether it is a closed broken
+/// pair, and the kernel gradient `g` = ∇_iW_ij.
+pub(super) struct Pair {
+    pub i: usize,
+    pub j: usize,
+    pub slot: usize,
+    pub broken: bool,
+    pub g: Vec3,
+}
+
 /// A term of the pair tensor `t_ij` of the momentum sum `F_i = m_i Σ_j m_j t_ij·∇W_ij`
 /// (`t_ij = C_i + C_j` before the terms).
 pub(super) trait MomentumTerm: Sync {
     /// False only for the empty tuple (the pass then takes its plain elastic form).
     const ANY: bool = true;
-    /// Adds the term to `t` for the pair (i, j) at pair slot `slot`; `broken`: a closed broken
-    /// pair.
-    fn add(&self, c: &PairCtx, i: usize, j: usize, slot: usize, broken: bool, t: &mut Mat3);
-    /// Adds to `p` the power the term takes from the particles per unit m_i·m_j for the pair
-    /// (i, j) at pair slot `slot` with kernel gradient `g` = ∇_iW_ij (`broken` as in
-    /// [`add`](Self::add)): `−v_ij·(Δt_ij g)`; summed over every directed pair and halved it
-    /// is the power the term takes (module docs).
-    fn power(
-        &self,
-        c: &PairCtx,
-        i: usize,
-        j: usize,
-        slot: usize,
-        broken: bool,
-        g: &Vec3,
-        p: &mut PairPower,
-    );
+    /// Adds the term `Δt_ij` to `t` for the pair `q`, and to `p` the power it takes from the
+    /// particles per unit m_i·m_j, `−v_ij·(Δt_ij g)`; summed over every directed pair and
+    /// halved, that is the power the term takes (module docs).
+    fn add(&self, c: &PairCtx, q: &Pair, t: &mut Mat3, p: &mut PairPower);
 }
 
 impl MomentumTerm for () {
     const ANY: bool = false;
     #[inline(always)]
-    fn add(&self, _: &PairCtx, _: usize, _: usize, _: usize, _: bool, _: &mut Mat3) {}
-    #[inline(always)]
-    fn power(
-        &self,
-        _: &PairCtx,
-        _: usize,
-        _: usize,
-        _: usize,
-        _: bool,
-        _: &Vec3,
-        _: &mut PairPower,
-    ) {
-    }
+    fn add(&self, _: &PairCtx, _: &Pair, _: &mut Mat3, _: &mut PairPower) {}
 }
 
 impl<A: MomentumTerm, B: MomentumTerm> MomentumTerm for (A, B) {
     const ANY: bool = A::ANY || B::ANY;
     #[inline(always)]
-    fn add(&self, c: &PairCtx, i: usize, j: usize, slot: usize, broken: bool, t: &mut Mat3) {
-        self.0.add(c, i, j, slot, broken, t);
-        self.1.add(c, i, j, slot, broken, t);
-    }
-    #[inline(always)]
-    fn power(
-        &self,
-        c: &PairCtx,
-        i: usize,
-        j: usize,
-        slot: usize,
-        broken: bool,
-        g: &Vec3,
-        p: &mut PairPower,
-    ) {
-        self.0.power(c, i, j, slot, broken, g, p);
-        self.1.power(c, i, j, slot, broken, g, p);
+    fn add(&self, c: &PairCtx, q: &Pair, t: &mut Mat3, p: &mut PairPower) {
+        self.0.add(c, q, t, p);
+        self.1.add(c, q, t, p);
     }
 }
 
@@ -175,37 +146,22 @@ impl Viscosity {
 }
 
 impl MomentumTerm for Viscosity {
+    /// `t −= Π_ij·I`. The viscous force on i is −m_i Σ_j m_j Π_ij ∇_iW_ij, so the power taken
+    /// from the particles is ½ Σ_ij m_i m_j Π_ij v_ij·∇_iW_ij ≥ 0 (Π_ij > 0 only on
+    /// approaching pairs, where v_ij·∇_iW_ij > 0; Monaghan 1992, the dissipation of the
+    /// viscous pressure).
     #[inline(always)]
-    fn add(&self, c: &PairCtx, i: usize, j: usize, _: usize, _: bool, t: &mut Mat3) {
+    fn add(&self, c: &PairCtx, q: &Pair, t: &mut Mat3, p: &mut PairPower) {
+        let (i, j) = (q.i, q.j);
         let xij = c.pos[i] - c.pos[j];
         let vij = c.vel[i] - c.vel[j];
         let cp = (c.props[i].cp, c.props[j].cp);
         if let Some(pi) = self.pi(xij, vij, cp, (c.dens[i], c.dens[j]), c.h_pair(i, j)) {
-            // t −= Π·I (the diagonal only).
+            // The diagonal only.
             for d in 0..3 {
                 t[(d, d)] -= pi;
             }
-        }
-    }
-    /// The viscous force on i is −m_i Σ_j m_j Π_ij ∇_iW_ij, so the power taken from the
-    /// particles is ½ Σ_ij m_i m_j Π_ij v_ij·∇_iW_ij ≥ 0 (Π_ij > 0 only on approaching pairs,
-    /// where v_ij·∇_iW_ij > 0; Monaghan 1992, the dissipation of the viscous pressure).
-    #[inline(always)]
-    fn power(
-        &self,
-        c: &PairCtx,
-        i: usize,
-        j: usize,
-        _: usize,
-        _: bool,
-        g: &Vec3,
-        p: &mut PairPower,
-    ) {
-        let xij = c.pos[i] - c.pos[j];
-        let vij = c.vel[i] - c.vel[j];
-        let cp = (c.props[i].cp, c.props[j].cp);
-        if let Some(pi) = self.pi(xij, vij, cp, (c.dens[i], c.dens[j]), c.h_pair(i, j)) {
-            p.viscosity += pi * vij.dot(g);
+            p.viscosity += pi * vij.dot(&q.g);
         }
     }
 }
@@ -215,32 +171,17 @@ impl MomentumTerm for Viscosity {
 pub(super) struct ArtStress;
 
 impl MomentumTerm for ArtStress {
+    /// `t += f_ijⁿ(R_i + R_j)`, off across closed broken pairs; the power taken from the
+    /// particles is ½ Σ_ij m_i m_j (−f_ijⁿ v_ij·(R_i + R_j)∇_iW_ij).
     #[inline(always)]
-    fn add(&self, c: &PairCtx, i: usize, j: usize, slot: usize, broken: bool, t: &mut Mat3) {
-        if !broken {
+    fn add(&self, c: &PairCtx, q: &Pair, t: &mut Mat3, p: &mut PairPower) {
+        if !q.broken {
+            let (i, j) = (q.i, q.j);
             let ra =
                 c.ra.expect("artificial-stress tensors are allocated with the effect");
-            *t += (ra[i] + ra[j]) * c.sf[slot];
-        }
-    }
-    /// The power taken from the particles: ½ Σ_ij m_i m_j (−f_ijⁿ v_ij·(R_i + R_j)∇_iW_ij),
-    /// 0 across closed broken pairs (where the term is off).
-    #[inline(always)]
-    fn power(
-        &self,
-        c: &PairCtx,
-        i: usize,
-        j: usize,
-        slot: usize,
-        broken: bool,
-        g: &Vec3,
-        p: &mut PairPower,
-    ) {
-        if !broken {
-            let ra =
-                c.ra.expect("artificial-stress tensors are allocated with the effect");
-            let vij = c.vel[i] - c.vel[j];
-            p.art_stress -= c.sf[slot] * vij.dot(&mat_vec(&(ra[i] + ra[j]), g));
+            let r = (ra[i] + ra[j]) * c.sf[q.slot];
+            *t += r;
+            p.art_stress -= (c.vel[i] - c.vel[j]).dot(&mat_vec(&r, &q.g));
         }
     }
 }
