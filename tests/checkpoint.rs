@@ -58,7 +58,11 @@ const GPD_SCENE: &str = r#"Scene(
         rate: StrainRate(150.0), ramp_time: 0.0001,
         servo: (ramp_time: 0.00005),
     ),
-    effects: [ArtificialViscosity(alpha: 1.0, beta: 1.0), ArtificialStress(epsilon: 0.3, n: 4.0), KernelCorrection],
+    effects: [
+        ArtificialViscosity(alpha: 1.0, beta: 1.0),
+        ArtificialStress(epsilon: 0.3, n: 4.0),
+        KernelCorrection,
+    ],
     stop: (max_steps: 1500),
     output: (curve_every: 20, snapshot_every: 500, plots: false),
 )

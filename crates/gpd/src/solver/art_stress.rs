@@ -2,8 +2,8 @@
 //! & Swift 2001): R_i = Σ_k R̄_k e_k ⊗ e_k over the principal stresses σ̄_k of σ_i, with
 //! R̄_k = −ε σ̄_k/ρ_i² for σ̄_k > 0 and 0 otherwise (R_i = 0 when no principal stress is
 //! tensile). The momentum pass adds f_ijⁿ(R_i + R_j), not across the images nor across broken
-//! pairs, and books the work done against it (`terms.rs`: `ArtStress::power`; the
-//! `artificial_stress` column of `curve.csv`): the term is not derived from the strain energy.
+//! pairs, and books the work done against it (`terms.rs`, `ArtStress`; the `artificial_stress`
+//! column of `curve.csv`): the term is not derived from the strain energy.
 
 use super::GpdSolver;
 use rayon::prelude::*;
