@@ -9,7 +9,16 @@
 //!   also used for the wall images);
 //! * [`ArtStress`] — the Monaghan–Gray artificial stress `t_ij += f_ijⁿ(R_i + R_j)`, off
 //!   across closed broken pairs.
+//!
+//! Each term also gives the power it takes from the particles ([`MomentumTerm::add`]),
+//! for the energy account: a term `Δt_ij` adds the pair force `m_i m_j Δt_ij·∇_iW_ij` on i
+//! and its opposite on j (`Δt_ij = Δt_ji`, `∇_jW_ji = −∇_iW_ij`), so it supplies the power
+//! `Σ_i v_i·F_i = ½ Σ_ij m_i m_j v_ij·(Δt_ij ∇_iW_ij)` (every directed pair), and takes
+//! its negative. The viscosity's share is its dissipation (≥ 0), the artificial stress's the
+//! work done against it (either sign: it is not derived from the strain energy, so its work
+//! is not in the strain energy and is accounted on its own).
 
+use super::tensor::mat_vec;
 use crate::state::Props;
 use saxum_core::{Mat3, Vec3};
 
@@ -47,39 +56,68 @@ pub(super) fn pair_h(hs: &[f64], h: f64, i: usize, j: usize) -> f64 {
     }
 }
 
+/// Power taken from the particles by the pair terms, per kind: per unit m_i·m_j for one
+/// directed pair ([`MomentumTerm::add`]), or summed (W) by the momentum pass.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(super) struct PairPower {
+    /// Dissipated by the artificial viscosity.
+    pub viscosity: f64,
+    /// Taken by the artificial stress.
+    pub art_stress: f64,
+}
+
+impl PairPower {
+    /// Each kind scaled by `k`.
+    #[inline(always)]
+    pub fn scaled(self, k: f64) -> PairPower {
+        PairPower {
+            viscosity: self.viscosity * k,
+            art_stress: self.art_stress * k,
+        }
+    }
+}
+
+impl std::ops::AddAssign for PairPower {
+    #[inline(always)]
+    fn add_assign(&mut self, o: PairPower) {
+        self.viscosity += o.viscosity;
+        self.art_stress += o.art_stress;
+    }
+}
+
+/// The pair a term acts on: particles i and j, the pair slot, whether it is a closed broken
+/// pair, and the kernel gradient `g` = ∇_iW_ij.
+pub(super) struct Pair {
+    pub i: usize,
+    pub j: usize,
+    pub slot: usize,
+    pub broken: bool,
+    pub g: Vec3,
+}
+
 /// A term of the pair tensor `t_ij` of the momentum sum `F_i = m_i Σ_j m_j t_ij·∇W_ij`
 /// (`t_ij = C_i + C_j` before the terms).
 pub(super) trait MomentumTerm: Sync {
     /// False only for the empty tuple (the pass then takes its plain elastic form).
     const ANY: bool = true;
-    /// Adds the term to `t` for the pair (i, j) at pair slot `slot`; `broken`: a closed broken
-    /// pair.
-    fn add(&self, c: &PairCtx, i: usize, j: usize, slot: usize, broken: bool, t: &mut Mat3);
-    /// The term's dissipated power per unit m_i·m_j for the pair (i, j) with kernel gradient
-    /// `g` = ∇_iW_ij; summed over every directed pair and halved it is the power the term
-    /// takes from the particles (0 for conservative terms).
-    #[inline(always)]
-    fn dissipation(&self, _: &PairCtx, _: usize, _: usize, _: &Vec3) -> f64 {
-        0.0
-    }
+    /// Adds the term `Δt_ij` to `t` for the pair `q`, and to `p` the power it takes from the
+    /// particles per unit m_i·m_j, `−v_ij·(Δt_ij g)`; summed over every directed pair and
+    /// halved, that is the power the term takes (module docs).
+    fn add(&self, c: &PairCtx, q: &Pair, t: &mut Mat3, p: &mut PairPower);
 }
 
 impl MomentumTerm for () {
     const ANY: bool = false;
     #[inline(always)]
-    fn add(&self, _: &PairCtx, _: usize, _: usize, _: usize, _: bool, _: &mut Mat3) {}
+    fn add(&self, _: &PairCtx, _: &Pair, _: &mut Mat3, _: &mut PairPower) {}
 }
 
 impl<A: MomentumTerm, B: MomentumTerm> MomentumTerm for (A, B) {
     const ANY: bool = A::ANY || B::ANY;
     #[inline(always)]
-    fn add(&self, c: &PairCtx, i: usize, j: usize, slot: usize, broken: bool, t: &mut Mat3) {
-        self.0.add(c, i, j, slot, broken, t);
-        self.1.add(c, i, j, slot, broken, t);
-    }
-    #[inline(always)]
-    fn dissipation(&self, c: &PairCtx, i: usize, j: usize, g: &Vec3) -> f64 {
-        self.0.dissipation(c, i, j, g) + self.1.dissipation(c, i, j, g)
+    fn add(&self, c: &PairCtx, q: &Pair, t: &mut Mat3, p: &mut PairPower) {
+        self.0.add(c, q, t, p);
+        self.1.add(c, q, t, p);
     }
 }
 
@@ -108,28 +146,23 @@ impl Viscosity {
 }
 
 impl MomentumTerm for Viscosity {
+    /// `t −= Π_ij·I`. The viscous force on i is −m_i Σ_j m_j Π_ij ∇_iW_ij, so the power taken
+    /// from the particles is ½ Σ_ij m_i m_j Π_ij v_ij·∇_iW_ij ≥ 0 (Π_ij > 0 only on
+    /// approaching pairs, where v_ij·∇_iW_ij > 0; Monaghan 1992, the dissipation of the
+    /// viscous pressure).
     #[inline(always)]
-    fn add(&self, c: &PairCtx, i: usize, j: usize, _: usize, _: bool, t: &mut Mat3) {
+    fn add(&self, c: &PairCtx, q: &Pair, t: &mut Mat3, p: &mut PairPower) {
+        let (i, j) = (q.i, q.j);
         let xij = c.pos[i] - c.pos[j];
         let vij = c.vel[i] - c.vel[j];
         let cp = (c.props[i].cp, c.props[j].cp);
         if let Some(pi) = self.pi(xij, vij, cp, (c.dens[i], c.dens[j]), c.h_pair(i, j)) {
-            // t −= Π·I (the diagonal only).
+            // The diagonal only.
             for d in 0..3 {
                 t[(d, d)] -= pi;
             }
+            p.viscosity += pi * vij.dot(&q.g);
         }
-    }
-    /// The viscous force on i is −m_i Σ_j m_j Π_ij ∇_iW_ij, so the power taken from the
-    /// particles is ½ Σ_ij m_i m_j Π_ij v_ij·∇_iW_ij ≥ 0 (Π_ij > 0 only on approaching pairs,
-    /// where v_ij·∇_iW_ij > 0; Monaghan 1992, the dissipation of the viscous pressure).
-    #[inline(always)]
-    fn dissipation(&self, c: &PairCtx, i: usize, j: usize, g: &Vec3) -> f64 {
-        let xij = c.pos[i] - c.pos[j];
-        let vij = c.vel[i] - c.vel[j];
-        let cp = (c.props[i].cp, c.props[j].cp);
-        self.pi(xij, vij, cp, (c.dens[i], c.dens[j]), c.h_pair(i, j))
-            .map_or(0.0, |pi| pi * vij.dot(g))
     }
 }
 
@@ -138,12 +171,17 @@ impl MomentumTerm for Viscosity {
 pub(super) struct ArtStress;
 
 impl MomentumTerm for ArtStress {
+    /// `t += f_ijⁿ(R_i + R_j)`, off across closed broken pairs; the power taken from the
+    /// particles is ½ Σ_ij m_i m_j (−f_ijⁿ v_ij·(R_i + R_j)∇_iW_ij).
     #[inline(always)]
-    fn add(&self, c: &PairCtx, i: usize, j: usize, slot: usize, broken: bool, t: &mut Mat3) {
-        if !broken {
+    fn add(&self, c: &PairCtx, q: &Pair, t: &mut Mat3, p: &mut PairPower) {
+        if !q.broken {
+            let (i, j) = (q.i, q.j);
             let ra =
                 c.ra.expect("artificial-stress tensors are allocated with the effect");
-            *t += (ra[i] + ra[j]) * c.sf[slot];
+            let r = (ra[i] + ra[j]) * c.sf[q.slot];
+            *t += r;
+            p.art_stress -= (c.vel[i] - c.vel[j]).dot(&mat_vec(&r, &q.g));
         }
     }
 }
