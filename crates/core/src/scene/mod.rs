@@ -14,6 +14,7 @@ pub mod compare;
 mod loading;
 pub mod plausible;
 pub mod registry;
+pub mod study;
 mod validate;
 
 pub use loading::{disc_check, find_disc_axis, Axis, LoadingConfig, Rate, ServoConfig};

@@ -191,14 +191,68 @@ pub(super) fn locate(text: &str, field: &str) -> (usize, usize) {
             at = s + name.len();
         }
     }
-    match found {
-        Some(pos) => {
-            let line = text[..pos].matches('\n').count() + 1;
-            let col = pos - text[..pos].rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
-            (line, col)
+    found.map_or((0, 0), |pos| line_col(text, pos))
+}
+
+/// 1-based (line, column) of byte `pos` of `text`.
+fn line_col(text: &str, pos: usize) -> (usize, usize) {
+    let line = text[..pos].matches('\n').count() + 1;
+    let col = pos - text[..pos].rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
+    (line, col)
+}
+
+/// Line and column of the value at a field path with list indices (`axes[1].values[2]`):
+/// fields are looked up in the struct value reached so far, `[k]` takes the k-th item of the
+/// list written there. Stops at the deepest component found; (0, 0) when even the first is
+/// missing.
+pub(super) fn locate_indexed(text: &str, path: &str) -> (usize, usize) {
+    let b = text.as_bytes();
+    let skip = |mut i: usize| {
+        while i < b.len() {
+            let k = skip_trivia(b, i);
+            if k != i && b[i] != b'"' {
+                i = k;
+            } else if b[i].is_ascii_whitespace() {
+                i += 1;
+            } else {
+                break;
+            }
         }
-        None => (0, 0),
+        i
+    };
+    let (mut a, mut e) = (0, text.len());
+    let mut found = None;
+    'path: for comp in path.split('.') {
+        let (name, index) = match comp.split_once('[') {
+            Some((n, rest)) => (n, rest.trim_end_matches(']').parse::<usize>().ok()),
+            None => (comp, None),
+        };
+        if !name.is_empty() && !name.starts_with(|c: char| c.is_ascii_uppercase()) {
+            match struct_fields(text, a, e).into_iter().find(|(n, _)| *n == name) {
+                Some((_, (s, t))) => (a, e, found) = (s, t, Some(s)),
+                None => break,
+            }
+        }
+        if let Some(k) = index {
+            let mut i = skip(a);
+            if b.get(i) != Some(&b'[') {
+                break;
+            }
+            i = skip(i + 1);
+            for _ in 0..k {
+                i = skip(value_end(text, i));
+                if b.get(i) != Some(&b',') {
+                    break 'path;
+                }
+                i = skip(i + 1);
+            }
+            if i >= e || b[i] == b']' {
+                break;
+            }
+            (a, e, found) = (i, value_end(text, i), Some(i));
+        }
     }
+    found.map_or((0, 0), |pos| line_col(text, pos))
 }
 
 /// True when byte `at` lies inside a comment or a string of `text`.
