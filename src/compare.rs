@@ -9,20 +9,19 @@
 //! folder is `DIR/<label>/`; the comparison writes `DIR/report.md`, `DIR/compare.json` and
 //! `DIR/figures/compare_*.png|svg` ([`saxum_analysis::plot::compare_figures`]).
 
+pub use crate::results::RunOutcome;
+use crate::results::{load_run, rel, table, Loaded};
 use crate::run::prepare_on;
+use crate::runner::{run_all, Event, Job};
 use crate::scene::{self, EffectConfig, LoadedScene, Method, Scene};
-use saxum_analysis::curve::CurveAnalysis;
-use saxum_analysis::report::{report_with, ReportOptions, ReportSummary};
 use saxum_core::io::write_atomic;
-use saxum_core::record::{read_curve, CurveRow};
 use saxum_core::scene::compare::{load_compare, shared_difference};
 use saxum_core::scene::MethodSpec;
 use saxum_core::specimen::{self, Shape, Specimen, SpecimenConfig};
-use serde_json::{json, Value};
+use serde_json::json;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// A compare file of this build.
 pub type Compare = saxum_core::scene::compare::Compare<Method, EffectConfig>;
@@ -132,7 +131,7 @@ pub fn plan_from_scenes(paths: &[PathBuf], sets: &[String]) -> Result<Plan, Stri
 }
 
 /// The scene with an `Import` path made absolute against `base`.
-fn absolute_import(s: &Scene, base: &Path) -> Scene {
+pub(crate) fn absolute_import(s: &Scene, base: &Path) -> Scene {
     let mut s = s.clone();
     if let SpecimenConfig::Import { path } = &mut s.specimen {
         let p = base.join(&*path);
@@ -157,19 +156,6 @@ pub struct CompareOptions {
     pub overwrite: bool,
     /// Print one line per started and finished run.
     pub verbose: bool,
-}
-
-/// One method's run as the comparison saw it.
-#[derive(Debug, Clone)]
-pub struct RunOutcome {
-    /// Label.
-    pub label: String,
-    /// Run folder.
-    pub dir: PathBuf,
-    /// Exit status of its process (0 = success).
-    pub status: i32,
-    /// Wall time of its process (s).
-    pub wall_s: f64,
 }
 
 /// What [`run_compare`] produced.
@@ -285,12 +271,6 @@ pub fn check_specimen(cfg: &SpecimenConfig, s: &Specimen, file: &Path) -> Result
     Ok(())
 }
 
-fn cores() -> usize {
-    std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
-}
-
 /// Files a comparison writes at its top level (removed by `--overwrite`, with the run folders).
 const OWN_FILES: [&str; 4] = ["report.md", "compare.json", SPECIMEN_FILE, "figures"];
 
@@ -362,11 +342,7 @@ pub fn run_compare(plan: &Plan, opts: &CompareOptions) -> Result<CompareResult, 
     }
 
     let n = plan.runs.len();
-    let threads = opts.threads.unwrap_or_else(|| (cores() / n).max(1));
-    let jobs = opts
-        .jobs
-        .unwrap_or_else(|| (cores() / threads).max(1))
-        .clamp(1, n);
+    let (threads, jobs) = crate::runner::share(n, crate::runner::cores(), opts.threads, opts.jobs);
     if opts.verbose {
         println!(
             "specimen        {} particles, porosity {:.4} (generated in {gen_s:.1} s) -> {}",
@@ -377,70 +353,56 @@ pub fn run_compare(plan: &Plan, opts: &CompareOptions) -> Result<CompareResult, 
         println!("runs            {n} ({jobs} at a time, {threads} thread(s) each)");
     }
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the saxum binary: {e}"))?;
-    let mut pending: Vec<usize> = (0..n).rev().collect();
-    let mut live: Vec<(usize, Child, Instant)> = Vec::new();
-    let mut outcomes: Vec<Option<RunOutcome>> = vec![None; n];
+    let job_list: Vec<Job> = plan
+        .runs
+        .iter()
+        .zip(&scene_files)
+        .map(|((label, _), scene)| Job {
+            label: label.clone(),
+            args: vec![
+                "run".into(),
+                scene.into(),
+                "--out".into(),
+                dir.join(label).into(),
+                "--threads".into(),
+                threads.to_string().into(),
+                "--specimen".into(),
+                sp_path.clone().into(),
+            ],
+            log: dir.join("logs").join(format!("{label}.log")),
+        })
+        .collect();
     let t_all = Instant::now();
-    while !pending.is_empty() || !live.is_empty() {
-        while live.len() < jobs {
-            let Some(k) = pending.pop() else { break };
-            let label = &plan.runs[k].0;
-            let log = dir.join("logs").join(format!("{label}.log"));
-            let out = std::fs::File::create(&log).map_err(|e| format!("{}: {e}", log.display()))?;
-            let err = out.try_clone().map_err(|e| e.to_string())?;
-            let child = Command::new(&exe)
-                .arg("run")
-                .arg(&scene_files[k])
-                .arg("--out")
-                .arg(dir.join(label))
-                .arg("--threads")
-                .arg(threads.to_string())
-                .arg("--specimen")
-                .arg(&sp_path)
-                .stdin(Stdio::null())
-                .stdout(out)
-                .stderr(err)
-                .spawn()
-                .map_err(|e| format!("{label}: cannot start {}: {e}", exe.display()))?;
-            if opts.verbose {
-                println!("[{label}] started (log {})", log.display());
-            }
-            live.push((k, child, Instant::now()));
+    let outcomes = run_all(&exe, &job_list, jobs, |ev| {
+        if !opts.verbose {
+            return;
         }
-        std::thread::sleep(Duration::from_millis(100));
-        let mut k = 0;
-        while k < live.len() {
-            match live[k].1.try_wait() {
-                Ok(Some(st)) => {
-                    let (idx, _, t) = live.swap_remove(k);
-                    let label = plan.runs[idx].0.clone();
-                    let o = RunOutcome {
-                        dir: dir.join(&label),
-                        status: st.code().unwrap_or(-1),
-                        wall_s: t.elapsed().as_secs_f64(),
-                        label,
-                    };
-                    if opts.verbose {
-                        println!(
-                            "[{}] {} in {:.1} s ({:.0} s since the start)",
-                            o.label,
-                            if o.status == 0 {
-                                "finished".to_string()
-                            } else {
-                                format!("FAILED (exit {})", o.status)
-                            },
-                            o.wall_s,
-                            t_all.elapsed().as_secs_f64()
-                        );
-                    }
-                    outcomes[idx] = Some(o);
-                }
-                Ok(None) => k += 1,
-                Err(e) => return Err(format!("waiting for a run: {e}")),
-            }
+        match ev {
+            Event::Started(_, j) => println!("[{}] started (log {})", j.label, j.log.display()),
+            Event::Finished(_, j, o) => println!(
+                "[{}] {} in {:.1} s ({:.0} s since the start)",
+                j.label,
+                if o.status == 0 {
+                    "finished".to_string()
+                } else {
+                    format!("FAILED (exit {})", o.status)
+                },
+                o.wall_s,
+                t_all.elapsed().as_secs_f64()
+            ),
         }
-    }
-    let runs: Vec<RunOutcome> = outcomes.into_iter().flatten().collect();
+    })?;
+    let runs: Vec<RunOutcome> = plan
+        .runs
+        .iter()
+        .zip(outcomes)
+        .map(|((label, _), o)| RunOutcome {
+            label: label.clone(),
+            dir: dir.join(label),
+            status: o.status,
+            wall_s: o.wall_s,
+        })
+        .collect();
     let report = write_report(plan, &dir, &runs, &sp)?;
     let failed: Vec<String> = runs
         .iter()
@@ -463,208 +425,6 @@ pub fn run_compare(plan: &Plan, opts: &CompareOptions) -> Result<CompareResult, 
         ));
     }
     Ok(CompareResult { dir, runs, report })
-}
-
-/// One run's results read back from its folder.
-struct Loaded {
-    label: String,
-    rows: Vec<CurveRow>,
-    summary: Value,
-    report: Option<ReportSummary>,
-    wall_s: f64,
-    status: i32,
-}
-
-fn load_run(o: &RunOutcome, warnings: &mut Vec<String>) -> Loaded {
-    let rows = std::fs::read_to_string(o.dir.join("curve.csv"))
-        .ok()
-        .and_then(|t| read_curve(&t).ok())
-        .unwrap_or_default();
-    let summary = std::fs::read_to_string(o.dir.join("summary.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or(Value::Null);
-    let report = match report_with(
-        &o.dir,
-        &ReportOptions {
-            no_figures: true,
-            ..Default::default()
-        },
-    ) {
-        Ok(r) => {
-            warnings.extend(r.warnings.iter().map(|w| format!("{}: {w}", o.label)));
-            Some(r)
-        }
-        Err(e) => {
-            warnings.push(format!("{}: no analysis: {e}", o.label));
-            None
-        }
-    };
-    Loaded {
-        label: o.label.clone(),
-        rows,
-        summary,
-        report,
-        wall_s: o.wall_s,
-        status: o.status,
-    }
-}
-
-fn mpa(x: f64) -> String {
-    format!("{:.2}", x / 1e6)
-}
-
-fn rel(a: f64, b: f64) -> String {
-    if a.is_finite() && b.is_finite() && a.abs() > 0.0 {
-        format!("{:+.1}%", 100.0 * (b - a) / a)
-    } else {
-        "—".into()
-    }
-}
-
-fn curve(r: &Loaded) -> Option<&CurveAnalysis> {
-    r.report.as_ref().and_then(|x| x.curve.as_ref())
-}
-
-fn loc(r: &Loaded) -> Option<&saxum_analysis::report::LocalizationSummary> {
-    r.report.as_ref().and_then(|x| x.localization.as_ref())
-}
-
-/// The comparison table: (quantity, value per run, and the relative difference of each run
-/// from the first where the quantity is a number).
-fn table(runs: &[Loaded]) -> Vec<(String, Vec<String>, Vec<Option<f64>>)> {
-    let num = |v: &Value, k: &[&str]| -> Option<f64> {
-        let mut x = v;
-        for s in k {
-            x = x.get(s)?;
-        }
-        x.as_f64()
-    };
-    let mut t: Vec<(String, Vec<String>, Vec<Option<f64>>)> = Vec::new();
-    let mut row = |name: &str, f: &dyn Fn(&Loaded) -> (String, Option<f64>)| {
-        let (s, v): (Vec<String>, Vec<Option<f64>>) = runs.iter().map(f).unzip();
-        t.push((name.to_string(), s, v));
-    };
-    let opt = |x: Option<f64>, f: &dyn Fn(f64) -> String| (x.map(f).unwrap_or("—".into()), x);
-    row("method", &|r| {
-        (
-            r.summary["method"].as_str().unwrap_or("?").to_string(),
-            None,
-        )
-    });
-    row("particles", &|r| {
-        let x = num(&r.summary, &["particles"]);
-        opt(x, &|x| format!("{x:.0}"))
-    });
-    row("E (GPa)", &|r| {
-        opt(curve(r).map(|c| c.young_modulus), &|x| {
-            format!("{:.2}", x / 1e9)
-        })
-    });
-    row("ν", &|r| {
-        opt(curve(r).map(|c| c.poisson_ratio), &|x| format!("{x:.3}"))
-    });
-    row("peak σ1 (MPa)", &|r| {
-        opt(curve(r).map(|c| c.peak.stress + c.confining), &mpa)
-    });
-    row("peak σ1 − σ3 (MPa)", &|r| {
-        opt(curve(r).map(|c| c.peak.stress), &mpa)
-    });
-    row("ε1 at the peak (%)", &|r| {
-        opt(curve(r).map(|c| 100.0 * c.peak.eps1), &|x| {
-            format!("{x:.3}")
-        })
-    });
-    let point = |p: Option<saxum_analysis::curve::CurvePoint>| match p {
-        Some(p) => (
-            format!("{} ({:.0}%)", mpa(p.stress), 100.0 * p.frac_of_peak),
-            Some(p.stress),
-        ),
-        None => ("—".into(), None),
-    };
-    row("σci, MPa (% of peak)", &|r| {
-        point(curve(r).and_then(|c| c.sigma_ci))
-    });
-    row("σcd, MPa (% of peak)", &|r| {
-        point(curve(r).and_then(|c| c.sigma_cd))
-    });
-    for (name, key) in [
-        ("cracks: tensile (mode I)", "tensile"),
-        ("cracks: shear (mode II)", "shear"),
-    ] {
-        row(name, &|r| {
-            let x = curve(r).map(|c| match key {
-                "tensile" => c.total_cracks.tensile as f64,
-                _ => c.total_cracks.shear as f64,
-            });
-            opt(x, &|x| format!("{x:.0}"))
-        });
-    }
-    row("cracks before the peak", &|r| {
-        opt(curve(r).map(|c| 100.0 * c.share_before_peak), &|x| {
-            format!("{x:.1}%")
-        })
-    });
-    row("localization onset (% of peak)", &|r| match loc(r) {
-        Some(l) => match l.onset_percent_of_peak {
-            Some(p) => (format!("{p:.1}"), Some(p)),
-            None => ("not before the peak".into(), None),
-        },
-        None => ("— (no snapshots)".into(), None),
-    });
-    let bands = |b: &saxum_analysis::localization::BandAnalysis| -> String {
-        let angles: Vec<String> = b
-            .bands
-            .iter()
-            .map(|x| format!("{:.0}°", x.angle_to_sigma1_deg))
-            .collect();
-        if angles.is_empty() {
-            b.mode.label().to_string()
-        } else {
-            format!("{} ({})", b.mode.label(), angles.join(", "))
-        }
-    };
-    row("strain bands: mode (angles to σ1)", &|r| match loc(r) {
-        Some(l) => (bands(&l.final_bands), None),
-        None => ("—".into(), None),
-    });
-    row("damage bands: mode (angles to σ1)", &|r| match loc(r)
-        .and_then(|l| l.damage_bands.as_ref())
-    {
-        Some(b) => (bands(b), None),
-        None => ("—".into(), None),
-    });
-    row("stop", &|r| {
-        (r.summary["stop"].as_str().unwrap_or("?").to_string(), None)
-    });
-    row("steps", &|r| {
-        opt(num(&r.summary, &["steps"]), &|x| format!("{x:.0}"))
-    });
-    row("dt (s)", &|r| {
-        opt(num(&r.summary, &["dt"]), &|x| format!("{x:.3e}"))
-    });
-    row("wall time (s)", &|r| {
-        (format!("{:.1}", r.wall_s), Some(r.wall_s))
-    });
-    row("particle-steps/s", &|r| {
-        opt(
-            num(&r.summary, &["performance", "particle_steps_per_s"]),
-            &|x| format!("{:.3e}", x),
-        )
-    });
-    row("threads", &|r| {
-        opt(num(&r.summary, &["performance", "threads"]), &|x| {
-            format!("{x:.0}")
-        })
-    });
-    row("peak memory (MB)", &|r| {
-        opt(
-            num(&r.summary, &["performance", "peak_memory_bytes"]).map(|b| b / 1e6),
-            &|x| format!("{x:.1}"),
-        )
-    });
-    row("exit status", &|r| (r.status.to_string(), None));
-    t
 }
 
 /// Plain sentences on where the methods agree and differ (first run as the reference).
@@ -781,7 +541,8 @@ fn write_report(
         md.push_str("---|");
     }
     md.push('\n');
-    for (name, vals, nums) in &t {
+    for q in &t {
+        let (name, vals, nums) = (&q.name, &q.text, &q.numbers);
         let _ = write!(md, "| {name} |");
         for v in vals {
             let _ = write!(md, " {v} |");
@@ -832,7 +593,7 @@ fn write_report(
         "source": plan.source,
         "particles": sp.len(),
         "labels": runs.iter().map(|r| r.label.clone()).collect::<Vec<_>>(),
-        "table": t.iter().map(|(n, v, x)| json!({"quantity": n, "values": v, "numbers": x})).collect::<Vec<_>>(),
+        "table": t.iter().map(|q| json!({"quantity": q.name, "key": q.key, "values": q.text, "numbers": q.numbers})).collect::<Vec<_>>(),
         "findings": findings(&runs),
         "warnings": warnings,
     });

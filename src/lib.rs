@@ -15,9 +15,13 @@
 
 pub mod checkpoint;
 pub mod compare;
+pub mod cost;
 pub mod effects;
+pub mod results;
 pub mod run;
+pub mod runner;
 pub mod scene;
+pub mod sweep;
 
 pub use saxum_analysis as analysis;
 pub use saxum_core as core;

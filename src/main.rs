@@ -1,4 +1,5 @@
-//! The `saxum` command line: `run`, `resume`, `check`, `info`, `export`, `report` and `fit`.
+//! The `saxum` command line: `run`, `resume`, `compare`, `sweep`, `check`, `info`, `export`,
+//! `report` and `fit`.
 
 use clap::{Parser, Subcommand};
 use saxum::checkpoint::CheckpointEvery;
@@ -87,6 +88,11 @@ enum Cmd {
         #[arg(long)]
         overwrite: bool,
     },
+    /// Run the variants of a study file (a base scene or compare file and axes of `--set`
+    /// overrides or effect lists), resumably, and tabulate them: DIR/study.csv, study.md and
+    /// figures; or write a Slurm job-array script for them (--emit-slurm), or only the table
+    /// (--collect).
+    Sweep(saxum::sweep::SweepArgs),
     /// Validate a scene file without running it.
     Check {
         /// Scene files.
@@ -243,6 +249,7 @@ fn main() -> ExitCode {
             saxum::checkpoint::resume(&dir, &opts)
                 .and_then(|r| failed_run(&dir.join("scene.ron"), &r))
         }),
+        Cmd::Sweep(args) => saxum::sweep::main(&args),
         Cmd::Check { scenes, sets } => {
             let mut bad = 0;
             for s in &scenes {
@@ -514,53 +521,24 @@ fn info(path: &Path, sets: &[String]) -> Result<(), String> {
     );
     println!("dt              {dt:.4e} s");
     println!("setup time      {setup:.2} s");
-    // Time a short burst of real steps to estimate the run time.
-    let burst = 50;
-    let t1 = Instant::now();
-    for _ in 0..burst {
-        let dt = sim.solver.stable_dt();
-        saxum::run::advance(&mut sim, dt);
-    }
-    let per_step = t1.elapsed().as_secs_f64() / burst as f64;
-    let est_steps = estimate_steps(s, dt, &sim);
+    let c = saxum::cost::measure(&mut sim, s);
     println!(
         "step cost       {:.3e} s ({:.2e} particle-steps/s, {} threads)",
-        per_step,
-        sp.len() as f64 / per_step,
-        rayon::current_num_threads()
+        c.step_s,
+        sp.len() as f64 / c.step_s,
+        c.threads
     );
-    match est_steps {
+    match c.steps {
         Some(n) => println!(
             "estimated       {} steps, {:.0} s of loop time (to the strain or step limit)",
             n,
-            n as f64 * per_step
+            c.loop_s()
         ),
         None => println!(
             "estimated       up to {} steps (max_steps), {:.0} s",
             s.stop.max_steps,
-            s.stop.max_steps as f64 * per_step
+            c.loop_s()
         ),
     }
     Ok(())
-}
-
-/// Steps to reach `stop.max_strain` at the loading rate (capped by max_steps).
-fn estimate_steps(s: &scene::Scene, dt: f64, sim: &saxum::run::Simulation) -> Option<u64> {
-    use scene::{LoadingConfig as L, Rate};
-    let max_strain = s.stop.max_strain?;
-    let (lo, hi) = (sim.specimen.bbox_min, sim.specimen.bbox_max);
-    let (rate, axis) = match &s.loading {
-        L::Uniaxial { rate, axis, .. } | L::Triaxial { rate, axis, .. } => (*rate, axis.index()),
-        L::TrueTriaxial { rate, axis1, .. } => (*rate, axis1.index()),
-        L::DirectTension { rate, axis, .. } => (*rate, axis.index()),
-        L::Brazilian { rate, axis, .. } => (*rate, axis.index()),
-        _ => return None,
-    };
-    let len = hi[axis] - lo[axis];
-    let strain_rate = match rate {
-        Rate::Velocity(v) => 2.0 * v / len,
-        Rate::StrainRate(e) => e,
-    };
-    let n = (max_strain / strain_rate / dt).ceil() as u64;
-    Some(n.min(s.stop.max_steps))
 }

@@ -26,6 +26,8 @@ use std::sync::Once;
 
 mod compare;
 pub use compare::{compare_figures, CompareRun};
+mod sweep;
+pub use sweep::{sweep_figure, SweepPanel};
 
 use crate::curve::CurveAnalysis;
 use crate::localization::LocalizationOnset;

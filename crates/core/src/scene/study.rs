@@ -471,7 +471,10 @@ mod tests {
         let e = parse_study::<Fx>(&text, "t.ron").unwrap_err();
         assert_eq!(e.field, "axes[1]");
         assert_eq!((e.line, e.col), (7, 9), "{e}");
-        assert!(e.message.contains("2 values") && e.message.contains("has 3"), "{e}");
+        assert!(
+            e.message.contains("2 values") && e.message.contains("has 3"),
+            "{e}"
+        );
         let text = TEXT.replace(r#""15e9""#, r#""15e9, skin: 1""#);
         let e = parse_study::<Fx>(&text, "t.ron").unwrap_err();
         assert_eq!(e.field, "axes[0].values[1]");

@@ -228,7 +228,10 @@ pub(super) fn locate_indexed(text: &str, path: &str) -> (usize, usize) {
             None => (comp, None),
         };
         if !name.is_empty() && !name.starts_with(|c: char| c.is_ascii_uppercase()) {
-            match struct_fields(text, a, e).into_iter().find(|(n, _)| *n == name) {
+            match struct_fields(text, a, e)
+                .into_iter()
+                .find(|(n, _)| *n == name)
+            {
                 Some((_, (s, t))) => (a, e, found) = (s, t, Some(s)),
                 None => break,
             }

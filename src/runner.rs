@@ -1,0 +1,225 @@
+//! Child `saxum` processes, run as many at a time as asked (`saxum compare`, `saxum sweep`):
+//! each job is one process with its own log, so every run has its own wall time and peak
+//! memory, and a crash of one leaves the others running.
+//!
+//! While jobs run, SIGINT and SIGTERM are forwarded to the live children as SIGTERM (a `saxum
+//! run` writes its checkpoint and exits); the pool then waits for them and returns an error
+//! naming the signal. Each live job's process id is kept in `LOG.pid` (removed when it ends),
+//! so a later pool on the same folders can tell a job still run by an earlier, killed pool.
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// One child process.
+#[derive(Debug, Clone)]
+pub struct Job {
+    /// Short name for messages.
+    pub label: String,
+    /// Arguments of the `saxum` binary.
+    pub args: Vec<OsString>,
+    /// Its stdout and stderr go here (created or truncated).
+    pub log: PathBuf,
+}
+
+/// How a job ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    /// Exit status (0 = success; -1 when killed without a code).
+    pub status: i32,
+    /// Wall time of the process (s).
+    pub wall_s: f64,
+}
+
+/// What the pool reports as it goes.
+pub enum Event<'a> {
+    /// Job `index` started.
+    Started(usize, &'a Job),
+    /// Job `index` ended.
+    Finished(usize, &'a Job, Outcome),
+}
+
+/// Cores of this machine (1 when unknown).
+pub fn cores() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+}
+
+/// Threads per job and jobs at a time for `n` jobs on `cores` cores: by default the cores are
+/// shared among the jobs (at least one thread each), and as many jobs run at once as the
+/// threads fit in the cores; either can be given.
+pub fn share(
+    n: usize,
+    cores: usize,
+    threads: Option<usize>,
+    jobs: Option<usize>,
+) -> (usize, usize) {
+    let cores = cores.max(1);
+    let n = n.max(1);
+    let threads = threads.unwrap_or_else(|| match jobs {
+        Some(j) => (cores / j.clamp(1, n)).max(1),
+        None => (cores / n).max(1),
+    });
+    let jobs = jobs.unwrap_or_else(|| (cores / threads).max(1)).clamp(1, n);
+    (threads, jobs)
+}
+
+/// The file holding the process id of the job logging to `log`.
+pub fn pid_file(log: &Path) -> PathBuf {
+    let mut name = log.file_name().unwrap_or_default().to_os_string();
+    name.push(".pid");
+    log.with_file_name(name)
+}
+
+/// The process id of a job of an earlier pool that still runs (its pid file names a live
+/// process), if any.
+pub fn still_running(log: &Path) -> Option<u32> {
+    let pid: u32 = std::fs::read_to_string(pid_file(log))
+        .ok()?
+        .trim()
+        .parse()
+        .ok()?;
+    let alive = Path::new(&format!("/proc/{pid}")).exists()
+        && std::fs::read(format!("/proc/{pid}/cmdline"))
+            .map(|c| String::from_utf8_lossy(&c).contains("saxum"))
+            .unwrap_or(false);
+    alive.then_some(pid)
+}
+
+/// Sends SIGTERM to a process (with the system's `kill`: the standard library sends only
+/// SIGKILL, and a `saxum run` given SIGTERM checkpoints before it exits).
+fn terminate(child: &Child) {
+    let _ = Command::new("kill")
+        .arg("-TERM")
+        .arg(child.id().to_string())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status();
+}
+
+/// Runs the jobs, `at_once` at a time, in order, with the `saxum` binary `exe`; `on` sees
+/// every start and end. Returns one outcome per job, or an error when a job cannot start or
+/// a signal stopped the pool (after the live jobs have ended).
+pub fn run_all(
+    exe: &Path,
+    jobs: &[Job],
+    at_once: usize,
+    mut on: impl FnMut(Event),
+) -> Result<Vec<Outcome>, String> {
+    let signal = Arc::new(AtomicUsize::new(0));
+    let mut ids = Vec::new();
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        let id = signal_hook::flag::register_usize(sig, Arc::clone(&signal), sig as usize)
+            .map_err(|e| format!("cannot install the handler of signal {sig}: {e}"))?;
+        ids.push(id);
+    }
+    let r = pool(exe, jobs, at_once, &signal, &mut on);
+    for id in ids {
+        signal_hook::low_level::unregister(id);
+    }
+    r
+}
+
+fn pool(
+    exe: &Path,
+    jobs: &[Job],
+    at_once: usize,
+    signal: &AtomicUsize,
+    on: &mut impl FnMut(Event),
+) -> Result<Vec<Outcome>, String> {
+    let mut pending: Vec<usize> = (0..jobs.len()).rev().collect();
+    let mut live: Vec<(usize, Child, Instant)> = Vec::new();
+    let mut outcomes: Vec<Option<Outcome>> = vec![None; jobs.len()];
+    let mut forwarded = false;
+    let mut failure = None;
+    while !live.is_empty() || (!pending.is_empty() && failure.is_none() && !forwarded) {
+        while live.len() < at_once.max(1) && failure.is_none() && !forwarded {
+            let Some(k) = pending.pop() else { break };
+            match start(exe, &jobs[k]) {
+                Ok(child) => {
+                    let _ = std::fs::write(pid_file(&jobs[k].log), child.id().to_string());
+                    on(Event::Started(k, &jobs[k]));
+                    live.push((k, child, Instant::now()));
+                }
+                Err(e) => failure = Some(e),
+            }
+        }
+        if signal.load(Ordering::Relaxed) != 0 && !forwarded {
+            forwarded = true;
+            for (_, c, _) in &live {
+                terminate(c);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(100));
+        let mut i = 0;
+        while i < live.len() {
+            match live[i].1.try_wait() {
+                Ok(Some(st)) => {
+                    let (k, _, t) = live.swap_remove(i);
+                    let _ = std::fs::remove_file(pid_file(&jobs[k].log));
+                    let o = Outcome {
+                        status: st.code().unwrap_or(-1),
+                        wall_s: t.elapsed().as_secs_f64(),
+                    };
+                    on(Event::Finished(k, &jobs[k], o));
+                    outcomes[k] = Some(o);
+                }
+                Ok(None) => i += 1,
+                Err(e) => {
+                    failure.get_or_insert(format!("waiting for {}: {e}", jobs[live[i].0].label));
+                    i += 1;
+                }
+            }
+        }
+    }
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    match signal.load(Ordering::Relaxed) {
+        0 => Ok(outcomes
+            .into_iter()
+            .map(|o| {
+                o.unwrap_or(Outcome {
+                    status: -1,
+                    wall_s: 0.0,
+                })
+            })
+            .collect()),
+        sig => Err(format!(
+            "stopped by signal {sig}: the running jobs were asked to stop (a run writes its \
+             checkpoint); {} job(s) did not start",
+            pending.len()
+        )),
+    }
+}
+
+fn start(exe: &Path, job: &Job) -> Result<Child, String> {
+    let out = std::fs::File::create(&job.log).map_err(|e| format!("{}: {e}", job.log.display()))?;
+    let err = out.try_clone().map_err(|e| e.to_string())?;
+    Command::new(exe)
+        .args(&job.args)
+        .stdin(Stdio::null())
+        .stdout(out)
+        .stderr(err)
+        .spawn()
+        .map_err(|e| format!("{}: cannot start {}: {e}", job.label, exe.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cores_are_shared_among_the_jobs() {
+        assert_eq!(share(3, 16, None, None), (5, 3));
+        assert_eq!(share(20, 16, None, None), (1, 16));
+        assert_eq!(share(4, 16, Some(8), None), (8, 2));
+        assert_eq!(share(4, 16, None, Some(2)), (8, 2));
+        assert_eq!(share(2, 1, None, None), (1, 1));
+        assert_eq!(share(5, 8, Some(2), Some(9)), (2, 5));
+    }
+}
