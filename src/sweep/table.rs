@@ -2,7 +2,7 @@
 //! the value of every axis, every quantity of [`crate::results::table`] in the unit of its
 //! key, and every scalar of `summary.json` as `summary.<path>`), `study.md` (the main
 //! quantities as text) and, for each axis whose values are all numbers, the figure
-//! `figures/sweep_<axis>.png|svg`: each main metric against that parameter, one series per
+//! `figures/sweep_<axis>.png|svg` (the axis key with `_` for every other character than letters and digits): each main metric against that parameter, one series per
 //! combination of the other axes' values.
 
 use super::{state, Plan, State, Task};
@@ -61,6 +61,18 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, String)>) {
                 flatten(&format!("{prefix}.{k}"), x, out);
             }
         }
+        // A list of (name, value) pairs, as `performance.stages`, reads as a map.
+        Value::Array(a)
+            if !a.is_empty()
+                && a.iter().all(|x| {
+                    x.as_array()
+                        .is_some_and(|p| p.len() == 2 && p[0].is_string() && !p[1].is_object())
+                }) =>
+        {
+            for p in a.iter().filter_map(Value::as_array) {
+                flatten(&format!("{prefix}.{}", scalar(&p[0])), &p[1], out);
+            }
+        }
         Value::Array(a) if a.iter().all(|x| !x.is_object() && !x.is_array()) => {
             let items: Vec<String> = a.iter().map(scalar).collect();
             out.push((prefix.to_string(), items.join("+")));
@@ -107,10 +119,12 @@ pub fn numeric(value: &str) -> Option<f64> {
     inner.trim().parse::<f64>().ok().filter(|x| x.is_finite())
 }
 
-/// A run's value of a quantity in the unit of its key, as CSV text.
+/// A run's value of a quantity in the unit of its key, as CSV text: empty where a numeric
+/// quantity (a number for some run) has none.
 fn cell(q: &Quantity, k: usize) -> String {
     match q.scaled(k) {
         Some(x) => format!("{x}"),
+        None if q.numbers.iter().any(Option::is_some) => String::new(),
         None => q.text[k].clone(),
     }
 }
@@ -211,13 +225,12 @@ pub fn write(plan: &Plan) -> Result<Written, String> {
     // Figures: each main metric against each numeric axis.
     let mut figures = Vec::new();
     let by_key = |key: &str| quantities.iter().find(|q| q.key == key);
-    let plots = plan.tasks.first().is_none_or(|t| t.scene.output.plots);
     for (a, axis) in s.axes.iter().enumerate() {
         let StudyAxis::Set { values, .. } = axis else {
             continue;
         };
         let xs: Option<Vec<f64>> = values.iter().map(|v| numeric(v)).collect();
-        let (Some(xs), true, true) = (xs, plots, !done.is_empty()) else {
+        let (Some(xs), false) = (xs, done.is_empty()) else {
             continue;
         };
         let mut panels = Vec::new();
@@ -262,13 +275,7 @@ pub fn write(plan: &Plan) -> Result<Written, String> {
         let key = axis.key();
         let stem: String = key
             .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || c == '.' {
-                    c
-                } else {
-                    '_'
-                }
-            })
+            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
             .collect();
         let title = format!("{}: results against {key}", s.name);
         match sweep_figure(
@@ -396,7 +403,8 @@ mod tests {
         assert_eq!(csv_field("say \"x\""), "\"say \"\"x\"\"\"");
         assert_eq!(csv_field("plain"), "plain");
         let v: Value = serde_json::from_str(
-            r#"{"a": 1.5, "b": {"c": "x", "d": [1, 2]}, "e": [{"f": true}], "g": null}"#,
+            r#"{"a": 1.5, "b": {"c": "x", "d": [1, 2]}, "e": [{"f": true}], "g": null,
+                "h": [["setup", 0.5], ["step", 2]]}"#,
         )
         .unwrap();
         let mut out = Vec::new();
