@@ -89,7 +89,10 @@ fn draw_grid<DB: DrawingBackend>(
     cols: usize,
 ) -> R {
     root.fill(&WHITE).map_err(e)?;
-    let body = root.titled(title, (FAMILY, CAPTION)).map_err(e)?;
+    let body = root
+        .margin(16, 0, 0, 0)
+        .titled(title, (FAMILY, CAPTION))
+        .map_err(e)?;
     let rows = panels.len().div_ceil(cols);
     for (area, p) in body.split_evenly((rows, cols)).iter().zip(panels) {
         draw_panel(area, param, p)?;
