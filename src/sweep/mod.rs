@@ -63,6 +63,10 @@ pub struct SweepArgs {
     /// scenes' cost estimate); run nothing.
     #[arg(long, value_name = "DIR")]
     pub emit_slurm: Option<PathBuf>,
+    /// Check the study (every run's scene, as `saxum check`) and list its runs and their
+    /// state in the study folder; run nothing.
+    #[arg(long, conflicts_with_all = ["collect", "emit_slurm", "variant"])]
+    pub check: bool,
     /// Checkpoint cadence of each run, as for `saxum run`.
     #[arg(long, value_name = "N|TIME", default_value = "10m", value_parser = checkpoint_arg)]
     pub checkpoint_every: String,
@@ -529,6 +533,26 @@ pub fn main(args: &SweepArgs) -> Result<(), String> {
                 .map(|o| format!(" --out {}", o.display()))
                 .unwrap_or_default()
         );
+        return Ok(());
+    }
+    if args.check {
+        println!(
+            "{}: ok ({} runs, {:?} of {} axes) -> {}",
+            args.study.display(),
+            plan.tasks.len(),
+            plan.study.study.combine,
+            plan.study.study.axes.len(),
+            plan.dir.display()
+        );
+        for t in &plan.tasks {
+            let st = match state(&plan, t) {
+                State::New => "not started".to_string(),
+                State::Finished => "finished".into(),
+                State::Resumable => "interrupted, resumes from its checkpoint".into(),
+                State::Stale(why) => format!("runs again: {why}"),
+            };
+            println!("  {}  {st}", t.folder);
+        }
         return Ok(());
     }
     if args.collect {
