@@ -1,6 +1,7 @@
 //! The study table: `study.csv` (one row per finished run: its number, folder, method block,
 //! the value of every axis, every quantity of [`crate::results::table`] in the unit of its
-//! key, and every scalar of `summary.json` as `summary.<path>`), `study.md` (the main
+//! key, every scalar of `summary.json` as `summary.<path>` and of `analysis.json` as
+//! `analysis.<path>`), `study.md` (the main
 //! quantities as text) and, for each axis whose values are all numbers, the figure
 //! `figures/sweep_<axis>.png|svg` (the axis key with `_` for every other character than letters and digits): each main metric against that parameter, one series per
 //! combination of the other axes' values.
@@ -55,12 +56,26 @@ fn status_of(summary: &Value) -> i32 {
 
 /// Every scalar of a JSON value with its dotted path; a list of scalars joined by `+`.
 fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, String)>) {
+    flatten_with(prefix, v, out, true);
+}
+
+/// The scalars of `analysis.json`: as [`flatten`], without the rule texts (`*_rule`, `rules`)
+/// and the per-frame, per-stage and per-band lists (their summaries are scalars already).
+fn flatten_analysis(v: &Value, out: &mut Vec<(String, String)>) {
+    flatten_with("analysis", v, out, false);
+}
+
+fn flatten_with(prefix: &str, v: &Value, out: &mut Vec<(String, String)>, lists: bool) {
     match v {
         Value::Object(m) => {
             for (k, x) in m {
-                flatten(&format!("{prefix}.{k}"), x, out);
+                if !lists && (k.ends_with("rule") || k == "rules") {
+                    continue;
+                }
+                flatten_with(&format!("{prefix}.{k}"), x, out, lists);
             }
         }
+        Value::Array(a) if !lists && a.iter().any(|x| x.is_object() || x.is_array()) => {}
         // A list of (name, value) pairs, as `performance.stages`, reads as a map.
         Value::Array(a)
             if !a.is_empty()
@@ -70,7 +85,7 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, String)>) {
                 }) =>
         {
             for p in a.iter().filter_map(Value::as_array) {
-                flatten(&format!("{prefix}.{}", scalar(&p[0])), &p[1], out);
+                flatten_with(&format!("{prefix}.{}", scalar(&p[0])), &p[1], out, lists);
             }
         }
         Value::Array(a) if a.iter().all(|x| !x.is_object() && !x.is_array()) => {
@@ -79,7 +94,7 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, String)>) {
         }
         Value::Array(a) => {
             for (k, x) in a.iter().enumerate() {
-                flatten(&format!("{prefix}.{k}"), x, out);
+                flatten_with(&format!("{prefix}.{k}"), x, out, lists);
             }
         }
         x => out.push((prefix.to_string(), scalar(x))),
@@ -166,12 +181,21 @@ pub fn write(plan: &Plan) -> Result<Written, String> {
         .collect();
     let flat: Vec<Vec<(String, String)>> = loaded
         .iter()
-        .map(|l| {
+        .zip(&done)
+        .map(|(l, t)| {
             let mut f = Vec::new();
             flatten("summary", &l.summary, &mut f);
+            let analysis: Option<Value> =
+                std::fs::read_to_string(plan.run_dir(t).join("analysis.json"))
+                    .ok()
+                    .and_then(|s| serde_json::from_str(&s).ok());
+            if let Some(a) = analysis {
+                flatten_analysis(&a, &mut f);
+            }
             f
         })
         .collect();
+    // Column order: the first run's, then any key a later run adds.
     let mut summary_keys: Vec<&str> = Vec::new();
     for f in &flat {
         for (k, _) in f {
@@ -387,6 +411,25 @@ pub fn write(plan: &Plan) -> Result<Written, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_analysis_keeps_its_scalars_without_rules_and_frame_lists() {
+        let v: Value = serde_json::from_str(
+            r#"{"curve": {"young_modulus": 1e10, "modulus_rule": "text", "stages": [{"a": 1}]},
+                "localization": {"onset": {"frames": [{"i": 0}], "baseline": 0.1}, "rules": "x"}}"#,
+        )
+        .unwrap();
+        let mut out = Vec::new();
+        flatten_analysis(&v, &mut out);
+        let keys: Vec<&str> = out.iter().map(|(k, _)| k.as_str()).collect();
+        assert_eq!(
+            keys,
+            [
+                "analysis.curve.young_modulus",
+                "analysis.localization.onset.baseline"
+            ]
+        );
+    }
 
     #[test]
     fn set_values_stand_for_their_number() {
