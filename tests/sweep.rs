@@ -211,6 +211,64 @@ fn a_killed_sweep_resumes_and_tabulates_three_variants() {
             "the script lacks `{needle}`:\n{script}"
         );
     }
+    // --check lists the runs: finished here; a study whose scenes changed runs them again.
+    let o = saxum()
+        .arg("sweep")
+        .arg(&study)
+        .arg("--out")
+        .arg(&out)
+        .arg("--check")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(text(&o).matches("  finished").count(), 3, "{}", text(&o));
+    let changed = out.join("changed.ron");
+    let body = std::fs::read_to_string(&study).unwrap().replace(
+        "\"../scenes/good/small-dem.ron\"",
+        &format!(
+            "{:?}",
+            root()
+                .join("tests/scenes/good/small-dem.ron")
+                .display()
+                .to_string()
+        ),
+    );
+    std::fs::write(
+        &changed,
+        body.replace("output.plots=false", "output.curve_every=60"),
+    )
+    .unwrap();
+    let o = saxum()
+        .arg("sweep")
+        .arg(&changed)
+        .arg("--out")
+        .arg(&out)
+        .arg("--check")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(
+        text(&o)
+            .matches("runs again: its scene.ron is not this variant's scene")
+            .count(),
+        3,
+        "{}",
+        text(&o)
+    );
+    let o = saxum()
+        .arg("sweep")
+        .arg(&study)
+        .arg("--out")
+        .arg(&out)
+        .args(["--variant", "3"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(
+        text(&o).contains("--variant 3: ") && text(&o).contains("has 3 runs (0 to 2)"),
+        "{}",
+        text(&o)
+    );
     std::fs::remove_dir_all(&out).unwrap();
 }
 
