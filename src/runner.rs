@@ -3,14 +3,14 @@
 //! memory, and a crash of one leaves the others running.
 //!
 //! While jobs run, SIGINT and SIGTERM are forwarded to the live children as SIGTERM (a `saxum
-//! run` writes its checkpoint and exits); the pool then waits for them and returns an error
-//! naming the signal. Each live job's process id is kept in `LOG.pid` (removed when it ends),
+//! run` writes its checkpoint and exits); the pool starts no further job, waits for them and
+//! returns an error naming the signal. A second signal ends the process at once. Each live job's process id is kept in `LOG.pid` (removed when it ends),
 //! so a later pool on the same folders can tell a job still run by an earlier, killed pool.
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -110,12 +110,20 @@ pub fn run_all(
     at_once: usize,
     mut on: impl FnMut(Event),
 ) -> Result<Vec<Outcome>, String> {
+    use signal_hook::flag;
     let signal = Arc::new(AtomicUsize::new(0));
+    let any = Arc::new(AtomicBool::new(false));
     let mut ids = Vec::new();
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        let id = signal_hook::flag::register_usize(sig, Arc::clone(&signal), sig as usize)
-            .map_err(|e| format!("cannot install the handler of signal {sig}: {e}"))?;
-        ids.push(id);
+        // A second signal ends the pool at once (registered first, so it sees the flag as it
+        // was before this signal set it).
+        for id in [
+            flag::register_conditional_shutdown(sig, 1, Arc::clone(&any)),
+            flag::register(sig, Arc::clone(&any)),
+            flag::register_usize(sig, Arc::clone(&signal), sig as usize),
+        ] {
+            ids.push(id.map_err(|e| format!("cannot install the handler of signal {sig}: {e}"))?);
+        }
     }
     let r = pool(exe, jobs, at_once, &signal, &mut on);
     for id in ids {
@@ -137,6 +145,12 @@ fn pool(
     let mut forwarded = false;
     let mut failure = None;
     while !live.is_empty() || (!pending.is_empty() && failure.is_none() && !forwarded) {
+        if signal.load(Ordering::Relaxed) != 0 && !forwarded {
+            forwarded = true;
+            for (_, c, _) in &live {
+                terminate(c);
+            }
+        }
         while live.len() < at_once.max(1) && failure.is_none() && !forwarded {
             let Some(k) = pending.pop() else { break };
             match start(exe, &jobs[k]) {
@@ -146,12 +160,6 @@ fn pool(
                     live.push((k, child, Instant::now()));
                 }
                 Err(e) => failure = Some(e),
-            }
-        }
-        if signal.load(Ordering::Relaxed) != 0 && !forwarded {
-            forwarded = true;
-            for (_, c, _) in &live {
-                terminate(c);
             }
         }
         std::thread::sleep(Duration::from_millis(100));
