@@ -279,15 +279,19 @@ pub struct GpdConfig {
 /// `Consistent` subtracts that residual: F_i = F_i^sym − m_i (σ̄_i/ρ̄_i²)·q_i, with
 /// q_i = Σ_j m_j (B_i + B_j)∇_iW_ij over the real pairs, the images of the walls in contact
 /// and virtual mirror images across the free faces of the specimen (of these only the
-/// components along the axes they are mirrored across, i.e. the traction normal to the
-/// face), and σ̄/ρ̄² the Shepard average Σ_j V_j W_ij (σ_j/ρ_j²)/Σ_j V_j W_ij over the
-/// support (the particle itself included). A uniform stress then exerts no force on a
-/// particle with a full support, and at a free face only the normal traction of the
-/// mirrored exterior; the stress divergence is exact for constant fields, the zeroth-order
+/// components along the axes they are mirrored across), except along the normal of a free
+/// face within the support, where q_i takes the component of the same sum with B from every
+/// face mirrored (the noise of the irregular set without the truncated support), and σ̄/ρ̄²
+/// the Shepard average Σ_j V_j W_ij (σ_j/ρ_j²)/Σ_j V_j W_ij over the support (the particle
+/// itself included). A uniform stress then exerts no force on a particle with a full
+/// support, and at a free face no tangential force and the normal force of the symmetric
+/// form less its noise; the stress divergence is exact for constant fields, the zeroth-order
 /// consistency that Randles & Libersky 1996 ("Smoothed particle hydrodynamics: some recent
 /// improvements and applications", CMAME 139, 375–408) obtain with the difference form
 /// Σ_j V_j (σ_j − σ_i)·∇̃W_ij, which would lose the free-face traction. The averaged
-/// stress keeps the correction off the particle-scale modes, which it otherwise drives
+/// stress keeps the correction off the particle-scale modes: with the particle's own σ_i in
+/// any part of the correction, a particle near a free face has a non-symmetric
+/// self-stiffness and its non-affine displacement grows exponentially at constant load
 /// (docs/validation.md). The correction is left out on particles
 /// whose damage reached the crack damage, and q is computed when the wall contacts change
 /// (small strains and rotations; `solver/consistency.rs`). On a cylinder the curved face

@@ -2,10 +2,10 @@
 //! volumes shared in proportion to r³, per-particle smoothing lengths, symmetric h_ij, the
 //! automatic kernel correction and the `Consistent` momentum form (`saxum_gpd::solver`
 //! setup, `GpdConfig::momentum`). Verification on an 8,000-sphere packing (radius ratio
-//! 1.5): a linear velocity field gives a uniform strain rate; the P-wave speed (`Symmetric`
-//! form; the `Consistent` one is `#[ignore]`d, +6.9% at present); the
-//! homogeneous cube's uniaxial and true-triaxial peaks against its strength criterion on a
-//! 1,000-sphere packing (default suite) and on the 8,000-sphere one (`#[ignore]`).
+//! 1.5): a linear velocity field gives a uniform strain rate; the P-wave speed with both
+//! momentum forms; the homogeneous cube's uniaxial and true-triaxial peaks against its
+//! strength criterion on a 1,000-sphere packing (default suite) and on the 8,000-sphere one
+//! (`#[ignore]`; its true-triaxial peak fails at present).
 mod common;
 use common::*;
 use saxum_core::effect::{entry as ef, NONE};
@@ -102,12 +102,11 @@ fn p_wave_speed_on_a_packing_within_3_percent() {
     assert!(err.abs() < 0.03, "wave speed error {err}");
 }
 
-/// The same with the `Consistent` form (the default on packings). **Fails at present**
-/// (measured +6.9%): its residual carries a systematic normal part in the layers next to
-/// the free faces (the r³ volumes do not follow the packing's layering against a wall), so
-/// the stress-dependent correction stiffens the free ends (docs/validation.md).
+/// The same with the `Consistent` form (the default on packings): measured +1.55%. Fails
+/// (+6.9%, +7.6%) when the residual's components normal to a free face are taken with the
+/// run's truncated-support B (the mirrored exterior's traction), which stiffens the free
+/// ends (docs/validation.md).
 #[test]
-#[ignore]
 fn p_wave_speed_consistent_form_within_3_percent() {
     let err = p_wave_error(MomentumForm::Consistent);
     assert!(err.abs() < 0.03, "wave speed error {err}");
@@ -227,27 +226,29 @@ fn true_triaxial(rate: f64) -> LoadingConfig {
     }
 }
 
-/// Uniaxial and true-triaxial (σ2 = 20, σ3 = 5 MPa) peaks of a homogeneous cube of `n`
-/// spheres against the criterion, within `tol`.
+/// The peak of the homogeneous cube `spec` under the loading `lc` (`name` in the report)
+/// against the criterion, within `tol`.
+fn peak_within(spec: &Specimen, name: &str, lc: fn(f64) -> LoadingConfig, steps: f64, tol: f64) {
+    let [s1, s2, s3, want] = peak(spec, lc, steps);
+    let err = s1 / want - 1.0;
+    println!(
+        "{} spheres, {name}: peak σ1 = {:.3} MPa at σ2 = {:.3}, σ3 = {:.3} MPa; criterion \
+         {:.3} MPa; error {:.2}%",
+        spec.len(),
+        s1 / 1e6,
+        s2 / 1e6,
+        s3 / 1e6,
+        want / 1e6,
+        100.0 * err
+    );
+    assert!(err.abs() < tol, "{name}: peak error {err}");
+}
+
+/// Uniaxial and true-triaxial (σ2 = 20, σ3 = 5 MPa) peaks of a homogeneous cube against the
+/// criterion, within `tol`.
 fn peaks_within(spec: &Specimen, steps: f64, tol: f64) {
-    for (name, lc) in [
-        ("uniaxial", uniaxial as fn(f64) -> LoadingConfig),
-        ("true triaxial", true_triaxial),
-    ] {
-        let [s1, s2, s3, want] = peak(spec, lc, steps);
-        let err = s1 / want - 1.0;
-        println!(
-            "{} spheres, {name}: peak σ1 = {:.3} MPa at σ2 = {:.3}, σ3 = {:.3} MPa; criterion \
-             {:.3} MPa; error {:.2}%",
-            spec.len(),
-            s1 / 1e6,
-            s2 / 1e6,
-            s3 / 1e6,
-            want / 1e6,
-            100.0 * err
-        );
-        assert!(err.abs() < tol, "{name}: peak error {err}");
-    }
+    peak_within(spec, "uniaxial", uniaxial, steps, tol);
+    peak_within(spec, "true triaxial", true_triaxial, steps, tol);
 }
 
 /// The same harness on a homogeneous 10³ simple-cubic lattice (kernel correction listed):
@@ -261,7 +262,7 @@ fn homogeneous_lattice_peaks_match_the_criterion() {
 }
 
 /// The homogeneous 1,000-sphere packing with the default momentum form (`Consistent` on
-/// packings): uniaxial and true-triaxial peaks within 3% of the criterion (measured −1.35%
+/// packings): uniaxial and true-triaxial peaks within 3% of the criterion (measured −0.69%
 /// and −1.49%; the `Symmetric` form peaks at −56% uniaxially, its stress scattering from
 /// 0.57 to 1.36 of σ1 between the 5th and 95th percentiles in the elastic range, against
 /// 0.993–1.006 with `Consistent`).
@@ -271,17 +272,28 @@ fn homogeneous_packing_peaks_match_the_criterion() {
     peaks_within(&spec, 1500.0, 0.03);
 }
 
-/// The homogeneous 8,000-sphere cube (as above; `#[ignore]`: minutes). **Fails at
-/// present**: uniform stress in the elastic range (σ_yy/σ1 0.993–1.003 at 20 MPa), but the
-/// uniaxial peak is 25.0 MPa (−37%); docs/validation.md.
+/// The homogeneous 8,000-sphere cube, uniaxial (as above; `#[ignore]`: 3.6 min): measured
+/// −1.00% (−37% when part of the `Consistent` correction used the particle's own stress, an
+/// instability at the free faces; docs/validation.md).
 #[test]
 #[ignore]
-fn homogeneous_packing_peaks_match_the_criterion_8000() {
-    peaks_within(cube_8000(), 3000.0, 0.03);
+fn homogeneous_packing_uniaxial_peak_matches_the_criterion_8000() {
+    peak_within(cube_8000(), "uniaxial", uniaxial, 3000.0, 0.03);
+}
+
+/// The homogeneous 8,000-sphere cube, true triaxial (`#[ignore]`: minutes). **Fails at
+/// present**: 55.69 MPa against 86.38 (−35.5%); edge particles between two walls are
+/// damaged by the first-contact transient of the servo walls and lead the failure
+/// (docs/validation.md, "GPD peaks on large packings").
+#[test]
+#[ignore]
+fn homogeneous_packing_true_triaxial_peak_matches_the_criterion_8000() {
+    peak_within(cube_8000(), "true triaxial", true_triaxial, 3000.0, 0.03);
 }
 
 /// The homogeneous 2,000-sphere cube of radius ratio 2 (as above; `#[ignore]`: 4 min).
-/// **Fails at present**: uniaxial −1.14%, true triaxial −34% (docs/validation.md).
+/// **Fails at present**: true triaxial −34.5% (the first-contact transient, as on the
+/// 8,000-sphere cube; docs/validation.md).
 #[test]
 #[ignore]
 fn homogeneous_packing_peaks_match_the_criterion_2000_ratio_2() {

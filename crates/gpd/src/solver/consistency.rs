@@ -1,20 +1,28 @@
 //! Zeroth-order residual of the momentum sum (`GpdConfig::momentum` = `Consistent`; the
 //! equations and sources in [`crate::config::MomentumForm`]).
 //!
-//! q_i = Σ_j m_j (B_i + B_j)∇_iW_ij over the real pairs, the images of the walls in contact
-//! and virtual mirror images across every free face of the specimen (the image machinery of
-//! `images.rs` with six walls: the walls in contact where they are, and on the faces without
-//! one a plane at the outermost deformed cell face of the particles, λ_i·s_i/2 from the
-//! centre, as the wall contact rule puts a wall), with the B_i of the run (the kernel
-//! correction over the real pairs and the images of the walls in contact). Of a virtual
-//! image only the components along the axes it is mirrored across count. A uniform stress σ
-//! then leaves F_i^sym − m_i (σ/ρ²)·q_i = −m_i (σ/ρ²)·Σ_{virtual images} (normal part): zero
-//! on a particle with a full support, and at a free face the normal traction of the
-//! mirrored exterior without the particle-scale noise of the irregular set. q and the
-//! wall-load factors κ are computed when the wall contacts change (at the first step and
-//! when a wall comes into or out of contact) and kept in between (a small-strain,
-//! small-rotation approximation). On a cylinder, whose curved face is not a box face,
-//! q_i = 0 on the particles whose support reaches that face.
+//! Two sums of m_j (B_i + B_j)∇_iW_ij are formed over the real pairs and the images of six
+//! walls: the walls in contact where they are, and on the faces without one a plane at the
+//! outermost deformed cell face of the particles, λ_i·s_i/2 from the centre, as the wall
+//! contact rule puts a wall (the image machinery of `images.rs`):
+//! * r_i with the B_i of the run (the kernel correction over the real pairs and the images
+//!   of the walls in contact), of a virtual image (across a free face) only the components
+//!   along the axes it is mirrored across;
+//! * n_i with B from every face mirrored, all components: the particle-scale noise of the
+//!   irregular set, without the truncation of the support at the free faces.
+//!
+//! q_i takes r_i's components, except along the normal of a free face that the particle's
+//! support crosses, where it takes n_i's. A uniform stress σ then leaves
+//! F_i^sym − m_i (σ/ρ²)·q_i: zero on a particle with a full support; at a free face no
+//! tangential force (r_i there holds the tangential noise of the truncated support) and the
+//! normal force of the symmetric form less its noise, σ·(Σ_real − n_i) along the normal,
+//! the free-face traction of the antisymmetric form, whose free-cube wave speed is exact
+//! (the normal components of r_i there, the mirrored exterior's traction with the run's
+//! truncated-support B, stiffen a free face: c_p +7.6% on the free 8,000-sphere cube;
+//! docs/validation.md). q and the wall-load factors κ are computed when the wall contacts
+//! change (at the first step and when a wall comes into or out of contact) and kept in
+//! between (a small-strain, small-rotation approximation). On a cylinder, whose curved face
+//! is not a box face, q_i = 0 on the particles whose support reaches that face.
 
 use super::images::{face_gap, image_tensor, unpack, NONE};
 use super::tensor::mat_vec;
@@ -27,9 +35,8 @@ use saxum_core::{Boundary, Mat3, Vec3};
 /// The residual of the `Consistent` form and when it was computed.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub(super) struct Residual {
-    /// q_i = n_i + t_i in slot order: n_i over the real pairs and all the images (the
-    /// particle-scale noise), t_i the tangential parts of the virtual images, taken back.
-    pub q: Vec<(Vec3, Vec3)>,
+    /// q_i in slot order.
+    pub q: Vec<Vec3>,
     /// The wall contact flags q was computed for (None: not yet).
     key: Option<Vec<bool>>,
     /// Particles left without the correction (support reaching a curved face).
@@ -53,7 +60,7 @@ impl Residual {
             })
             .collect();
         Residual {
-            q: vec![(Vec3::zeros(), Vec3::zeros()); pos.len()],
+            q: vec![Vec3::zeros(); pos.len()],
             key: None,
             skip,
             kappa: Vec::new(),
@@ -96,38 +103,43 @@ impl GpdSolver {
         let res = self.q0.as_mut().expect("checked above");
         let skip = &res.skip;
         res.q.par_iter_mut().enumerate().for_each(|(i, qi)| {
-            *qi = (Vec3::zeros(), Vec3::zeros());
+            *qi = Vec3::zeros();
             if skip[i] {
                 return;
             }
-            // q over the run's B (accumulated in t), n over the mirrored B; t = q − n.
-            let (n, t) = (&mut qi.0, &mut qi.1);
+            // r over the run's B, n over the mirrored B; `normal[a]`: the support crosses a
+            // free face normal to axis a.
+            let (mut r, mut n) = (Vec3::zeros(), Vec3::zeros());
+            let mut normal = [false; 3];
             let (bi, bxi) = (b_of(i), bx_of(i));
             for sl in Self::active(slots, sstart, i) {
                 let j = sl.j as usize;
-                *t += mat_vec(&(bi + b_of(j)), &sl.g) * mass[j];
-                *n += mat_vec(&(bxi + bx_of(j)), &sl.g) * mass[j];
+                r += mat_vec(&(bi + b_of(j)), &sl.g) * mass[j];
+                n += mat_vec(&(bxi + bx_of(j)), &sl.g) * mass[j];
             }
             for k in gstart[i] as usize..gstart[i + 1] as usize {
                 let (_, j, code) = gpair[k];
                 let j = j as usize;
                 let code = unpack(code);
-                let bj = image_tensor(&b_of(j), code);
-                let c = mat_vec(&(bi + bj), &ggrad[k]) * mass[j];
-                *t += c;
-                *n += mat_vec(&(bxi + image_tensor(&bx_of(j), code)), &ggrad[k]) * mass[j];
+                let c = mat_vec(&(bi + image_tensor(&b_of(j), code)), &ggrad[k]) * mass[j];
+                n += mat_vec(&(bxi + image_tensor(&bx_of(j), code)), &ggrad[k]) * mass[j];
                 // An image across a free face: only its components along the free axes
-                // it is mirrored across count (the traction normal to the face).
+                // it is mirrored across count in r (the traction normal to the face).
                 let across = code.map(|w| w != NONE && free[w as usize]);
                 if across.iter().any(|&a| a) {
                     for (a, &on) in across.iter().enumerate() {
-                        if !on {
-                            t[a] -= c[a];
+                        if on {
+                            r[a] += c[a];
+                            normal[a] = true;
                         }
                     }
+                } else {
+                    r += c;
                 }
             }
-            *t -= *n;
+            for a in 0..3 {
+                qi[a] = if normal[a] { n[a] } else { r[a] };
+            }
         });
         res.key = Some(gon_run.clone());
         // Back to the images of the run.

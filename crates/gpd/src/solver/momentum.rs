@@ -5,8 +5,8 @@
 //! one carries no artificial stress); without terms and damage it forms
 //! C_i·Σ_j m_j ∇W_ij + Σ_j C_j (m_j ∇W_ij) in scalar accumulators (fewer operations per pair).
 //! With the `Consistent` form (`consistency.rs`) each particle's force is reduced by
-//! m_i ((σ̄_i/ρ̄_i²)·n_i + (σ_i/ρ_i²)·t_i) (q_i = n_i + t_i), σ̄/ρ̄² the Shepard average of
-//! σ/ρ² over the support, except on particles whose damage reached the crack damage.
+//! m_i (σ̄_i/ρ̄_i²)·q_i, σ̄/ρ̄² the Shepard average of σ/ρ² over the support, except on
+//! particles whose damage reached the crack damage.
 
 use super::tensor::mat_vec;
 use super::terms::{MomentumTerm, PairCtx};
@@ -39,7 +39,7 @@ impl GpdSolver {
         } else {
             Vec::new()
         };
-        let (sr, sbar) = (&self.st.sig_rho2, &sbar);
+        let sbar = &sbar;
         let cd = self.law.crack_damage;
         let ctx = PairCtx {
             pos,
@@ -107,8 +107,7 @@ impl GpdSolver {
                 *pw = 0.5 * diss * mass[i];
                 if let Some(q) = q0 {
                     if !(DMG && dmg[i] >= cd) {
-                        let (n, t) = &q[i];
-                        *f -= (mat_vec(&sbar[i], n) + mat_vec(&sr[i], t)) * mass[i];
+                        *f -= mat_vec(&sbar[i], &q[i]) * mass[i];
                     }
                 }
                 for gf in &gforce[gstart[i] as usize..gstart[i + 1] as usize] {
