@@ -272,7 +272,7 @@ fn homogeneous_packing_peaks_match_the_criterion() {
     peaks_within(&spec, 1500.0, 0.03);
 }
 
-/// The homogeneous 8,000-sphere cube, uniaxial (as above; `#[ignore]`: 3.6 min): measured
+/// The homogeneous 8,000-sphere cube, uniaxial (as above; `#[ignore]`: 132 s): measured
 /// −1.00% (−37% when part of the `Consistent` correction used the particle's own stress, an
 /// instability at the free faces; docs/validation.md).
 #[test]
