@@ -496,6 +496,9 @@ fn info(path: &Path, sets: &[String]) -> Result<(), String> {
         let head = if k == 0 { "effects" } else { "" };
         println!("{head:<16}{} ({})", e.name, e.placement);
     }
+    for (name, value) in sim.solver.settings() {
+        println!("{name:<16}{value}");
+    }
     println!("particles       {}", sp.len());
     println!("specimen        {}", sim.specimen_origin.describe());
     println!(

@@ -490,6 +490,36 @@ fn info_says_whether_the_packing_was_generated_or_reused() {
     let _ = std::fs::remove_dir_all(&cache);
 }
 
+/// `saxum info` prints the method's resolved settings: the GPD momentum form chosen by
+/// `Auto` on a packing, or the scene's own choice.
+#[test]
+fn info_prints_the_resolved_method_settings() {
+    let info = |sets: &[&str]| {
+        let mut c = saxum();
+        c.arg("info")
+            .arg(root().join("tests/scenes/good/small-gpd-packing.ron"))
+            .env("SAXUM_CACHE_DIR", "off");
+        for s in sets {
+            c.args(["--set", s]);
+        }
+        let out = c.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let auto = info(&[]);
+    assert!(
+        auto.contains("momentum        Consistent, by Auto"),
+        "{auto}"
+    );
+    assert!(auto.contains("smoothing       CubicSpline"), "{auto}");
+    let sym = info(&["method.momentum=Symmetric"]);
+    assert!(sym.contains("momentum        Symmetric ("), "{sym}");
+}
+
 /// Plausibility warnings reach stderr from `check` (which still succeeds), located.
 #[test]
 fn check_prints_located_plausibility_warnings() {

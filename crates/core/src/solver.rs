@@ -139,6 +139,11 @@ pub trait Solver: Send {
     fn timers(&self) -> &StageTimers;
     /// The active effects in scene order, each with where it runs in the step.
     fn active_effects(&self) -> Vec<crate::ActiveEffect>;
+    /// The method's resolved settings that a scene may leave to a default or to `Auto`
+    /// (name, value with how it was chosen), for `saxum info`; none by default.
+    fn settings(&self) -> Vec<(&'static str, String)> {
+        Vec::new()
+    }
     /// The complete evolving state (particles, interactions and their histories, neighbour
     /// lists with their reference positions, cracks, clock, damping accounts, cached time
     /// step), serialised: restored into a solver built from the same scene with

@@ -544,6 +544,17 @@ impl Solver for DemSolver {
     fn active_effects(&self) -> Vec<ActiveEffect> {
         self.active.clone()
     }
+    fn settings(&self) -> Vec<(&'static str, String)> {
+        let shear = match self.law().shear {
+            crate::config::ShearIncrement::AvoidRatcheting => {
+                "AvoidRatcheting (Yade's default: α(v_y − v_x) − (R_x ω_x + R_y ω_y) × n)"
+            }
+            crate::config::ShearIncrement::ContactPoint => {
+                "ContactPoint (contact-point velocity, energy-conserving)"
+            }
+        };
+        vec![("shear increment", shear.to_string())]
+    }
 
     fn save_state(&self) -> Result<Vec<u8>, String> {
         self.save()

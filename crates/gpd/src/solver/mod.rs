@@ -177,6 +177,8 @@ pub struct GpdSolver {
     /// Per-particle cell sizes and smoothing lengths (None on a lattice: uniform dx and h).
     irr: Option<Irregular>,
     h_over_dx: f64,
+    /// The scene's momentum form (`Auto` resolved into `q0`).
+    momentum: crate::config::MomentumForm,
     /// The residual q_i and wall-load factors of the `Consistent` momentum form
     /// (`consistency.rs`; None: the symmetric form).
     q0: Option<consistency::Residual>,
@@ -442,6 +444,32 @@ impl Solver for GpdSolver {
     }
     fn active_effects(&self) -> Vec<ActiveEffect> {
         self.active.clone()
+    }
+    fn settings(&self) -> Vec<(&'static str, String)> {
+        let how = match self.momentum {
+            crate::config::MomentumForm::Auto => ", by Auto",
+            _ => "",
+        };
+        let form = if self.q0.is_some() {
+            format!("Consistent{how} (irregular particle set: residual of the undeformed specimen removed)")
+        } else {
+            format!("Symmetric{how} (momentum-conserving pair form)")
+        };
+        let sizes = if self.irr.is_some() {
+            "per particle, h_i = h_over_dx·V_i^(1/3), pairs h_ij = (h_i + h_j)/2"
+        } else {
+            "uniform, h = h_over_dx·dx"
+        };
+        vec![
+            ("momentum", form),
+            (
+                "smoothing",
+                format!(
+                    "{:?}, h_over_dx {}, {sizes}",
+                    self.kernel.kind, self.h_over_dx
+                ),
+            ),
+        ]
     }
 
     fn save_state(&self) -> Result<Vec<u8>, String> {

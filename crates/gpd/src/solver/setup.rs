@@ -239,6 +239,7 @@ impl GpdSolver {
             timers: StageTimers::default(),
             irr,
             h_over_dx: cfg.h_over_dx,
+            momentum: cfg.momentum,
             q0: None,
             st,
         };
