@@ -180,16 +180,7 @@ pub fn parse_compare<M: MethodSpec, E: EffectEntry>(
     let c: Compare<M, E> = validate::deserialize_as(text, file)?;
     let mut v = Validator::default();
     c.validate(&mut v);
-    if let Some((field, message)) = v.errors.into_iter().next() {
-        let (line, col) = validate::locate(text, &field);
-        return Err(SceneError {
-            file: file.to_string(),
-            line,
-            col,
-            field,
-            message,
-        });
-    }
+    validate::first_error(v, text, file, validate::locate)?;
     Ok(c)
 }
 

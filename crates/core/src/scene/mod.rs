@@ -396,16 +396,7 @@ pub fn parse<M: MethodSpec, E: EffectEntry>(
     let scene = validate::deserialize(text, file)?;
     let mut v = Validator::default();
     scene.validate(&mut v);
-    if let Some((field, message)) = v.errors.into_iter().next() {
-        let (line, col) = validate::locate(text, &field);
-        return Err(SceneError {
-            file: file.to_string(),
-            line,
-            col,
-            field,
-            message,
-        });
-    }
+    validate::first_error(v, text, file, validate::locate)?;
     Ok(scene)
 }
 

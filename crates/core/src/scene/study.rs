@@ -371,16 +371,7 @@ pub fn parse_study<E: EffectEntry>(text: &str, file: &str) -> Result<Study<E>, S
     let s: Study<E> = validate::deserialize_as(text, file)?;
     let mut v = Validator::default();
     s.validate(&mut v);
-    if let Some((field, message)) = v.errors.into_iter().next() {
-        let (line, col) = validate::locate_indexed(text, &field);
-        return Err(SceneError {
-            file: file.to_string(),
-            line,
-            col,
-            field,
-            message,
-        });
-    }
+    validate::first_error(v, text, file, validate::locate_indexed)?;
     Ok(s)
 }
 

@@ -175,6 +175,30 @@ fn integer_hint(text: &str, err: &mut SceneError) {
     };
 }
 
+/// Refuses `text` with the first error `v` collected (field path and message), located in
+/// the text by `locate` ([`locate`] for field names, [`locate_indexed`] for paths with list
+/// indices); `Ok` when every check passed.
+pub(super) fn first_error(
+    v: super::Validator,
+    text: &str,
+    file: &str,
+    locate: fn(&str, &str) -> (usize, usize),
+) -> Result<(), super::SceneError> {
+    match v.errors.into_iter().next() {
+        None => Ok(()),
+        Some((field, message)) => {
+            let (line, col) = locate(text, &field);
+            Err(super::SceneError {
+                file: file.to_string(),
+                line,
+                col,
+                field,
+                message,
+            })
+        }
+    }
+}
+
 /// Finds the line and column of a dotted field path in RON text: each path component is
 /// searched (as `name:`) after the previous one; indices `[k]` and enum variant names are
 /// skipped. Falls back to the last component found.
