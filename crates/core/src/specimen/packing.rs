@@ -383,7 +383,9 @@ impl Packer {
             *v = Vec3::zeros();
         }
         self.build_list();
-        let mut best: Option<(Vec<Vec3>, f64)> = None;
+        // The densest accepted state: its positions (one buffer, overwritten) and scale.
+        let mut best_pos = vec![Vec3::zeros(); self.pos.len()];
+        let mut best_s: Option<f64> = None;
         let mut stage = 0;
         let mut stage_iter = 0;
         while stage < targets.len() && self.iterations < MAX_TOTAL_ITER {
@@ -394,11 +396,9 @@ impl Packer {
             let rmin = self.rmin_abs();
             let d = (2.0 * st.energy / n).sqrt() / rmin;
             let quiet = (st.f2 / n).sqrt() < F_TOL * tau * rmin;
-            if quiet
-                && st.max_ov <= ACCEPT_OVERLAP * rmin
-                && best.as_ref().is_none_or(|b| self.s > b.1)
-            {
-                best = Some((self.pos.clone(), self.s));
+            if quiet && st.max_ov <= ACCEPT_OVERLAP * rmin && best_s.is_none_or(|b| self.s > b) {
+                best_pos.copy_from_slice(&self.pos);
+                best_s = Some(self.s);
             }
             if (quiet && (d / tau - 1.0).abs() < 0.2) || stage_iter >= STAGE_ITER {
                 stage += 1;
@@ -412,8 +412,8 @@ impl Packer {
                 self.build_list();
             }
         }
-        if let Some((pos, s)) = best {
-            self.pos.copy_from_slice(&pos);
+        if let Some(s) = best_s {
+            self.pos.copy_from_slice(&best_pos);
             self.s = s;
         }
     }
