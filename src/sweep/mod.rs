@@ -18,6 +18,7 @@
 //! `--variant K` runs run K only (one task of a Slurm job array, [`slurm`]); `--collect`
 //! only writes the table, from whatever runs are finished in `DIR`.
 
+pub mod one_at_a_time;
 pub mod slurm;
 pub mod table;
 
@@ -194,7 +195,8 @@ fn expand(
 /// alone is refused, else at `axes` naming the variant's combination.
 fn blame(ls: &LoadedStudy, base: &Base, v: &Variant<EffectConfig>, err: String) -> SceneError {
     let s = &ls.study;
-    for (a, (axis, &k)) in s.axes.iter().zip(&v.choice).enumerate() {
+    for (a, (axis, k)) in s.axes.iter().zip(&v.choice).enumerate() {
+        let Some(k) = *k else { continue };
         let mut alone = s.variant(0);
         alone.sets = s.sets.clone();
         alone.effects.clear();

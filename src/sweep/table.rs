@@ -6,11 +6,11 @@
 //! `figures/sweep_<axis>.png|svg` (the axis key with `_` for every other character than letters and digits): each main metric against that parameter, one series per
 //! combination of the other axes' values.
 
-use super::{state, Plan, State, Task};
+use super::{one_at_a_time, state, Plan, State, Task};
 use crate::results::{load_run, table, Quantity, RunOutcome};
 use saxum_analysis::plot::{sweep_figure, SweepPanel};
 use saxum_core::io::write_atomic;
-use saxum_core::scene::study::StudyAxis;
+use saxum_core::scene::study::{Combine, StudyAxis};
 use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -119,7 +119,7 @@ fn csv_field(s: &str) -> String {
 }
 
 /// A Markdown table cell (`|` escaped).
-fn md_cell(s: &str) -> String {
+pub(super) fn md_cell(s: &str) -> String {
     s.replace('|', "\\|")
 }
 
@@ -263,7 +263,9 @@ pub fn write(plan: &Plan) -> Result<Written, String> {
             // Series: the runs that share every other axis value (and block).
             let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
             for (k, t) in done.iter().enumerate() {
-                let Some(y) = q.scaled(k) else { continue };
+                let (Some(y), Some(c)) = (q.scaled(k), t.variant.choice[a]) else {
+                    continue;
+                };
                 let mut others: Vec<String> = t
                     .variant
                     .overrides
@@ -276,7 +278,7 @@ pub fn write(plan: &Plan) -> Result<Written, String> {
                     others.insert(0, l.clone());
                 }
                 let label = others.join(", ");
-                let x = xs[t.variant.choice[a]];
+                let x = xs[c];
                 match series.iter_mut().find(|(l, _)| *l == label) {
                     Some((_, p)) => p.push((x, y)),
                     None => series.push((label, vec![(x, y)])),
@@ -366,6 +368,22 @@ pub fn write(plan: &Plan) -> Result<Written, String> {
             }
         }
         let _ = writeln!(md, "| {} |", row.join(" | "));
+    }
+    let runs: Vec<one_at_a_time::Run> = done
+        .iter()
+        .map(|t| one_at_a_time::Run {
+            variant: &t.variant,
+            label: t.label.as_deref(),
+        })
+        .collect();
+    if s.combine == Combine::OneAtATime {
+        md.push_str(&one_at_a_time::ablation_table(&runs, &quantities));
+    }
+    if s.accuracy_cost {
+        let (text, figs) =
+            one_at_a_time::accuracy_cost(dir, s, &runs, &quantities, &flat, &mut warnings);
+        md.push_str(&text);
+        figures.extend(figs);
     }
     if !figures.is_empty() {
         md.push_str("\n## Figures\n\n");

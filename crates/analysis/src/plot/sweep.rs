@@ -25,33 +25,15 @@ const SWEEP_PALETTE: [RGBColor; 6] = [
 /// Pixels of one panel.
 const PANEL: (u32, u32) = (900, 650);
 
-fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, param: &str, p: &SweepPanel) -> R {
-    let pts = || p.series.iter().flat_map(|s| s.1.iter());
-    let (x0, x1) = range(pts().map(|q| q.0), 0.05);
-    let (y0, y1) = range(pts().map(|q| q.1), 0.08);
-    let mut chart = ChartBuilder::on(area)
-        .margin(20)
-        .margin_right(40)
-        .caption(&p.metric, (FAMILY, DESC))
-        .x_label_area_size(70)
-        .y_label_area_size(120)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(e)?;
-    let fx = |v: &f64| format_tick(*v, x1 - x0);
-    let fy = |v: &f64| format_tick(*v, y1 - y0);
-    chart
-        .configure_mesh()
-        .x_label_formatter(&fx)
-        .y_label_formatter(&fy)
-        .x_desc(param)
-        .label_style((FAMILY, TICK - 6))
-        .axis_desc_style((FAMILY, TICK))
-        .light_line_style(RGBColor(235, 235, 235))
-        .bold_line_style(RGBColor(200, 200, 200))
-        .x_labels(6)
-        .y_labels(6)
-        .draw()
-        .map_err(e)?;
+/// Draws the panel's series (lines and points) and its legend on a chart of any axes.
+fn draw_points<'a, DB: DrawingBackend + 'a, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    p: &SweepPanel,
+) -> R
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
     let mut legend = false;
     for (k, (label, s)) in p.series.iter().enumerate() {
         let col = SWEEP_PALETTE[k % SWEEP_PALETTE.len()];
@@ -81,12 +63,82 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, param: &str, p:
     Ok(())
 }
 
+/// Axis range of positive values on a logarithmic axis: a factor 1.25 beyond the extremes.
+fn log_range(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for x in v.filter(|x| x.is_finite() && *x > 0.0) {
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    if !lo.is_finite() {
+        return (0.1, 10.0);
+    }
+    (lo / 1.25, hi * 1.25)
+}
+
+/// The mesh style of every sweep panel.
+fn style_mesh<X, Y, DB>(m: &mut plotters::chart::MeshStyle<'_, '_, X, Y, DB>, param: &str)
+where
+    X: Ranged,
+    Y: Ranged,
+    DB: DrawingBackend,
+{
+    m.x_desc(param)
+        .label_style((FAMILY, TICK - 6))
+        .axis_desc_style((FAMILY, TICK))
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(200, 200, 200))
+        .x_labels(6)
+        .y_labels(6);
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    param: &str,
+    p: &SweepPanel,
+    log: bool,
+) -> R {
+    let pts = || p.series.iter().flat_map(|s| s.1.iter());
+    let mut builder = ChartBuilder::on(area);
+    builder
+        .margin(20)
+        .margin_right(40)
+        .caption(&p.metric, (FAMILY, DESC))
+        .x_label_area_size(70)
+        .y_label_area_size(120);
+    if log {
+        let (x0, x1) = log_range(pts().map(|q| q.0));
+        let (y0, y1) = log_range(pts().map(|q| q.1));
+        let mut chart = builder
+            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .map_err(e)?;
+        let f = |v: &f64| format!("{v:.3}");
+        let mut mesh = chart.configure_mesh();
+        mesh.x_label_formatter(&f).y_label_formatter(&f);
+        style_mesh(&mut mesh, param);
+        mesh.draw().map_err(e)?;
+        draw_points(&mut chart, p)
+    } else {
+        let (x0, x1) = range(pts().map(|q| q.0), 0.05);
+        let (y0, y1) = range(pts().map(|q| q.1), 0.08);
+        let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(e)?;
+        let fx = |v: &f64| format_tick(*v, x1 - x0);
+        let fy = |v: &f64| format_tick(*v, y1 - y0);
+        let mut mesh = chart.configure_mesh();
+        mesh.x_label_formatter(&fx).y_label_formatter(&fy);
+        style_mesh(&mut mesh, param);
+        mesh.draw().map_err(e)?;
+        draw_points(&mut chart, p)
+    }
+}
+
 fn draw_grid<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
     param: &str,
     panels: &[SweepPanel],
     cols: usize,
+    log: bool,
 ) -> R {
     root.fill(&WHITE).map_err(e)?;
     let body = root
@@ -95,7 +147,7 @@ fn draw_grid<DB: DrawingBackend>(
         .map_err(e)?;
     let rows = panels.len().div_ceil(cols);
     for (area, p) in body.split_evenly((rows, cols)).iter().zip(panels) {
-        draw_panel(area, param, p)?;
+        draw_panel(area, param, p, log)?;
     }
     Ok(())
 }
@@ -107,6 +159,41 @@ pub fn sweep_figure(
     param: &str,
     panels: &[SweepPanel],
 ) -> Result<Vec<PathBuf>, AnalysisError> {
+    grid_figure(stem, title, param, panels, false)
+}
+
+/// Writes STEM.png and STEM.svg: the panels on log–log axes (points ≤ 0 are not drawn): the
+/// accuracy–cost (Pareto) figure of a study, error against cost, one series per knob.
+pub fn pareto_figure(
+    stem: &Path,
+    title: &str,
+    cost: &str,
+    panels: &[SweepPanel],
+) -> Result<Vec<PathBuf>, AnalysisError> {
+    let positive: Vec<SweepPanel> = panels
+        .iter()
+        .map(|p| SweepPanel {
+            metric: p.metric.clone(),
+            series: p
+                .series
+                .iter()
+                .map(|(l, s)| {
+                    let pts = s.iter().copied().filter(|q| q.0 > 0.0 && q.1 > 0.0);
+                    (l.clone(), pts.collect())
+                })
+                .collect(),
+        })
+        .collect();
+    grid_figure(stem, title, cost, &positive, true)
+}
+
+fn grid_figure(
+    stem: &Path,
+    title: &str,
+    param: &str,
+    panels: &[SweepPanel],
+    log: bool,
+) -> Result<Vec<PathBuf>, AnalysisError> {
     let cols = match panels.len() {
         0..=1 => 1,
         2..=4 => 2,
@@ -117,7 +204,7 @@ pub fn sweep_figure(
     both(
         stem,
         size,
-        |r| draw_grid(r, title, param, panels, cols),
-        |r| draw_grid(r, title, param, panels, cols),
+        |r| draw_grid(r, title, param, panels, cols, log),
+        |r| draw_grid(r, title, param, panels, cols, log),
     )
 }

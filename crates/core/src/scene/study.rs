@@ -10,15 +10,18 @@
 //!         Set(path: "method.tensile_strength", values: ["5e6", "10e6", "20e6"]),
 //!         Effects(lists: [[Rotation], [Rotation, LocalDamping(lambda: 0.4)]]),
 //!     ],
-//!     combine: Grid,                              // or Zip
+//!     combine: Grid,                              // or Zip, OneAtATime
 //! )
 //! ```
 //!
 //! A `Set` axis takes `--set` values (RON text, as on the command line); an `Effects` axis
 //! replaces the effect list (of one method block, `block: "dem"`, when the base is a compare
 //! file). `Grid` runs every combination, the first axis varying slowest; `Zip` runs the k-th
-//! value of every axis together (all axes of one length). Variant `k` gets the folder name
-//! `KKKK-path=value_path=value` ([`Variant::folder`]), stable for a given study file.
+//! value of every axis together (all axes of one length); `OneAtATime` runs the base scene
+//! first, then each value of each axis alone with every other axis left at the base (an
+//! ablation study: 1 + Σ axis lengths runs). Variant `k` gets the folder name
+//! `KKKK-path=value_path=value` ([`Variant::folder`]; `0000-base` for the base of a
+//! `OneAtATime` study), stable for a given study file.
 
 use super::validate;
 use super::{EffectEntry, SceneError, Validator};
@@ -33,6 +36,9 @@ pub enum Combine {
     Grid,
     /// The k-th value of every axis together; every axis has the same length.
     Zip,
+    /// The base scene (variant 0), then each value of each axis alone, every other axis left
+    /// as the base has it: the runs of an ablation study, each compared with the base.
+    OneAtATime,
 }
 
 /// One axis of a study.
@@ -143,6 +149,12 @@ pub struct Study<E> {
     /// How the axes combine.
     #[serde(default)]
     pub combine: Combine,
+    /// An accuracy–cost study (`OneAtATime` only): each axis is a knob whose values are
+    /// listed from the cheapest to the most accurate; every run's E, peak and band angle are
+    /// compared with the run of its knob's last value (the reference), against its wall time
+    /// and particle-steps (the `Accuracy and cost` section of `study.md`, the Pareto figure).
+    #[serde(default)]
+    pub accuracy_cost: bool,
     /// Where the study writes.
     #[serde(default)]
     pub output: StudyOutput,
@@ -153,13 +165,15 @@ pub struct Study<E> {
 pub struct Variant<E> {
     /// Its number (0-based, the order of [`Study::variants`]).
     pub index: usize,
-    /// The value index taken on each axis.
-    pub choice: Vec<usize>,
+    /// The value index taken on each axis (`None`: the axis is left as the base has it,
+    /// only under [`Combine::OneAtATime`]).
+    pub choice: Vec<Option<usize>>,
     /// The study's `sets` followed by this variant's `Set` overrides.
     pub sets: Vec<String>,
     /// Effect lists to install: (block label, `""` for a scene; list).
     pub effects: Vec<(String, Vec<E>)>,
-    /// (axis key, value text) per axis, for the table.
+    /// (axis key, value text) per axis, for the table (`base` for an axis left as the base
+    /// has it).
     pub overrides: Vec<(String, String)>,
 }
 
@@ -169,15 +183,21 @@ const MAX_FOLDER: usize = 120;
 impl<E: EffectEntry> Variant<E> {
     /// The variant's folder name: `KKKK-key=value_key=value`, with every character outside
     /// `[A-Za-z0-9._=+-]` written `_` and the name cut at 120 bytes (the number keeps it
-    /// unique).
+    /// unique). Only the axes the variant sets are named; a variant that sets none (the base
+    /// of a `OneAtATime` study) is `KKKK-base`.
     pub fn folder(&self, study: &Study<E>) -> String {
         let parts: Vec<String> = study
             .axes
             .iter()
             .zip(&self.choice)
-            .map(|(a, &k)| format!("{}={}", a.key(), a.value_short(k)))
+            .filter_map(|(a, k)| k.map(|k| format!("{}={}", a.key(), a.value_short(k))))
             .collect();
-        let mut name = format!("{:04}-{}", self.index, parts.join("_"));
+        let tail = if parts.is_empty() {
+            "base".to_string()
+        } else {
+            parts.join("_")
+        };
+        let mut name = format!("{:04}-{tail}", self.index);
         name = name
             .chars()
             .map(|c| {
@@ -226,6 +246,7 @@ impl<E: EffectEntry> Study<E> {
         match self.combine {
             Combine::Grid => self.axes.iter().map(StudyAxis::len).product(),
             Combine::Zip => self.axes.first().map_or(0, StudyAxis::len),
+            Combine::OneAtATime => 1 + self.axes.iter().map(StudyAxis::len).sum::<usize>(),
         }
     }
 
@@ -234,28 +255,45 @@ impl<E: EffectEntry> Study<E> {
         self.len() == 0
     }
 
-    /// The variants, in order: for `Grid` the first axis varies slowest.
+    /// The variants, in order: for `Grid` the first axis varies slowest; for `OneAtATime`
+    /// the base, then the first axis's values, then the second's, ...
     pub fn variants(&self) -> Vec<Variant<E>> {
         (0..self.len()).map(|k| self.variant(k)).collect()
     }
 
     /// Variant `index` (< [`Study::len`]).
     pub fn variant(&self, index: usize) -> Variant<E> {
-        let choice: Vec<usize> = match self.combine {
-            Combine::Zip => vec![index; self.axes.len()],
+        let choice: Vec<Option<usize>> = match self.combine {
+            Combine::Zip => vec![Some(index); self.axes.len()],
             Combine::Grid => {
                 let mut rest = index;
-                let mut c = vec![0; self.axes.len()];
+                let mut c = vec![Some(0); self.axes.len()];
                 for (a, axis) in self.axes.iter().enumerate().rev() {
-                    c[a] = rest % axis.len();
+                    c[a] = Some(rest % axis.len());
                     rest /= axis.len();
+                }
+                c
+            }
+            Combine::OneAtATime => {
+                let mut c = vec![None; self.axes.len()];
+                let mut rest = index;
+                for (a, axis) in self.axes.iter().enumerate() {
+                    if rest == 0 {
+                        break;
+                    }
+                    if rest <= axis.len() {
+                        c[a] = Some(rest - 1);
+                        break;
+                    }
+                    rest -= axis.len();
                 }
                 c
             }
         };
         let mut sets: Vec<String> = self.sets.clone();
         let mut effects = Vec::new();
-        for (axis, &k) in self.axes.iter().zip(&choice) {
+        for (axis, k) in self.axes.iter().zip(&choice) {
+            let Some(k) = *k else { continue };
             match axis {
                 StudyAxis::Set { path, values } => {
                     sets.push(format!("{}={}", path.trim(), values[k].trim()))
@@ -271,7 +309,7 @@ impl<E: EffectEntry> Study<E> {
                 .axes
                 .iter()
                 .zip(&choice)
-                .map(|(a, &k)| (a.key(), a.value_text(k)))
+                .map(|(a, k)| (a.key(), k.map_or_else(|| "base".into(), |k| a.value_text(k))))
                 .collect(),
             choice,
             sets,
@@ -307,6 +345,14 @@ impl<E: EffectEntry> Study<E> {
         }
         v.check("axes", !self.axes.is_empty(), || {
             "a study needs one or more axes".into()
+        });
+        let one = self.combine == Combine::OneAtATime;
+        v.check("accuracy_cost", !self.accuracy_cost || one, || {
+            format!(
+                "an accuracy–cost study varies one knob at a time against its most accurate \
+                 value: it needs combine: OneAtATime, got {:?}",
+                self.combine
+            )
         });
         for (a, axis) in self.axes.iter().enumerate() {
             let f = format!("axes[{a}]");
@@ -448,12 +494,32 @@ mod tests {
         let s: Study<Fx> = parse_study(TEXT, "t.ron").unwrap();
         let v = s.variants();
         assert_eq!(v.len(), 6);
-        assert_eq!(v[3].choice, vec![1, 1]);
+        assert_eq!(v[3].choice, vec![Some(1), Some(1)]);
         assert_eq!(v[3].sets, vec!["method.young=15e9".to_string()]);
         assert_eq!(v[3].effects, vec![(String::new(), vec![Fx::Rotation])]);
         assert_eq!(v[3].folder(&s), "0003-method.young=15e9_effects=Rotation");
         assert_eq!(v[4].folder(&s), "0004-method.young=20e9_effects=none");
         assert_eq!(v[3].overrides[1], ("effects".into(), "[Rotation]".into()));
+    }
+
+    #[test]
+    fn one_at_a_time_runs_the_base_then_each_value_alone() {
+        let text = TEXT.replace("axes:", "combine: OneAtATime,\n    axes:");
+        let s: Study<Fx> = parse_study(&text, "t.ron").unwrap();
+        let v = s.variants();
+        assert_eq!(v.len(), 1 + 3 + 2);
+        assert_eq!(v[0].choice, vec![None, None]);
+        assert!(v[0].sets.is_empty() && v[0].effects.is_empty());
+        assert_eq!(v[0].folder(&s), "0000-base");
+        assert_eq!(v[0].overrides[0], ("method.young".into(), "base".into()));
+        assert_eq!(v[3].choice, vec![Some(2), None]);
+        assert_eq!(v[3].sets, vec!["method.young=20e9".to_string()]);
+        assert!(v[3].effects.is_empty());
+        assert_eq!(v[3].folder(&s), "0003-method.young=20e9");
+        assert_eq!(v[4].choice, vec![None, Some(0)]);
+        assert!(v[4].sets.is_empty());
+        assert_eq!(v[4].effects, vec![(String::new(), vec![])]);
+        assert_eq!(v[5].folder(&s), "0005-effects=Rotation");
     }
 
     #[test]
