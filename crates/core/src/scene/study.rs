@@ -536,6 +536,10 @@ mod tests {
         let e = parse_study::<Fx>(&text, "t.ron").unwrap_err();
         assert_eq!(e.field, "axes[0].values[1]");
         assert_eq!((e.line, e.col), (5, 52), "{e}");
+        let text = TEXT.replace("axes:", "accuracy_cost: true,\n    axes:");
+        let e = parse_study::<Fx>(&text, "t.ron").unwrap_err();
+        assert_eq!(e.field, "accuracy_cost");
+        assert!(e.message.contains("OneAtATime") && e.message.contains("Grid"), "{e}");
         let text = TEXT.replace(r#""20e9""#, r#""10e9""#);
         let e = parse_study::<Fx>(&text, "t.ron").unwrap_err();
         assert!(e.to_string().contains("listed twice"), "{e}");
