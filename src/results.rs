@@ -270,6 +270,11 @@ pub fn table(runs: &[Loaded]) -> Vec<Quantity> {
     row("wall time (s)", "wall_s", 1.0, &|r| {
         (format!("{:.1}", r.wall_s), Some(r.wall_s))
     });
+    row("CPU time (s)", "cpu_s", 1.0, &|r| {
+        opt(num(&r.summary, &["performance", "cpu_s"]), &|x| {
+            format!("{x:.1}")
+        })
+    });
     row("particle-steps/s", "particle_steps_per_s", 1.0, &|r| {
         opt(
             num(&r.summary, &["performance", "particle_steps_per_s"]),

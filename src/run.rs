@@ -97,6 +97,20 @@ pub struct Performance {
     /// Peak resident memory of the process (bytes; `VmHWM` of /proc/self/status), where the
     /// system reports it.
     pub peak_memory_bytes: Option<u64>,
+    /// CPU time of the process, user and system, all threads (s; /proc/self/stat), where the
+    /// system reports it: the cost measure that other load on the machine does not inflate.
+    pub cpu_s: Option<f64>,
+}
+
+/// User + system CPU time of this process, all threads (s): fields 14 and 15 of
+/// /proc/self/stat, in the kernel's fixed user-space tick of 1/100 s (`USER_HZ`).
+pub fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name start at field 3.
+    let mut rest = stat[stat.rfind(')')? + 1..].split_whitespace().skip(11);
+    let utime: u64 = rest.next()?.parse().ok()?;
+    let stime: u64 = rest.next()?.parse().ok()?;
+    Some((utime + stime) as f64 / 100.0)
 }
 
 /// Peak resident set size of this process (bytes), from `VmHWM` in /proc/self/status.
@@ -495,6 +509,7 @@ pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, S
                 .map(|(s, t, _)| (s.to_string(), t))
                 .collect(),
             peak_memory_bytes: peak_memory_bytes(),
+            cpu_s: cpu_seconds(),
         },
     };
     let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;

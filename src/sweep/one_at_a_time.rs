@@ -52,39 +52,111 @@ const ABLATION: [(&str, &str, Change); 10] = [
     ("wall_s", "wall time", Change::Relative { moved: 0.05, floor: 0.0 }),
 ];
 
+impl Change {
+    /// The change of `x` against the base's `x0`: its cell text and its size in the unit of
+    /// the threshold (a fraction, or the quantity's unit), `None` for a relative change of a
+    /// zero base.
+    fn of(&self, x0: f64, x: f64) -> (String, Option<f64>) {
+        match self {
+            Change::Relative { .. } if x0 == 0.0 => (format!("{x0} → {x}"), None),
+            Change::Relative { .. } => {
+                let r = (x - x0) / x0.abs();
+                (format!("{:+.1}%", 100.0 * r), Some(r.abs()))
+            }
+            Change::Absolute { unit, .. } => {
+                let d = x - x0;
+                (format!("{d:+.3}{unit}").replace(".000", ""), Some(d.abs()))
+            }
+        }
+    }
+
+    /// Whether a change of size `size` (and `x − x0`) counts as moved, the threshold raised
+    /// to `scatter` (the largest change among the seed runs) where that is larger.
+    fn moved(&self, size: Option<f64>, x0: f64, x: f64, scatter: f64) -> bool {
+        match (self, size) {
+            (Change::Relative { moved, floor }, Some(r)) => {
+                r > moved.max(scatter) && (x - x0).abs() >= *floor
+            }
+            (Change::Relative { floor, .. }, None) => x != x0 && (x - x0).abs() >= *floor,
+            (Change::Absolute { moved, .. }, Some(d)) => d > moved.max(scatter),
+            (Change::Absolute { .. }, None) => false,
+        }
+    }
+}
+
+/// True for a run of the study's `seed` axis (another realisation of the base).
+fn is_seed(r: &Run) -> bool {
+    r.variant
+        .overrides
+        .iter()
+        .zip(&r.variant.choice)
+        .any(|((key, _), c)| key == "seed" && c.is_some())
+}
+
+/// The mode of a strain-bands text without its angle (`single shear band (20°)`).
+fn mode_of(q: &Quantity, i: usize) -> String {
+    q.text[i].split(" (").next().unwrap_or("").to_string()
+}
+
 /// The `OneAtATime` section of `study.md`: every run's change of each quantity against the
 /// base run (of the same method block), and the quantities it moves beyond the thresholds of
-/// [`ABLATION`] (the wall time is shown, not counted). Empty when the base did not finish.
+/// [`ABLATION`] (the wall time is shown, not counted). Where the study has a `seed` axis (the
+/// base under other seeds), the largest change among those runs is the scatter of one
+/// realisation, and a change counts only beyond it (a mode change only where every seed keeps
+/// the base's mode). Empty when the base did not finish.
 pub fn ablation_table(done: &[Run], quantities: &[Quantity]) -> String {
     let by_key = |key: &str| quantities.iter().find(|q| q.key == key);
+    let base_of = |t: &Run| done.iter().position(|o| o.is_base() && o.label == t.label);
+    // Per block label and quantity: the largest change among the seed runs.
+    let scatter = |t: &Run, key: &str, how: &Change| -> f64 {
+        let Some(q) = by_key(key) else { return 0.0 };
+        done.iter()
+            .enumerate()
+            .filter(|(_, o)| is_seed(o) && o.label == t.label)
+            .filter_map(|(k, o)| {
+                let b = base_of(o)?;
+                how.of(q.scaled(b)?, q.scaled(k)?).1
+            })
+            .fold(0.0, f64::max)
+    };
+    let seeds_keep_mode = |t: &Run| -> bool {
+        let Some(q) = by_key("strain_bands") else { return true };
+        done.iter().enumerate().all(|(k, o)| {
+            !(is_seed(o) && o.label == t.label)
+                || base_of(o).is_some_and(|b| mode_of(q, b) == mode_of(q, k))
+        })
+    };
     let mut md = String::new();
+    let seeded = done.iter().any(is_seed);
     let _ = writeln!(
         md,
         "\n## Change against the base\n\nEach run changes one thing; the cells give its \
          change against the base run `0000-base` (relative for moduli, stresses, counts and \
          time; a difference for ν, the onset in points of the peak and the band angle). \
          *Moves* lists what changes by more than 5% (and 20 cracks), 0.02 in ν, 5 points in \
-         the onset, 10° in the band angle, or a different strain-band mode.\n"
+         the onset, 10° in the band angle, or a different strain-band mode.{}\n",
+        if seeded {
+            " The `seed` runs are the base under other seeds: the largest change among them is \
+             the scatter of one realisation, and a change counts as moved only beyond it (a \
+             mode change only where every seed keeps the base's mode); the last row gives \
+             those thresholds."
+        } else {
+            ""
+        }
     );
-    let cols: Vec<&str> = ABLATION
-        .iter()
-        .filter(|(k, _, _)| by_key(k).is_some())
-        .map(|(_, t, _)| *t)
-        .collect();
+    let shown: Vec<&(&str, &str, Change)> =
+        ABLATION.iter().filter(|(k, _, _)| by_key(k).is_some()).collect();
+    let cols: Vec<&str> = shown.iter().map(|(_, t, _)| *t).collect();
     let _ = writeln!(md, "| run | change | {} | mode | moves |", cols.join(" | "));
     let _ = writeln!(md, "|{}", "---|".repeat(cols.len() + 4));
     let mut any = false;
     for (k, t) in done.iter().enumerate() {
-        let Some(b) = done
-            .iter()
-            .position(|o| o.is_base() && o.label == t.label)
-        else {
-            continue;
-        };
+        let Some(b) = base_of(t) else { continue };
         if b == k {
             continue;
         }
         any = true;
+        let seed = is_seed(t);
         let change: Vec<String> = t
             .variant
             .overrides
@@ -95,56 +167,70 @@ pub fn ablation_table(done: &[Run], quantities: &[Quantity]) -> String {
             .collect();
         let mut cells = Vec::new();
         let mut moves = Vec::new();
-        for (key, title, how) in &ABLATION {
-            let Some(q) = by_key(key) else { continue };
+        for (key, title, how) in &shown {
+            let q = by_key(key).expect("shown quantities exist");
             let (Some(x0), Some(x)) = (q.scaled(b), q.scaled(k)) else {
                 cells.push("–".to_string());
                 continue;
             };
-            let moved = match how {
-                Change::Relative { moved, floor } => {
-                    let r = if x0 != 0.0 { (x - x0) / x0.abs() } else { f64::NAN };
-                    cells.push(if r.is_finite() {
-                        format!("{:+.1}%", 100.0 * r)
-                    } else {
-                        format!("{x0} → {x}")
-                    });
-                    (r.abs() > *moved || !r.is_finite() && x != x0) && (x - x0).abs() >= *floor
-                }
-                Change::Absolute { moved, unit } => {
-                    let d = x - x0;
-                    cells.push(format!("{d:+.3}{unit}").replace(".000", ""));
-                    d.abs() > *moved
-                }
-            };
-            if moved && *key != "wall_s" {
+            let (cell, size) = how.of(x0, x);
+            cells.push(cell);
+            let band = if seed { 0.0 } else { scatter(t, key, how) };
+            if !seed && *key != "wall_s" && how.moved(size, x0, x, band) {
                 moves.push(*title);
             }
         }
-        // The mode without its angle (`single shear band (20°)`): the angle has its column.
-        let mode_of = |q: &Quantity, i: usize| q.text[i].split(" (").next().unwrap_or("").to_string();
         let mode = by_key("strain_bands").map(|q| (mode_of(q, b), mode_of(q, k)));
         let mode_cell = match mode {
             Some((m0, m)) if m0 != m => {
-                moves.push("mode");
+                if !seed && seeds_keep_mode(t) {
+                    moves.push("mode");
+                }
                 format!("{} → {}", md_cell(&m0), md_cell(&m))
             }
             Some(_) => "same".into(),
             None => "–".into(),
         };
         let label = t.label.map(|l| format!("{l}: ")).unwrap_or_default();
+        let verdict = if seed {
+            "(seed scatter)".to_string()
+        } else if moves.is_empty() {
+            "nothing".to_string()
+        } else {
+            moves.join(", ")
+        };
         let _ = writeln!(
             md,
-            "| {} | {label}{} | {} | {mode_cell} | {} |",
+            "| {} | {label}{} | {} | {mode_cell} | {verdict} |",
             t.variant.index,
             change.join(", "),
             cells.join(" | "),
-            if moves.is_empty() {
-                "nothing".to_string()
-            } else {
-                moves.join(", ")
-            }
         );
+    }
+    if seeded {
+        // The thresholds in force for the first block's runs (every block's, for a scene).
+        if let Some(t) = done.iter().find(|t| !t.is_base() && !is_seed(t)) {
+            let cells: Vec<String> = shown
+                .iter()
+                .map(|(key, _, how)| {
+                    let band = scatter(t, key, how);
+                    match how {
+                        Change::Relative { moved, .. } => {
+                            format!("{:.1}%", 100.0 * moved.max(band))
+                        }
+                        Change::Absolute { moved, unit } => {
+                            format!("{:.3}{unit}", moved.max(band)).replace(".000", "")
+                        }
+                    }
+                })
+                .collect();
+            let _ = writeln!(
+                md,
+                "| | *threshold (seed scatter or the fixed one)* | {} | {} | |",
+                cells.join(" | "),
+                if seeds_keep_mode(t) { "kept" } else { "changes" }
+            );
+        }
     }
     if any {
         md
@@ -159,8 +245,9 @@ struct Point {
     index: usize,
     /// The knob's value (`base` for the base run).
     value: String,
-    /// Wall time (s) and particle-steps (particles × steps).
+    /// Wall time and CPU time (s) and particle-steps (particles × steps).
     wall_s: f64,
+    cpu_s: Option<f64>,
     particle_steps: f64,
     /// E (GPa), peak σ1 (MPa), band angle (°) and their errors against the reference
     /// (relative, %, for E and the peak; absolute, °, for the angle).
@@ -206,21 +293,29 @@ pub fn accuracy_cost(
             .and_then(|(_, v)| v.parse::<f64>().ok())
     };
     let base = done.iter().position(Run::is_base);
+    // The cost: CPU time where every run reports it (other load on the machine does not
+    // inflate it), else wall time.
+    let by_cpu = (0..done.len()).all(|k| q("cpu_s", k).is_some());
+    let cost = |p: &Point| if by_cpu { p.cpu_s.unwrap_or(f64::NAN) } else { p.wall_s };
+    let cost_name = if by_cpu { "CPU time" } else { "wall time" };
     let mut md = String::new();
     let _ = writeln!(
         md,
         "\n## Accuracy and cost\n\nEach knob's values run from the cheapest to the most \
          accurate; every run's error is against the knob's last value (the reference), the \
          base run belonging to every knob at its own setting. E and peak σ1 errors are \
-         relative (%), the band-angle error absolute (°). *Pareto*: no other run of the knob \
-         is both faster and closer in peak σ1. Particle-steps = particles × steps.\n"
+         relative (%), the band-angle error absolute (°). The cost is the {cost_name} \
+         (CPU time where every run reports it: other load on the machine does not inflate \
+         it). *Pareto*: no other run of the knob is both cheaper and closer in peak σ1. \
+         Particle-steps = particles × steps.\n"
     );
     let _ = writeln!(
         md,
-        "| knob | value | run | wall time (s) | particle-steps | E (GPa) | E error (%) | \
-         peak σ1 (MPa) | peak error (%) | band angle (°) | angle error (°) | Pareto |"
+        "| knob | value | run | wall time (s) | CPU time (s) | particle-steps | E (GPa) | \
+         E error (%) | peak σ1 (MPa) | peak error (%) | band angle (°) | angle error (°) | \
+         Pareto |"
     );
-    let _ = writeln!(md, "|{}", "---|".repeat(12));
+    let _ = writeln!(md, "|{}", "---|".repeat(13));
     let mut knobs: Vec<(String, Vec<Point>)> = Vec::new();
     for (a, axis) in s.axes.iter().enumerate() {
         let last = axis.len() - 1;
@@ -259,6 +354,7 @@ pub fn accuracy_cost(
                     value: done[k].variant.choice[a]
                         .map_or_else(|| "base".into(), |c| axis.value_text(c)),
                     wall_s: q("wall_s", k).unwrap_or(f64::NAN),
+                    cpu_s: q("cpu_s", k),
                     particle_steps: summary(k, "summary.particles").unwrap_or(f64::NAN)
                         * summary(k, "summary.steps").unwrap_or(f64::NAN),
                     e,
@@ -271,22 +367,23 @@ pub fn accuracy_cost(
                 }
             })
             .collect();
-        pts.sort_by(|u, v| u.wall_s.total_cmp(&v.wall_s));
+        pts.sort_by(|u, v| cost(u).total_cmp(&cost(v)));
         for i in 0..pts.len() {
-            let (w, p) = (pts[i].wall_s, pts[i].peak_err.unwrap_or(f64::INFINITY));
+            let (w, p) = (cost(&pts[i]), pts[i].peak_err.unwrap_or(f64::INFINITY));
             pts[i].pareto = !pts.iter().enumerate().any(|(j, o)| {
                 let pe = o.peak_err.unwrap_or(f64::INFINITY);
-                j != i && o.wall_s <= w && pe <= p && (o.wall_s < w || pe < p)
+                j != i && cost(o) <= w && pe <= p && (cost(o) < w || pe < p)
             });
         }
         for p in &pts {
             let _ = writeln!(
                 md,
-                "| `{}` | `{}` | {} | {:.1} | {:.3e} | {} | {} | {} | {} | {} | {} | {} |",
+                "| `{}` | `{}` | {} | {:.1} | {} | {:.3e} | {} | {} | {} | {} | {} | {} | {} |",
                 axis.key(),
                 md_cell(&p.value),
                 p.index,
                 p.wall_s,
+                fmt(p.cpu_s, 1),
                 p.particle_steps,
                 fmt(p.e, 2),
                 fmt(p.e_err, 2),
@@ -307,8 +404,8 @@ pub fn accuracy_cost(
         md,
         "\n### Cheapest setting per target accuracy\n\nFor each target (relative error of \
          both E and peak σ1 against the knob's reference, the other knobs as in the base), the \
-         cheapest value of each knob that meets it and its wall time; `–`: only the reference \
-         itself.\n"
+         cheapest value of each knob that meets it and its {cost_name}; `–`: only the \
+         reference itself.\n"
     );
     let _ = writeln!(
         md,
@@ -329,7 +426,7 @@ pub fn accuracy_cost(
                         p.e_err.is_some_and(|x| x <= t) && p.peak_err.is_some_and(|x| x <= t)
                     })
                     .filter(|p| p.e_err != Some(0.0) || p.peak_err != Some(0.0))
-                    .map_or("–".into(), |p| format!("`{}` ({:.0} s)", md_cell(&p.value), p.wall_s))
+                    .map_or("–".into(), |p| format!("`{}` ({:.0} s)", md_cell(&p.value), cost(p)))
             })
             .collect();
         let _ = writeln!(md, "| ≤ {t}% | {} |", cells.join(" | "));
@@ -340,7 +437,7 @@ pub fn accuracy_cost(
         series: knobs
             .iter()
             .map(|(k, pts)| {
-                let s = pts.iter().filter_map(|p| f(p).map(|y| (p.wall_s, y))).collect();
+                let s = pts.iter().filter_map(|p| f(p).map(|y| (cost(p), y))).collect();
                 (k.clone(), s)
             })
             .collect(),
@@ -350,11 +447,11 @@ pub fn accuracy_cost(
         panel("E error (%)", |p| p.e_err),
         panel("band angle error (°)", |p| p.angle_err),
     ];
-    let title = format!("{}: error against wall time, one curve per knob", s.name);
+    let title = format!("{}: error against {cost_name}, one curve per knob", s.name);
     let figures = match pareto_figure(
         &dir.join("figures").join("accuracy_cost"),
         &title,
-        "wall time (s)",
+        &format!("{cost_name} (s)"),
         &panels,
     ) {
         Ok(f) => f,
@@ -396,31 +493,44 @@ mod tests {
     }
 
     #[test]
-    fn the_ablation_table_names_what_each_change_moves_against_the_base() {
-        let s = study(r#"Set(path: "method.young", values: ["1e10", "2e10"])"#);
+    fn the_ablation_table_names_what_each_change_moves_beyond_the_seed_scatter() {
+        let s = study(
+            r#"Set(path: "method.young", values: ["1e10", "2e10"]),
+               Set(path: "seed", values: ["2"])"#,
+        );
         let vs = s.variants();
         let runs: Vec<Run> = vs.iter().map(|v| Run { variant: v, label: None }).collect();
-        let mut bands = quantity("strain_bands", &[0.0; 3]);
+        let mut bands = quantity("strain_bands", &[0.0; 4]);
         bands.text = vec![
             "axial splitting (2°)".into(),
             "axial splitting (4°)".into(),
             "single shear band (60°)".into(),
+            "axial splitting (3°)".into(),
         ];
-        bands.numbers = vec![None; 3];
+        bands.numbers = vec![None; 4];
         let q = vec![
-            quantity("E_GPa", &[10.0, 10.2, 12.0]),
-            quantity("peak_sigma1_MPa", &[100.0, 130.0, 101.0]),
-            quantity("cracks_shear", &[10.0, 20.0, 10.0]),
+            quantity("E_GPa", &[10.0, 10.2, 12.0, 10.1]),
+            quantity("peak_sigma1_MPa", &[100.0, 130.0, 101.0, 135.0]),
+            quantity("cracks_shear", &[10.0, 20.0, 10.0, 10.0]),
             bands,
         ];
         let md = ablation_table(&runs, &q);
-        // Run 1: peak +30% moves; E +2% and 10 more shear cracks (+100%, under 20) do not.
+        // Run 1: peak +30% is within the seed's +35%; E +2% and 10 more shear cracks (+100%,
+        // under 20) do not count either.
         let r1 = row(&md, "1");
-        assert!(r1.contains("+30.0%") && r1.ends_with("| same | peak |"), "{r1}");
+        assert!(r1.contains("+30.0%") && r1.ends_with("| same | nothing |"), "{r1}");
+        // Run 2: E +20% is beyond the 5% threshold (the seed moved E 1%); the seed keeps the
+        // mode, so the mode change counts.
         let r2 = row(&md, "2");
         assert!(r2.contains("+20.0%"), "{r2}");
         assert!(r2.ends_with("| E, mode |"), "{r2}");
+        assert!(row(&md, "3").ends_with("| (seed scatter) |"), "{md}");
+        let th = md.lines().find(|l| l.contains("*threshold")).unwrap();
+        assert!(th.contains("| 5.0% | 35.0% |") && th.ends_with("| kept | |"), "{th}");
         assert!(!md.contains("| 0 |"), "the base has no row:\n{md}");
+        // Without the seed run the peak's +30% moves.
+        let md = ablation_table(&runs[..3], &q);
+        assert!(row(&md, "1").ends_with("| same | peak |"), "{md}");
     }
 
     #[test]
