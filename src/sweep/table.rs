@@ -2,9 +2,10 @@
 //! the value of every axis, every quantity of [`crate::results::table`] in the unit of its
 //! key, every scalar of `summary.json` as `summary.<path>` and of `analysis.json` as
 //! `analysis.<path>`), `study.md` (the main
-//! quantities as text) and, for each axis whose values are all numbers, the figure
-//! `figures/sweep_<axis>.png|svg` (the axis key with `_` for every other character than letters and digits): each main metric against that parameter, one series per
-//! combination of the other axes' values.
+//! quantities as text) and, for each axis of two or more values that are all numbers (not the
+//! `seed` axis: realisations are no parameter), the figure `figures/sweep_<axis>.png|svg`
+//! (the axis key with `_` for every other character than letters and digits): each main
+//! metric against that parameter, one series per combination of the other axes' values.
 
 use super::{one_at_a_time, state, Plan, State, Task};
 use crate::results::{load_run, table, Quantity, RunOutcome};
@@ -250,9 +251,13 @@ pub fn write(plan: &Plan) -> Result<Written, String> {
     let mut figures = Vec::new();
     let by_key = |key: &str| quantities.iter().find(|q| q.key == key);
     for (a, axis) in s.axes.iter().enumerate() {
-        let StudyAxis::Set { values, .. } = axis else {
+        // Seeds are realisations, not a parameter; a single value draws no curve.
+        let StudyAxis::Set { values, path } = axis else {
             continue;
         };
+        if path.trim() == "seed" || values.len() < 2 {
+            continue;
+        }
         let xs: Option<Vec<f64>> = values.iter().map(|v| numeric(v)).collect();
         let (Some(xs), false) = (xs, done.is_empty()) else {
             continue;

@@ -27,7 +27,7 @@ use std::sync::Once;
 mod compare;
 pub use compare::{compare_figures, CompareRun};
 mod sweep;
-pub use sweep::{sweep_figure, SweepPanel};
+pub use sweep::{pareto_figure, sweep_figure, SweepPanel};
 
 use crate::curve::CurveAnalysis;
 use crate::localization::LocalizationOnset;
