@@ -115,7 +115,8 @@ pub fn ablation_table(done: &[Run], quantities: &[Quantity]) -> String {
             .filter(|(_, o)| is_seed(o) && o.label == t.label)
             .filter_map(|(k, o)| {
                 let b = base_of(o)?;
-                how.of(q.scaled(b)?, q.scaled(k)?).1
+                let (x0, x) = (q.scaled(b)?, q.scaled(k)?);
+                how.of(x0, x).1.filter(|c| c.is_finite())
             })
             .fold(0.0, f64::max)
     };
@@ -169,7 +170,8 @@ pub fn ablation_table(done: &[Run], quantities: &[Quantity]) -> String {
         let mut moves = Vec::new();
         for (key, title, how) in &shown {
             let q = by_key(key).expect("shown quantities exist");
-            let (Some(x0), Some(x)) = (q.scaled(b), q.scaled(k)) else {
+            let finite = |i: usize| q.scaled(i).filter(|x| x.is_finite());
+            let (Some(x0), Some(x)) = (finite(b), finite(k)) else {
                 cells.push("–".to_string());
                 continue;
             };
@@ -285,6 +287,7 @@ pub fn accuracy_cost(
             .iter()
             .find(|q| q.key == key)
             .and_then(|q| q.scaled(k))
+            .filter(|x| x.is_finite())
     };
     let summary = |k: usize, key: &str| {
         flat[k]
