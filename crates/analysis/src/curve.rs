@@ -12,7 +12,9 @@
 //!
 //! ## Rules (stated again in the output strings)
 //! * **E** — tangent modulus: least-squares slope of q vs e over the pre-peak rows with
-//!   q ∈ [10 %, 50 %] of the peak (REFERENCE §2).
+//!   q ∈ [10 %, 50 %] of the peak (REFERENCE §2); where the loading starts above 10 % of the
+//!   peak (true triaxial: q starts at σ2 − σ3), of the rise from the first loading row's q0:
+//!   q ∈ q0 + [10 %, 50 %]·(peak − q0).
 //! * **ν** — −Δε_lat/Δε1, least-squares slope of ε_lat = (ε2 + ε3)/2 vs ε1 over the same rows.
 //! * **Peak** — the maximum of q over the loading rows.
 //! * **Residual** — the mean of q over the last 5 % (at least one row) of the post-peak rows;
@@ -263,10 +265,15 @@ pub fn analyze_curve(
         frac_of_peak: q[i] / peak_q,
     };
 
-    // E and ν.
-    let sel: Vec<usize> = (0..=ip)
-        .filter(|&i| q[i] >= opts.modulus_lo * peak_q && q[i] <= opts.modulus_hi * peak_q)
-        .collect();
+    // E and ν, over the window of the stress rise of the loading: from 0 in a uniaxial or
+    // conventional triaxial test; from the stress at the start of loading where that is
+    // already above the window's lower bound (true triaxial: σ1 − σ3 starts at σ2 − σ3).
+    let q0 = if q[0] > opts.modulus_lo * peak_q { q[0] } else { 0.0 };
+    let (lo, hi) = (
+        q0 + opts.modulus_lo * (peak_q - q0),
+        q0 + opts.modulus_hi * (peak_q - q0),
+    );
+    let sel: Vec<usize> = (0..=ip).filter(|&i| q[i] >= lo && q[i] <= hi).collect();
     let xs: Vec<f64> = sel.iter().map(|&i| e1[i]).collect();
     let ys: Vec<f64> = sel.iter().map(|&i| q[i]).collect();
     let (young, r2) = slope(&xs, &ys);
@@ -353,8 +360,9 @@ pub fn analyze_curve(
         modulus_rows: sel.len(),
         modulus_rule: format!(
             "tangent E: least-squares slope of (sigma1 - sigma3) vs eps1 over pre-peak rows with \
-             stress in [{:.0}%, {:.0}%] of peak; nu = -slope of eps_lat = (eps2 + eps3)/2 vs eps1 \
-             over the same rows",
+             stress in [{:.0}%, {:.0}%] of peak (of the rise from the stress at the start of \
+             loading when that is above the lower bound, as in a true-triaxial test); nu = \
+             -slope of eps_lat = (eps2 + eps3)/2 vs eps1 over the same rows",
             pct(opts.modulus_lo),
             pct(opts.modulus_hi)
         ),
@@ -557,5 +565,32 @@ pub(crate) mod tests {
         assert!((a.poisson_ratio - 0.2).abs() < 1e-9);
         assert!(a.sigma_cd.is_none());
         assert!(analyze_curve(&rows[..1], &[], &CurveOptions::default()).is_err());
+    }
+
+    #[test]
+    fn true_triaxial_modulus_is_fitted_over_the_rise_from_the_start_of_loading() {
+        // σ1 − σ3 starts at σ2 − σ3 = 15 MPa and rises linearly (E = 10 GPa, ν = 0.2) to a
+        // peak of 25 MPa: no row lies in [10%, 50%] of the peak (2.5–12.5 MPa).
+        let mut rows = Vec::new();
+        for i in 0..120u64 {
+            let e1 = 1e-5 * i as f64;
+            let q = if i <= 100 {
+                15e6 + 1e10 * e1
+            } else {
+                25e6 - 1e6 * (i - 100) as f64
+            };
+            rows.push(CurveRow {
+                step: i,
+                eps: [e1, -0.2 * e1, -0.2 * e1],
+                sig: [q + 5e6, 20e6, 5e6],
+                phase: 1,
+                ..Default::default()
+            });
+        }
+        let a = analyze_curve(&rows, &[], &CurveOptions::default()).unwrap();
+        assert!((a.peak.stress - 25e6).abs() < 1.0);
+        assert!(a.modulus_rows > 10, "{} rows", a.modulus_rows);
+        assert!((a.young_modulus - 1e10).abs() / 1e10 < 1e-9, "{}", a.young_modulus);
+        assert!((a.poisson_ratio - 0.2).abs() < 1e-9);
     }
 }
