@@ -236,7 +236,12 @@ fn set_overrides_replace_commented_values_and_insert_defaulted_fields() {
     };
     assert_eq!(
         g.damage.softening,
-        saxum::gpd::config::Softening::Linear { strain_ratio: 3.0 }
+        saxum::gpd::config::Softening::Linear {
+            fracture_energy: None,
+            compressive_fracture_energy: None,
+            band_width: None,
+            strain_ratio: Some(3.0),
+        }
     );
     assert_eq!(g.damage.crack_damage, 0.9);
     // The written residual is kept.

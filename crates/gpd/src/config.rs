@@ -3,7 +3,7 @@
 
 use saxum_core::effect::EffectParams;
 use saxum_core::scene::{MethodSpec, Validator};
-use saxum_core::specimen::{Specimen, SpecimenConfig};
+use saxum_core::specimen::{Preview, Specimen, SpecimenConfig};
 use saxum_core::Solver;
 use serde::{Deserialize, Serialize};
 
@@ -81,7 +81,7 @@ pub struct DamageConfig {
 
 /// Post-peak branch of the damage law, as the stress–strain response of one particle under
 /// monotonic loading (r = ε/ε0, the strain over the threshold strain of its branch; λ the
-/// residual): σ/σ_peak = g(r), with D = 1 − g(r)/r.
+/// residual): σ/σ_peak = g(r), with D = 1 − g(r)/r (`damage` module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum Softening {
@@ -89,23 +89,70 @@ pub enum Softening {
     #[default]
     Drop,
     /// g = max(λ, 1 − (1 − λ)(r − 1)/(κ − 1)): the stress falls linearly from the peak to the
-    /// residual, reached at `strain_ratio` κ = ε_r/ε0 (> 1); no jump, so a failing particle
-    /// sheds its load over a strain interval instead of in one step \[reconstructed\].
+    /// residual, reached at the softening ratio κ = ε_r/ε0 (> 1); no jump, so a failing
+    /// particle sheds its load over a strain interval instead of in one step
+    /// \[reconstructed\]. κ comes from one of two forms:
+    /// * `Linear(fracture_energy: G_f, compressive_fracture_energy: G_c)`, the crack-band
+    ///   law (Bažant & Oh 1983), the form to use: κ per particle and branch from a fracture
+    ///   energy and the particle's cell size h_i = V_i^(1/d), κ = λ + 2GE/(σp² h), so the
+    ///   energy dissipated per unit crack area is G at any resolution; the tensile branch
+    ///   softens to zero (λ = 0) at ε_u = 2G_f/(σt h);
+    /// * `Linear(strain_ratio: κ)`: one κ for every particle and both branches, not
+    ///   regularised (the energy dissipated in a damage band scales with the particle size).
     Linear {
-        /// κ = ε_r/ε0, the strain at which the residual is reached over the threshold strain.
-        strain_ratio: f64,
+        /// Tensile fracture energy G_f (J/m²) of the crack-band law.
+        #[serde(default)]
+        fracture_energy: Option<f64>,
+        /// Fracture energy G_c (J/m²) of the shear/compression branch of the crack-band
+        /// law: the energy dissipated per unit band area to the end of its softening, where
+        /// the residual is reached.
+        #[serde(default)]
+        compressive_fracture_energy: Option<f64>,
+        /// Width n_b of the crack band in cell sizes, h_i = n_b·V_i^(1/d) (default 2: a crack
+        /// opens between two cracked particles, so a band takes two rows of fully softened
+        /// particles; measured in the tension bar, docs/validation.md) \[option\].
+        #[serde(default)]
+        band_width: Option<f64>,
+        /// κ = ε_r/ε0 of the per-particle (unregularised) law.
+        #[serde(default)]
+        strain_ratio: Option<f64>,
     },
 }
 
 impl Softening {
-    /// κ, 1 for `Drop`.
+    /// κ of the per-particle linear law; 1 for `Drop` and for the crack-band law.
     pub fn strain_ratio(&self) -> f64 {
         match self {
-            Softening::Drop => 1.0,
-            Softening::Linear { strain_ratio } => *strain_ratio,
+            Softening::Linear {
+                strain_ratio: Some(k),
+                fracture_energy: None,
+                ..
+            } => *k,
+            _ => 1.0,
+        }
+    }
+
+    /// The fracture energies of the crack-band law (None for `Drop` and the per-particle
+    /// law; a missing G_c, refused by the validation, reads 0).
+    pub fn crack_band(&self) -> Option<crate::damage::CrackBand> {
+        match *self {
+            Softening::Linear {
+                fracture_energy: Some(g),
+                compressive_fracture_energy: c,
+                band_width: w,
+                ..
+            } => Some(crate::damage::CrackBand {
+                tensile: g,
+                compressive: c.unwrap_or(0.0),
+                width: w.unwrap_or(DEFAULT_BAND_WIDTH),
+            }),
+            _ => None,
         }
     }
 }
+
+/// The default width of the crack band in cell sizes (`Softening::Linear::band_width`).
+pub const DEFAULT_BAND_WIDTH: f64 = 2.0;
 
 fn default_residual() -> f64 {
     0.1
@@ -396,24 +443,7 @@ impl GpdConfig {
             self.damage.ultimate_tensile_ratio > 1.0,
             || format!("must be > 1, got {}", self.damage.ultimate_tensile_ratio),
         );
-        if let Softening::Linear { strain_ratio } = self.damage.softening {
-            v.check(
-                &format!("{p}.damage.softening.Linear.strain_ratio"),
-                strain_ratio.is_finite() && strain_ratio > 1.0,
-                || format!("must be finite and > 1, got {strain_ratio}"),
-            );
-            let eta = self.damage.ultimate_tensile_ratio;
-            v.check(
-                &format!("{p}.damage.softening.Linear.strain_ratio"),
-                strain_ratio < eta,
-                || {
-                    format!(
-                        "must be below damage.ultimate_tensile_ratio ({eta}): the tensile \
-                         branch is fully damaged at that ratio, got {strain_ratio}"
-                    )
-                },
-            );
-        }
+        self.validate_linear(v, &format!("{p}.damage.softening.Linear"));
         v.in_range(
             &format!("{p}.damage.crack_damage"),
             self.damage.crack_damage,
@@ -459,6 +489,146 @@ impl GpdConfig {
     }
 }
 
+impl GpdConfig {
+    /// Checks the linear softening law at `q` (`….damage.softening.Linear`): one of its two
+    /// forms, the crack-band law with both fracture energies > 0 and a band width in [1, 10]
+    /// cells, or the per-particle law with 1 < κ < `ultimate_tensile_ratio`.
+    fn validate_linear(&self, v: &mut Validator, q: &str) {
+        let Softening::Linear {
+            fracture_energy,
+            compressive_fracture_energy: compressive,
+            band_width,
+            strain_ratio,
+        } = self.damage.softening
+        else {
+            return;
+        };
+        if let Some(w) = band_width {
+            let f = format!("{q}.band_width");
+            v.in_range(&f, w, 1.0, 10.0);
+            v.check(&f, fracture_energy.is_some(), || {
+                format!("belongs to the crack-band law: give fracture_energy too, got {w}")
+            });
+        }
+        match (fracture_energy, strain_ratio) {
+            (None, None) => v.check(q, false, || {
+                "needs fracture_energy and compressive_fracture_energy (J/m², the crack-band \
+                 law) or strain_ratio (the per-particle law)"
+                    .to_string()
+            }),
+            (Some(_), Some(k)) => v.check(&format!("{q}.strain_ratio"), false, || {
+                format!(
+                    "the crack-band law (fracture_energy) sets the softening ratio of each \
+                     particle from its size; give strain_ratio only without fracture_energy, \
+                     got {k}"
+                )
+            }),
+            _ => {}
+        }
+        let fc = format!("{q}.compressive_fracture_energy");
+        match (fracture_energy, compressive) {
+            (Some(g), c) => {
+                v.positive(&format!("{q}.fracture_energy"), g);
+                match c {
+                    Some(c) => v.positive(&fc, c),
+                    None => v.check(&fc, false, || {
+                        "the crack-band law needs the fracture energy of the shear/compression \
+                         branch too (J/m², the energy dissipated per unit band area to the end \
+                         of its softening)"
+                            .to_string()
+                    }),
+                }
+            }
+            (None, Some(c)) => v.check(&fc, false, || {
+                format!("belongs to the crack-band law: give fracture_energy too, got {c}")
+            }),
+            (None, None) => {}
+        }
+        if let (Some(k), None) = (strain_ratio, fracture_energy) {
+            let f = format!("{q}.strain_ratio");
+            v.check(&f, k.is_finite() && k > 1.0, || {
+                format!("must be finite and > 1, got {k}")
+            });
+            let eta = self.damage.ultimate_tensile_ratio;
+            v.check(&f, k < eta, || {
+                format!(
+                    "must be below damage.ultimate_tensile_ratio ({eta}): the tensile branch \
+                     is fully damaged at that ratio, got {k}"
+                )
+            });
+        }
+    }
+
+    /// The snap-back limit of the crack-band law on the specimen `g` (`damage` module docs):
+    /// for the mean material (scale 1) and the specimen's largest cell s, each branch's
+    /// softening ratio κ = λ + 2GE/(σp² h), h = n_b·s, must exceed 1, with σp = σt on the
+    /// tensile branch (λ = 0) and the uniaxial compressive strength on the shear branch.
+    fn validate_crack_band(&self, g: &Preview, v: &mut Validator, path: &str) {
+        let (Some(band), Some(c)) = (self.damage.softening.crack_band(), &self.criterion) else {
+            return;
+        };
+        let cell = largest_cell(g);
+        let h = band.width * cell;
+        let (e, lam) = (self.young, self.damage.residual);
+        let crit = crate::criterion::from_config(c);
+        let q = format!("{path}.damage.softening.Linear");
+        let branches = [
+            ("fracture_energy", band.tensile, crit.tensile_strength(), 0.0, "σt"),
+            (
+                "compressive_fracture_energy",
+                band.compressive,
+                crit.strength(0.0, 0.0, 1.0),
+                lam,
+                "σc",
+            ),
+        ];
+        for (field, gf, peak, res, name) in branches {
+            let ok = [gf, peak, e, h, res].iter().all(|x| x.is_finite())
+                && gf > 0.0
+                && peak > 0.0
+                && h > 0.0;
+            if !ok {
+                continue;
+            }
+            let kappa = crate::damage::CrackBand::ratio(gf, res, peak, e, h);
+            v.check(&format!("{q}.{field}"), kappa > 1.0, || {
+                let g_min = (1.0 - res) * peak * peak * h / (2.0 * e);
+                let s_max = 2.0 * e * gf / ((1.0 - res) * peak * peak * band.width);
+                format!(
+                    "snap-back: with the largest cell size {cell:.4e} m of this specimen (band \
+                     width h = {h:.4e} m), {name} = {peak:e} Pa and E = {e:e} Pa the \
+                     softening ratio κ = λ + 2GE/({name}²h) is {kappa:.4} ≤ 1 (the band would \
+                     soften faster than it unloads); needs {field} > {g_min:.4e} J/m² or cells \
+                     smaller than {s_max:.4e} m, got {gf}"
+                )
+            });
+        }
+    }
+}
+
+/// The largest cell size V_i^(1/3) that `solver::setup` gives a particle of the previewed
+/// specimen: the spacing of a lattice; r_max·(V/Σr³)^(1/3) on a packing (Σr³ from the count
+/// and the uniform radius distribution, V the shape volume) or an import (exact Σr³, V the
+/// bounding box of the sphere surfaces).
+fn largest_cell(g: &Preview) -> f64 {
+    if let Some(sp) = &g.spheres {
+        let sum_r3: f64 = sp.radii.iter().map(|r| r * r * r).sum();
+        return g.rmax * (sp.reference_volume() / sum_r3).cbrt();
+    }
+    match (&g.shape, g.exact) {
+        (Some(shape), false) => {
+            let (a, b) = (g.rmin, g.rmax);
+            let mean_r3 = if b > a {
+                (b.powi(4) - a.powi(4)) / (4.0 * (b - a))
+            } else {
+                a * a * a
+            };
+            b * (shape.volume() / (g.count as f64 * mean_r3)).cbrt()
+        }
+        _ => 2.0 * g.rmax,
+    }
+}
+
 impl MethodSpec for GpdConfig {
     fn name(&self) -> &'static str {
         "gpd"
@@ -477,6 +647,10 @@ impl MethodSpec for GpdConfig {
         v.check("specimen", self.dimension == 3, || {
             format!("the gpd method with dimension 2 needs a Lattice specimen, got {kind}")
         });
+    }
+    /// The snap-back limit of the crack-band softening on the specimen's largest particle.
+    fn validate_geometry(&self, g: &Preview, v: &mut Validator, path: &str) {
+        self.validate_crack_band(g, v, path);
     }
     fn accepts(&self, effect: &dyn EffectParams) -> bool {
         crate::effects::accepts(effect)

@@ -54,8 +54,11 @@ pub struct GpdState {
     pub sig_rho2: Vec<Mat3>,
     /// Current volume m/ρ per slot (m³, or m² in 2D).
     pub vol: Vec<f64>,
-    /// Damage per slot (copy of `mat[i].d` for the pair loops).
-    pub dmg: Vec<f64>,
+    /// Whether each particle counts as cracked ([`DamageLaw::cracked`] of its damage, refreshed
+    /// with the volumes), for the pair loops.
+    ///
+    /// [`DamageLaw::cracked`]: crate::damage::DamageLaw::cracked
+    pub cracked: Vec<bool>,
     /// Lattice spacing dx, or the mean cell size V_i^(1/3) of an irregular set (m).
     pub dx: f64,
     /// Spatial dimension.

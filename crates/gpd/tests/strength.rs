@@ -10,6 +10,15 @@ use saxum_gpd::damage::*;
 use saxum_gpd::effects::{ArtificialViscosity, KernelCorrection};
 use saxum_gpd::GpdSolver;
 
+/// A particle of modulus `young`, strength factor 1 and size 1 cm.
+fn site(young: f64) -> Site {
+    Site {
+        young,
+        strength: 1.0,
+        size: 0.01,
+    }
+}
+
 fn lcg(s: &mut u64) -> f64 {
     *s = s
         .wrapping_mul(6364136223846793005)
@@ -116,6 +125,7 @@ fn linear_softening_sheds_the_load_over_the_softening_strain() {
         crack_damage: 0.95,
         unilateral: true,
         softening,
+        crack_band: None,
     };
     let eps_t0 = ft / young;
     // Nominal stress over σt at strain ratio r, driving the law along the path 0 → r.
@@ -127,7 +137,7 @@ fn linear_softening_sheds_the_load_over_the_softening_strain() {
             let eps = eps_t0 * r_end * k as f64 / n as f64;
             // Effective (undamaged-configuration) principal stresses, compression positive.
             let s = [0.0, 0.0, -young * eps];
-            d = l.update(d, s, young, nu, &crit, 1.0, &mut e0).0;
+            d = l.update(d, s, site(young), nu, &crit, &mut e0).0;
         }
         (1.0 - d) * young * eps_t0 * r_end / ft
     };
@@ -169,7 +179,7 @@ fn linear_softening_sheds_the_load_over_the_softening_strain() {
     let mut first = None;
     for k in 0..400 {
         let s1 = 15e6 + k as f64 * 0.1e6;
-        let (dn, _) = l.update(d, [s1, 0.0, 0.0], young, nu, &ms, 1.0, &mut e0);
+        let (dn, _) = l.update(d, [s1, 0.0, 0.0], site(young), nu, &ms, &mut e0);
         if e0 > 0.0 && first.is_none() {
             // The threshold step: εc0 recorded, no damage yet (the drop law gives 1 − λ).
             first = Some(s1);
@@ -195,6 +205,7 @@ fn damage_law_branches_and_monotone() {
         crack_damage: 0.95,
         unilateral: true,
         softening: 1.0,
+        crack_band: None,
     };
     let crit = MohrCoulomb::new(10e6, 30.0, 2e6);
     let (mut d, mut e0) = (0.0, 0.0);
@@ -202,7 +213,7 @@ fn damage_law_branches_and_monotone() {
     // Increasing then decreasing load: damage never decreases.
     for k in (0..100).chain((0..100).rev()) {
         let s1 = k as f64 * 1e6;
-        let (dn, _) = law.update(d, [s1, 0.0, 0.0], 10e9, 0.25, &crit, 1.0, &mut e0);
+        let (dn, _) = law.update(d, [s1, 0.0, 0.0], site(10e9), 0.25, &crit, &mut e0);
         assert!(dn >= last);
         d = dn;
         last = dn;

@@ -26,17 +26,16 @@ impl GpdSolver {
         let Some(bm) = &mut self.bmat else { return };
         let p = &self.st.particles;
         let (pos, pos0) = (&p.pos, &p.pos0);
-        let (vol, dmg) = (&self.st.vol, &self.st.dmg);
+        let (vol, cracked) = (&self.st.vol, &self.st.cracked);
         let (slots, sstart) = (&self.slots, &self.sstart);
         let (gstart, gpair, ggrad, gwall) = (&self.gstart, &self.gpair, &self.ggrad, &self.gwall);
-        let cd = self.law.crack_damage;
         let dim = self.st.dim;
         let irregular = self.irr.is_some();
         bm.par_iter_mut().enumerate().for_each(|(i, b)| {
             let mut a = Mat3::zeros();
             for sl in Self::active(slots, sstart, i) {
                 let j = sl.j as usize;
-                if DMG && broken_open(i, j, pos, pos0, dmg, cd) {
+                if DMG && broken_open(i, j, pos, pos0, cracked) {
                     continue;
                 }
                 let xji = pos[j] - pos[i];

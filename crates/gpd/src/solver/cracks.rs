@@ -1,5 +1,6 @@
-//! **Cracks \[reconstructed\]**: a pair is *broken* when both particles have D ≥
-//! `crack_damage`. A broken pair interacts only while it is closed (|x_ij| < |X_ij|, the
+//! **Cracks \[reconstructed\]**: a pair is *broken* when both particles are cracked
+//! ([`DamageLaw::cracked`](crate::damage::DamageLaw::cracked): D ≥ `crack_damage`, or at the
+//! end of the softening with the crack-band law). A broken pair interacts only while it is closed (|x_ij| < |X_ij|, the
 //! reference distance): an opening broken pair drops out of L, continuity, the kernel
 //! correction and the momentum sum (pair weight 0); a closed one transmits the (mostly
 //! compressive) stress of its damaged particles. The artificial stress is off across broken
@@ -14,7 +15,6 @@ use saxum_core::{CrackEvent, CrackMode, Vec3};
 impl GpdSolver {
     pub(super) fn log_cracks(&mut self) {
         let p = &self.st.particles;
-        let cd = self.law.crack_damage;
         let dim = self.st.dim as i32;
         for i in 0..p.len() {
             let c = self.st.mat[i].crossed;
@@ -23,7 +23,7 @@ impl GpdSolver {
             }
             for &j in self.list.neighbours(i) {
                 let j = j as usize;
-                if self.st.dmg[j] < cd
+                if !self.st.cracked[j]
                     || (p.pos0[i] - p.pos0[j]).norm_squared() >= self.support(i, j).powi(2)
                 {
                     continue;
@@ -61,10 +61,9 @@ pub(super) fn broken_open(
     j: usize,
     pos: &[Vec3],
     pos0: &[Vec3],
-    dmg: &[f64],
-    cd: f64,
+    cracked: &[bool],
 ) -> bool {
-    dmg[i] >= cd
-        && dmg[j] >= cd
+    cracked[i]
+        && cracked[j]
         && (pos[i] - pos[j]).norm_squared() >= (pos0[i] - pos0[j]).norm_squared()
 }

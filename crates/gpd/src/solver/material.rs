@@ -6,13 +6,15 @@
 //! the damage law on the effective stress −p̃I + S̃ and the crack crossing; nominal
 //! σ = −pI + S (tension positive) with S = (1 − D)S̃ and p = (1 − D)p̃, or p = p̃ under
 //! compression when closed cracks carry pressure (`unilateral`); then σ/ρ² and C_i for the
-//! momentum sum. A copy pass refreshes the volumes, the damage and m_i/V_i for the next pair
+//! momentum sum. A copy pass refreshes the volumes, the crack flags and m_i/V_i for the next pair
 //! loops.
 
 use super::cracks::broken_open;
 use super::images::{image_vel, unpack};
 use super::tensor::{add_outer, mat_vec};
 use super::GpdSolver;
+use crate::damage::Site;
+use crate::state::Props;
 use rayon::prelude::*;
 use saxum_core::{stress, CrackMode, Mat3};
 
@@ -20,14 +22,15 @@ impl GpdSolver {
     pub(super) fn material_pass<const KC: bool, const DMG: bool>(&mut self, dt: f64) {
         let p = &self.st.particles;
         let (pos, pos0, vel, mass) = (&p.pos, &p.pos0, &p.vel, &p.mass);
-        let (vol, dmg, props) = (&self.st.vol, &self.st.dmg, &self.st.props);
+        let (vol, cracked, props) = (&self.st.vol, &self.st.cracked, &self.st.props);
         let (slots, sstart) = (&self.slots, &self.sstart);
         let (gstart, gpair, ggrad, gwall) = (&self.gstart, &self.gpair, &self.ggrad, &self.gwall);
         let bm = self.bmat.as_deref();
         let crit = self.crit.as_deref();
         let law = self.law;
         let nu = self.poisson;
-        let cd = law.crack_damage;
+        let (cells, dx) = (self.irr.as_ref().map(|g| &g.cell[..]), self.st.dx);
+        let site_of = |i: usize| site(props, cells, dx, i);
         self.st
             .mat
             .par_iter_mut()
@@ -45,7 +48,7 @@ impl GpdSolver {
                 let mut drho = 0.0;
                 for sl in Self::active(slots, sstart, i) {
                     let j = sl.j as usize;
-                    if DMG && broken_open(i, j, pos, pos0, dmg, cd) {
+                    if DMG && broken_open(i, j, pos, pos0, cracked) {
                         continue;
                     }
                     let g = if KC { mat_vec(&bi, &sl.g) } else { sl.g };
@@ -87,11 +90,11 @@ impl GpdSolver {
                         let eff = ms.s - Mat3::identity() * ms.p;
                         let s = stress::rock_principal(&eff);
                         let d0 = ms.d;
-                        let (dn, mode) =
-                            law.update(d0, s, pr.young, nu, c, pr.strength, &mut ms.eps_c0);
+                        let site = site_of(i);
+                        let (dn, mode) = law.update(d0, s, site, nu, c, &mut ms.eps_c0);
                         if dn > d0 {
                             ms.d = dn;
-                            if d0 < cd && dn >= cd {
+                            if !cracked[i] && law.cracked(dn, ms.eps_c0, site) {
                                 ms.crossed = match mode {
                                     Some(CrackMode::Tensile) => 1,
                                     _ => 2,
@@ -112,19 +115,31 @@ impl GpdSolver {
                 *sr = sig / (ms.rho * ms.rho);
                 *cm = if KC { *sr * bi } else { *sr };
             });
-        // Copy pass: volumes and damage for the next pair loops.
+        // Copy pass: volumes and crack flags for the next pair loops.
         let mass = &self.st.particles.mass;
-        let mat = &self.st.mat;
+        let (mat, props) = (&self.st.mat, &self.st.props);
+        let site_of = |i: usize| site(props, cells, dx, i);
         self.st
             .vol
             .par_iter_mut()
-            .zip(self.st.dmg.par_iter_mut())
+            .zip(self.st.cracked.par_iter_mut())
             .zip(self.dens.par_iter_mut())
             .enumerate()
-            .for_each(|(i, ((v, d), dn))| {
+            .for_each(|(i, ((v, c), dn))| {
                 *v = mass[i] / mat[i].rho;
-                *d = mat[i].d;
+                *c = law.cracked(mat[i].d, mat[i].eps_c0, site_of(i));
                 *dn = mass[i] / *v;
             });
+    }
+}
+
+/// The damage law's constants of particle i: E_i, w_S and its cell size (`cells`, or the
+/// lattice spacing `dx`).
+#[inline]
+fn site(props: &[Props], cells: Option<&[f64]>, dx: f64, i: usize) -> Site {
+    Site {
+        young: props[i].young,
+        strength: props[i].strength,
+        size: cells.map_or(dx, |c| c[i]),
     }
 }

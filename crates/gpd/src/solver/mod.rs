@@ -218,6 +218,46 @@ impl GpdSolver {
         }
     }
 
+    /// The post-peak law for `saxum info` (None without a strength criterion): the drop, the
+    /// per-particle κ, or the crack-band energies with the range of the tensile softening
+    /// ratios κ_t = ε_u/ε0 over the particles and how many of them start at the snap-back
+    /// limit (κ_t ≤ 1: they take the drop).
+    fn softening_line(&self) -> Option<String> {
+        let crit = self.crit.as_deref()?;
+        let Some(band) = self.law.crack_band else {
+            return Some(if self.law.softening > 1.0 {
+                format!(
+                    "Linear per particle, κ = {} on both branches (not regularised)",
+                    self.law.softening
+                )
+            } else {
+                "Drop (RFPA: the stress falls to λ·peak at the threshold)".to_string()
+            });
+        };
+        let (mut lo, mut hi, mut clamped) = (f64::INFINITY, 0.0f64, 0usize);
+        for (i, pr) in self.st.props.iter().enumerate() {
+            let ft = crit.tensile_strength() * pr.strength;
+            let k = band.tensile_ratio(ft, pr.young, self.cell(i));
+            lo = lo.min(k);
+            hi = hi.max(k);
+            clamped += usize::from(k <= 1.0);
+        }
+        let h = if self.irr.is_some() {
+            "V_i^(1/3)"
+        } else {
+            "dx"
+        };
+        Some(format!(
+            "Linear crack band, G_f = {} J/m², G_c = {} J/m², band h = {}·{h}; tensile \
+             ε_u/ε0 = 2G_f·E/(σt²·h) from {lo:.4} to {hi:.4}; {clamped} of {} particles at the \
+             snap-back limit (drop)",
+            band.tensile,
+            band.compressive,
+            band.width,
+            self.st.props.len()
+        ))
+    }
+
     /// The per-particle smoothing lengths (empty on a lattice: one h).
     fn h_slice(&self) -> &[f64] {
         self.irr.as_ref().map_or(&[], |g| &g.h)
@@ -460,7 +500,7 @@ impl Solver for GpdSolver {
         } else {
             "uniform, h = h_over_dx·dx"
         };
-        vec![
+        let mut out = vec![
             ("momentum", form),
             (
                 "smoothing",
@@ -469,7 +509,11 @@ impl Solver for GpdSolver {
                     self.kernel.kind, self.h_over_dx
                 ),
             ),
-        ]
+        ];
+        if let Some(line) = self.softening_line() {
+            out.push(("softening", line));
+        }
+        out
     }
 
     fn save_state(&self) -> Result<Vec<u8>, String> {

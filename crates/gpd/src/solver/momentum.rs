@@ -25,7 +25,7 @@ impl GpdSolver {
     ) -> PairPower {
         let p = &mut self.st.particles;
         let (pos, pos0, vel, mass) = (&p.pos, &p.pos0, &p.vel, &p.mass);
-        let (dmg, props, dens) = (&self.st.dmg, &self.st.props, &self.dens);
+        let (cracked, props, dens) = (&self.st.cracked, &self.st.props, &self.dens);
         let (slots, sstart, cmat) = (&self.slots, &self.sstart, &self.cmat);
         let sf = &self.sf;
         let (gstart, gforce) = (&self.gstart, &self.gforce);
@@ -45,7 +45,6 @@ impl GpdSolver {
             Vec::new()
         };
         let sbar = &sbar;
-        let cd = self.law.crack_damage;
         let ctx = PairCtx {
             pos,
             vel,
@@ -93,7 +92,7 @@ impl GpdSolver {
                 {
                     let j = sl.j as usize;
                     let mut brk = false;
-                    if DMG && dmg[i] >= cd && dmg[j] >= cd {
+                    if DMG && cracked[i] && cracked[j] {
                         if (pos[i] - pos[j]).norm_squared() >= (pos0[i] - pos0[j]).norm_squared() {
                             continue;
                         }
@@ -119,7 +118,7 @@ impl GpdSolver {
                 *f = acc * mass[i];
                 *pw = pp.scaled(0.5 * mass[i]);
                 if let Some(q) = q0 {
-                    if !(DMG && dmg[i] >= cd) {
+                    if !(DMG && cracked[i]) {
                         *f -= mat_vec(&sbar[i], &q[i]) * mass[i];
                     }
                 }

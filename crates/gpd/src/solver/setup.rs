@@ -161,7 +161,7 @@ impl GpdSolver {
         let omega_ref = std::f64::consts::PI * (cfg.young / density).sqrt() / lmax.max(dx);
         let st = GpdState {
             vol: particles.mass.iter().map(|m| m / density).collect(),
-            dmg: vec![0.0; n],
+            cracked: vec![false; n],
             sig_rho2: vec![Mat3::zeros(); n],
             particles,
             props,
@@ -202,6 +202,7 @@ impl GpdSolver {
                 crack_damage: d.crack_damage,
                 unilateral: d.unilateral,
                 softening: d.softening.strain_ratio(),
+                crack_band: d.softening.crack_band(),
             },
             poisson: nu,
             courant: cfg.courant,
