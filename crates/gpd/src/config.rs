@@ -62,11 +62,14 @@ pub struct DamageConfig {
     /// Residual strength coefficient λ (0.1).
     #[serde(default = "default_residual")]
     pub residual: f64,
-    /// Ultimate tensile strain as a multiple of the tensile threshold strain (ε_tu = η ε_t0).
+    /// Ultimate tensile strain as a multiple of the tensile threshold strain (ε_tu = η ε_t0);
+    /// the crack-band law has its own (ε_u = 2G_f/(σt h)).
     #[serde(default = "default_ultimate")]
     pub ultimate_tensile_ratio: f64,
     /// Damage at which a particle counts as cracked (pairs between cracked particles become
-    /// compression-only).
+    /// compression-only), under the drop and the per-particle linear law; with the
+    /// crack-band law a particle is cracked at the end of its softening
+    /// ([`DamageLaw::cracked`](crate::damage::DamageLaw::cracked)).
     #[serde(default = "default_crack_damage")]
     pub crack_damage: f64,
     /// Closed cracks carry pressure: the pressure of a damaged particle in compression keeps
@@ -94,9 +97,9 @@ pub enum Softening {
     /// \[reconstructed\]. κ comes from one of two forms:
     /// * `Linear(fracture_energy: G_f, compressive_fracture_energy: G_c)`, the crack-band
     ///   law (Bažant & Oh 1983), the form to use: κ per particle and branch from a fracture
-    ///   energy and the particle's cell size h_i = V_i^(1/d), κ = λ + 2GE/(σp² h), so the
-    ///   energy dissipated per unit crack area is G at any resolution; the tensile branch
-    ///   softens to zero (λ = 0) at ε_u = 2G_f/(σt h);
+    ///   energy and the band width h = n_b·V_i^(1/d) (n_b = `band_width` cell sizes),
+    ///   κ = λ + 2GE/(σp² h), so the energy dissipated per unit crack area is G at any
+    ///   resolution; the tensile branch softens to zero (λ = 0) at ε_u = 2G_f/(σt h);
     /// * `Linear(strain_ratio: κ)`: one κ for every particle and both branches, not
     ///   regularised (the energy dissipated in a damage band scales with the particle size).
     Linear {

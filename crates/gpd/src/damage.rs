@@ -16,7 +16,8 @@
 //!   strain ε1 = (σ̃1 − ν(σ̃2 + σ̃3))/E_i is recorded at the first failure as εc0, then
 //!   D = 1 − λ εc0/ε1.
 //!
-//! A particle counts as *cracked* once D ≥ `crack_damage` (default 0.95).
+//! A particle counts as *cracked* once D ≥ `crack_damage` (default 0.95), or with the
+//! crack-band law at the end of its softening ([`DamageLaw::cracked`]).
 //!
 //! **Softening** (`DamageConfig::softening`, \[reconstructed\]). Both branches above are the
 //! RFPA elastic-brittle law (`Softening::Drop`, default): at the threshold the particle's
@@ -28,32 +29,38 @@
 //!
 //! * **crack band** (`Linear(fracture_energy: G_f, compressive_fracture_energy: G_c)`; Bažant
 //!   & Oh 1983, "Crack band theory for fracture of concrete", Matériaux et Constructions 16,
-//!   155–177): κ follows from a fracture energy per unit crack area and the particle's size
-//!   h_i, its cell size V_i^(1/d) ([`CrackBand`]), so that a band one particle wide
-//!   dissipates G per unit area whatever the resolution. The energy a particle dissipates per
-//!   unit volume along g(r) to the end of the softening, D·(elastic energy) released plus the
-//!   work of the softening branch, is σp·ε0·(κ − λ)/2 (σp = E ε0 the peak, λ the residual of
-//!   the branch; the area under the curve less the energy λσp·κε0/2 still stored at r = κ);
-//!   setting h·σp·ε0·(κ − λ)/2 = G gives
+//!   155–177): κ follows from a fracture energy G per unit crack area and the band width
+//!   h = n_b·s_i ([`CrackBand`]; s_i = V_i^(1/d) the particle's cell size, n_b = `band_width`,
+//!   default 2: a crack opens between two cracked particles, so the narrowest band that opens
+//!   is two rows), so that the band dissipates G per unit area whatever the resolution. The
+//!   energy a particle dissipates per unit volume along g(r) to the end of the softening (the
+//!   work of the loading path less the energy λσp·κε0/2 still stored at r = κ) is
+//!   σp·ε0·(κ − λ)/2 (σp = E ε0 the peak, λ the residual of the branch); setting
+//!   h·σp·ε0·(κ − λ)/2 = G gives
 //!   κ = λ + 2 G E/(σp² h).
 //!   On the **tensile** branch the stress falls to zero (λ = 0: an open tensile crack carries
 //!   no tension), σp = σt·w_S the particle's tensile strength, so ε_u = κ ε0 = 2 G_f/(σt h)
 //!   and D = 1 from there on (`ultimate_tensile_ratio` does not apply). On the
 //!   **shear/compression** branch the stress falls to the residual λ·σp (friction of the
 //!   crushed zone) with σp = E_i εc0 (εc0 the strain at its first failure, so κ depends on
-//!   the confinement through εc0) and G = G_c, the energy of the softening above the
-//!   residual; D = 1 − λ/r beyond, as in the drop law. The relation is that of the
+//!   the confinement through εc0) and G = G_c, the energy dissipated to the end of the
+//!   softening; D = 1 − λ/r beyond, as in the drop law. The relation is that of the
 //!   equivalent uniaxial law; the energy the solver books (`solver/energy.rs`) equals it in
-//!   uniaxial tension and differs from it by the stress-state factor of the released energy
+//!   uniaxial stress and differs from it by the stress-state factor of the released energy
 //!   (the unilateral law releases only the deviatoric share in compression), which does not
 //!   depend on h, so the dissipation per unit band area does not depend on the resolution.
+//!   A particle of this law is cracked when its softening is complete (D = 1 in tension, the
+//!   residual reached in shear): with a large κ the secant damage D = 1 − g/r passes
+//!   `crack_damage` long before (D = 0.95 at r ≈ 17 for κ = 100, where the particle still
+//!   carries 84 % of its peak and has dissipated a sixth of its energy).
 //!   **Snap-back limit**: κ must exceed 1 (the softening strain above the threshold strain;
-//!   h < 2E·G/σp², twice Hillerborg's characteristic length on the tensile branch). The scene
-//!   validation refuses a specimen whose largest cell is beyond it for the mean material
-//!   (`GpdConfig::validate_geometry`); a particle beyond it through its Weibull draws, or on
-//!   the shear branch through a large εc0 under confinement, takes the drop (κ = 1), the
-//!   least dissipative local law without snap-back, and dissipates σp ε0 (1 − λ)/2·V_i, more
-//!   than G·h²; `saxum info` reports how many tensile branches start at that limit.
+//!   h < 2E·G/((1 − λ)σp²), twice Hillerborg's characteristic length on the tensile branch).
+//!   The scene validation refuses a specimen whose largest cell is beyond it for the mean
+//!   material (`GpdConfig::validate_geometry`); a particle beyond it through its Weibull
+//!   draws, or on the shear branch through a large εc0 under confinement, takes the drop
+//!   (κ = 1), the least dissipative local law without snap-back, and dissipates
+//!   σp ε0 (1 − λ)/2 per unit volume, more than G/h; `saxum info` reports how many tensile
+//!   branches start at that limit.
 //! * **per particle** (`Linear(strain_ratio: κ)`): κ a material constant, the same on both
 //!   branches, not regularised: the energy dissipated in a damage band scales with the
 //!   particle size.

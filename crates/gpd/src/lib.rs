@@ -24,9 +24,9 @@
 //! |---|---|---|
 //! | nonlinear unified criterion form | `CriterionConfig::NonlinearUnified` | REFERENCE §4 form |
 //! | RFPA damage: residual λ, η = εtu/εt0 | `DamageConfig::{residual, ultimate_tensile_ratio}` | 0.1, 5 |
-//! | crack rule: both particles D ≥ crack_damage, opening pairs drop out | `DamageConfig::crack_damage` | 0.95 |
+//! | crack rule: both particles cracked (D ≥ crack_damage; with the crack-band law, the end of the softening), opening pairs drop out | `DamageConfig::crack_damage` | 0.95 |
 //! | closed cracks carry pressure (unilateral) | `DamageConfig::unilateral` | true |
-//! | post-peak branch: RFPA drop or linear softening over κ = ε_r/ε0 | `DamageConfig::softening` | `Drop` |
+//! | post-peak branch: RFPA drop, or linear softening over κ = ε_r/ε0 from a fracture energy and the particle size (crack band) or one κ for all particles | `DamageConfig::softening` | `Drop` |
 //! | Weibull scale = input value (RFPA) vs. mean = input | `WeibullConfig::normalize_mean` | false |
 //! | kernel-gradient correction | effect `KernelCorrection`; `GpdConfig::auto_correction` | off unless listed on a lattice; on for packings and imports |
 //! | momentum form: antisymmetric, or less its zeroth-order residual | `GpdConfig::momentum` (`MomentumForm`) | `Auto`: `Symmetric` on a lattice, `Consistent` on packings and imports |
