@@ -518,6 +518,49 @@ fn info_prints_the_resolved_method_settings() {
     assert!(auto.contains("smoothing       CubicSpline"), "{auto}");
     let sym = info(&["method.momentum=Symmetric"]);
     assert!(sym.contains("momentum        Symmetric ("), "{sym}");
+    // The crack-band softening: its energies, the band on the packing's cells, the range of
+    // the tensile softening ratios and the particles at the snap-back limit.
+    let crit = "method.criterion=Some(MohrCoulomb(cohesion: 30e6, friction_deg: 30.0, \
+                tensile_strength: 5e6))";
+    let band = info(&[
+        crit,
+        "method.damage.softening=Linear(fracture_energy: 50.0, compressive_fracture_energy: 5000.0)",
+    ]);
+    assert!(
+        band.contains(
+            "softening       Linear crack band, G_f = 50 J/m², G_c = 5000 J/m², band h = 2·V_i^(1/3)"
+        ) && band.contains("0 of 1000 particles at the snap-back limit"),
+        "{band}"
+    );
+    let drop = info(&[crit]);
+    assert!(drop.contains("softening       Drop (RFPA"), "{drop}");
+}
+
+/// A crack-band law whose softening strain would fall below the threshold strain on the
+/// specimen's largest cell (snap-back) is refused before the run, naming the field.
+#[test]
+fn crack_band_beyond_the_snap_back_limit_is_refused() {
+    let out = saxum()
+        .arg("check")
+        .arg(root().join("tests/scenes/good/small-gpd-packing.ron"))
+        .args([
+            "--set",
+            "method.criterion=Some(MohrCoulomb(cohesion: 30e6, friction_deg: 30.0, \
+             tensile_strength: 5e6))",
+            "--set",
+            "method.damage.softening=Linear(fracture_energy: 5.0, compressive_fracture_energy: 5000.0)",
+        ])
+        .env("SAXUM_CACHE_DIR", "off")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("method.Gpd.damage.softening.Linear.fracture_energy")
+            && err.contains("snap-back")
+            && err.contains("got 5"),
+        "{err}"
+    );
 }
 
 /// Plausibility warnings reach stderr from `check` (which still succeeds), located.
