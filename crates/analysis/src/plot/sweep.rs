@@ -29,6 +29,7 @@ const PANEL: (u32, u32) = (900, 650);
 fn draw_points<'a, DB: DrawingBackend + 'a, X, Y>(
     chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
     p: &SweepPanel,
+    legend_at: SeriesLabelPosition,
 ) -> R
 where
     X: Ranged<ValueType = f64>,
@@ -56,11 +57,57 @@ where
             .label_font((FAMILY, TICK - 8))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
+            .position(legend_at)
             .draw()
             .map_err(e)?;
     }
     Ok(())
+}
+
+/// The corner of the panel where the legend hides the fewest points: the quarter (in axis
+/// coordinates, `map` taking a value to them) that holds the fewest, upper right first.
+fn emptiest_corner(
+    p: &SweepPanel,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    map: fn(f64) -> f64,
+) -> SeriesLabelPosition {
+    let mut count = [0usize; 4]; // upper right, upper left, lower right, lower left
+    for &(x, y) in p.series.iter().flat_map(|s| s.1.iter()) {
+        let u = (map(x) - x0) / (x1 - x0);
+        let v = (map(y) - y0) / (y1 - y0);
+        if !(u.is_finite() && v.is_finite()) {
+            continue;
+        }
+        let k = match (u >= 0.5, v >= 0.5) {
+            (true, true) => 0,
+            (false, true) => 1,
+            (true, false) => 2,
+            (false, false) => 3,
+        };
+        count[k] += 1;
+    }
+    match (0..4).min_by_key(|&k| (count[k], k)).unwrap_or(0) {
+        0 => SeriesLabelPosition::UpperRight,
+        1 => SeriesLabelPosition::UpperLeft,
+        2 => SeriesLabelPosition::LowerRight,
+        _ => SeriesLabelPosition::LowerLeft,
+    }
+}
+
+/// A tick label of a logarithmic axis: three significant decimals without trailing zeros
+/// (`0.05`, `2`, `300`).
+fn log_tick(v: f64) -> String {
+    if v >= 1e4 {
+        return format!("{v:.0e}");
+    }
+    let t = format!("{v:.3}");
+    let t = t.trim_end_matches('0').trim_end_matches('.');
+    if t.is_empty() || t == "-" {
+        format!("{v:.1e}")
+    } else {
+        t.to_string()
+    }
 }
 
 /// Axis range of positive values on a logarithmic axis: a factor 1.25 beyond the extremes.
@@ -112,12 +159,14 @@ fn draw_panel<DB: DrawingBackend>(
         let mut chart = builder
             .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
             .map_err(e)?;
-        let f = |v: &f64| format!("{v:.3}");
+        let f = |v: &f64| log_tick(*v);
         let mut mesh = chart.configure_mesh();
         mesh.x_label_formatter(&f).y_label_formatter(&f);
         style_mesh(&mut mesh, param);
+        mesh.x_labels(12).y_labels(12);
         mesh.draw().map_err(e)?;
-        draw_points(&mut chart, p)
+        let at = emptiest_corner(p, (x0.ln(), x1.ln()), (y0.ln(), y1.ln()), f64::ln);
+        draw_points(&mut chart, p, at)
     } else {
         let (x0, x1) = range(pts().map(|q| q.0), 0.05);
         let (y0, y1) = range(pts().map(|q| q.1), 0.08);
@@ -128,7 +177,8 @@ fn draw_panel<DB: DrawingBackend>(
         mesh.x_label_formatter(&fx).y_label_formatter(&fy);
         style_mesh(&mut mesh, param);
         mesh.draw().map_err(e)?;
-        draw_points(&mut chart, p)
+        let at = emptiest_corner(p, (x0, x1), (y0, y1), |v| v);
+        draw_points(&mut chart, p, at)
     }
 }
 
