@@ -163,7 +163,6 @@ fn draw_panel<DB: DrawingBackend>(
         let mut mesh = chart.configure_mesh();
         mesh.x_label_formatter(&f).y_label_formatter(&f);
         style_mesh(&mut mesh, param);
-        mesh.x_labels(12).y_labels(12);
         mesh.draw().map_err(e)?;
         let at = emptiest_corner(p, (x0.ln(), x1.ln()), (y0.ln(), y1.ln()), f64::ln);
         draw_points(&mut chart, p, at)
