@@ -298,6 +298,7 @@ pub struct Checkpointer {
     dir: PathBuf,
     every: CheckpointEvery,
     interrupt_after: Option<u64>,
+    stop: Option<Arc<AtomicBool>>,
     header: Header,
     last_checkpoint: Instant,
     last_flush: Instant,
@@ -330,6 +331,7 @@ impl Checkpointer {
             dir: dir.to_path_buf(),
             every: opts.checkpoint_every,
             interrupt_after: opts.interrupt_after,
+            stop: opts.stop.clone(),
             header: Header {
                 format: FORMAT,
                 version: env!("CARGO_PKG_VERSION").to_string(),
@@ -408,7 +410,7 @@ impl Checkpointer {
 
     /// After a step that did not stop the run: appends new lines when due, writes a checkpoint
     /// when due or interrupted; `Some(Interrupted)` when a signal (or
-    /// [`RunOptions::interrupt_after`]) asks the run to stop.
+    /// [`RunOptions::interrupt_after`], or [`RunOptions::stop`]) asks the run to stop.
     pub fn after_step(
         &mut self,
         sim: &Simulation,
@@ -417,8 +419,9 @@ impl Checkpointer {
         snap: &Snapshots,
     ) -> Result<Option<StopReason>, String> {
         let steps = sim.solver.steps();
-        let interrupted =
-            pending_signal().is_some() || self.interrupt_after.is_some_and(|k| steps >= k);
+        let interrupted = pending_signal().is_some()
+            || self.interrupt_after.is_some_and(|k| steps >= k)
+            || self.stop.as_ref().is_some_and(|f| f.load(Ordering::Relaxed));
         let due = match self.every {
             CheckpointEvery::Never => false,
             CheckpointEvery::Steps(k) => steps.is_multiple_of(k),

@@ -353,7 +353,7 @@ pub fn run_compare(plan: &Plan, opts: &CompareOptions) -> Result<CompareResult, 
         );
         println!("runs            {n} ({jobs} at a time, {threads} thread(s) each)");
     }
-    let exe = std::env::current_exe().map_err(|e| format!("cannot find the saxum binary: {e}"))?;
+    let exe = crate::runner::saxum_exe()?;
     let job_list: Vec<Job> = plan
         .runs
         .iter()

@@ -14,10 +14,12 @@
 //! ([`checkpoint`]).
 
 pub mod checkpoint;
+pub mod cli;
 pub mod compare;
 pub mod cost;
 pub mod effects;
 pub mod lock;
+pub mod pool;
 pub mod results;
 pub mod run;
 pub mod runner;

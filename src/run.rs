@@ -48,6 +48,10 @@ pub struct RunOptions {
     pub interrupt_after: Option<u64>,
     /// Replace an earlier run in the output folder (its known outputs are removed first).
     pub overwrite: bool,
+    /// A stop request from the caller, checked after every step like SIGINT: when set, the
+    /// run writes its checkpoint and outputs so far and stops `Interrupted` (the Python
+    /// package sets it on Ctrl-C).
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// Why a run stopped.
@@ -261,8 +265,19 @@ pub fn check_guard_with(sim: &Simulation, e: &saxum_core::Energies) -> Option<Tr
 /// Advances one step: control (velocities from the last measurements), wall motion, solver
 /// step (forces against the moved walls, measured into the boundary).
 pub fn advance(sim: &mut Simulation, dt: f64) {
+    advance_with(sim, dt, &[]);
+}
+
+/// [`advance`] with wall velocities set by the caller: wall `k` moves at `wall_velocity[k]`
+/// where it is `Some`, in place of the controller's velocity.
+pub fn advance_with(sim: &mut Simulation, dt: f64, wall_velocity: &[Option<f64>]) {
     let time = sim.solver.time();
     sim.controller.control(&mut sim.boundary, dt, time);
+    for (w, v) in sim.boundary.walls.iter_mut().zip(wall_velocity) {
+        if let Some(v) = v {
+            w.vel = *v;
+        }
+    }
     sim.boundary.advance(dt);
     sim.solver.step(dt, &mut sim.boundary);
     sim.work.after_step(&sim.boundary);
@@ -330,189 +345,308 @@ fn configure_threads() -> usize {
 
 /// Runs a loaded scene to its stop rule and writes its run folder.
 pub fn run_scene(loaded: &LoadedScene, opts: &RunOptions) -> Result<RunResult, String> {
-    let t_start = Instant::now();
-    let scene = &loaded.scene;
-    let dir = scene.output_dir(opts.out.as_deref());
-    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    // Held to the end of the run, taken before anything in the folder is touched.
-    let _lock = crate::lock::RunLock::acquire(&dir)?;
-    if !opts.resume {
-        claim_run_dir(&dir, opts.overwrite)?;
-    }
-    let wr = |name: &str, bytes: &[u8]| -> Result<(), String> {
-        let p = dir.join(name);
-        write_atomic(&p, bytes).map_err(|e| format!("{}: {e}", p.display()))
-    };
-    let scene_ron = if opts.resume {
-        loaded.text.clone()
-    } else {
-        let ron = scene.to_ron();
-        wr("scene.ron", ron.as_bytes())?;
-        ron
-    };
-
-    let mut sim = prepare_on(loaded, opts.specimen.clone())?;
-    let dt = sim.solver.stable_dt();
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(format!(
-            "the solver's stable time step is not positive: {dt}"
-        ));
-    }
-    let n = sim.solver.particles().len();
-    let stats0 = sim.solver.stats();
-    let mut curve: Vec<CurveRow> = vec![record_row(&sim)];
-    let mut stop_state = StopState::default();
-    let stop_cfg = scene.stop.clone();
-    let every = scene.output.curve_every;
-    let mut snap = Snapshots::new(&dir, scene, sim.solver.as_ref())?;
-    let mut ck = Checkpointer::new(&dir, loaded, scene_ron, opts)?;
-    if opts.resume {
-        ck.restore(&mut sim, &mut curve, &mut stop_state, &mut snap)?;
-    }
-    ck.start(&sim, &curve)?;
-    let progress = Progress::new(opts.progress, &stop_cfg);
-    let t_loop = Instant::now();
-    let mut trip = None;
-    // The axial stress and strain and the peak of the last state that passed the guard.
-    let mut good_axial = sim.controller.axial(&sim.boundary);
-    let mut good_stop = stop_state.clone();
-    let mut good_step = sim.solver.steps();
+    let mut session = Session::start(loaded, opts)?;
     let reason = loop {
+        if let Some(r) = session.step()? {
+            break r;
+        }
+    };
+    session.finish(reason)
+}
+
+/// One run in progress, stepped by its owner: [`run_scene`] steps it to its stop rule; the
+/// Python package's `Simulation` steps it in batches and may set wall velocities of its own
+/// ([`Session::set_wall_velocity`]). Without such overrides, the outputs of a session stepped
+/// to its stop rule and finished are those of [`run_scene`] (the same code).
+///
+/// [`Session::start`] claims and locks the run folder, writes `scene.ron`, prepares the
+/// simulation and writes the first lines of `curve.csv` and `cracks.csv`; [`Session::step`]
+/// advances one step and does what the run loop does after it (stop rule, guard, curve row,
+/// frames, live files, checkpoints); [`Session::finish`] writes the remaining outputs.
+pub struct Session {
+    scene: crate::scene::Scene,
+    dir: PathBuf,
+    verbose: bool,
+    _lock: crate::lock::RunLock,
+    sim: Simulation,
+    dt: f64,
+    n: usize,
+    stats0: saxum_core::SolverStats,
+    curve: Vec<CurveRow>,
+    stop_state: StopState,
+    snap: Snapshots,
+    ck: Checkpointer,
+    progress: Progress,
+    t_start: Instant,
+    t_loop: Instant,
+    trip: Option<Trip>,
+    good_axial: (f64, f64),
+    good_stop: StopState,
+    good_step: u64,
+    wall_velocity: Vec<Option<f64>>,
+}
+
+impl Session {
+    /// Starts a run of `loaded` with `opts` (output folder, resume, checkpoints, progress).
+    pub fn start(loaded: &LoadedScene, opts: &RunOptions) -> Result<Session, String> {
+        let t_start = Instant::now();
+        let scene = &loaded.scene;
+        let dir = scene.output_dir(opts.out.as_deref());
+        std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        // Held to the end of the run, taken before anything in the folder is touched.
+        let lock = crate::lock::RunLock::acquire(&dir)?;
+        if !opts.resume {
+            claim_run_dir(&dir, opts.overwrite)?;
+        }
+        let scene_ron = if opts.resume {
+            loaded.text.clone()
+        } else {
+            let ron = scene.to_ron();
+            write_in(&dir, "scene.ron", ron.as_bytes())?;
+            ron
+        };
+
+        let mut sim = prepare_on(loaded, opts.specimen.clone())?;
         let dt = sim.solver.stable_dt();
-        advance(&mut sim, dt);
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(format!(
+                "the solver's stable time step is not positive: {dt}"
+            ));
+        }
+        let n = sim.solver.particles().len();
+        let stats0 = sim.solver.stats();
+        let mut curve: Vec<CurveRow> = vec![record_row(&sim)];
+        let mut stop_state = StopState::default();
+        let mut snap = Snapshots::new(&dir, scene, sim.solver.as_ref())?;
+        let mut ck = Checkpointer::new(&dir, loaded, scene_ron, opts)?;
+        if opts.resume {
+            ck.restore(&mut sim, &mut curve, &mut stop_state, &mut snap)?;
+        }
+        ck.start(&sim, &curve)?;
+        let progress = Progress::new(opts.progress, &scene.stop);
+        // The axial stress and strain and the peak of the last state that passed the guard.
+        let good_axial = sim.controller.axial(&sim.boundary);
+        let good_step = sim.solver.steps();
+        let walls = sim.boundary.walls.len();
+        Ok(Session {
+            scene: scene.clone(),
+            dir,
+            verbose: opts.verbose,
+            _lock: lock,
+            sim,
+            dt,
+            n,
+            stats0,
+            curve,
+            good_stop: stop_state.clone(),
+            stop_state,
+            snap,
+            ck,
+            progress,
+            t_start,
+            t_loop: Instant::now(),
+            trip: None,
+            good_axial,
+            good_step,
+            wall_velocity: vec![None; walls],
+        })
+    }
+
+    /// The simulation (solver, controller, walls and grips) in its current state.
+    pub fn simulation(&self) -> &Simulation {
+        &self.sim
+    }
+
+    /// The run folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The curve rows recorded so far.
+    pub fn curve(&self) -> &[CurveRow] {
+        &self.curve
+    }
+
+    /// The scene of the run (resolved).
+    pub fn scene(&self) -> &crate::scene::Scene {
+        &self.scene
+    }
+
+    /// Moves wall `k` (index into [`Simulation::boundary`]'s walls) at `vel` m/s along its
+    /// axis (positive towards +axis) in every later step, in place of the velocity the loading
+    /// controller gives it; `None` hands the wall back to the controller. The controller still
+    /// measures stresses and strains, and the stop rule still applies.
+    pub fn set_wall_velocity(&mut self, k: usize, vel: Option<f64>) -> Result<(), String> {
+        let walls = self.wall_velocity.len();
+        match self.wall_velocity.get_mut(k) {
+            Some(slot) if vel.is_none_or(f64::is_finite) => {
+                *slot = vel;
+                Ok(())
+            }
+            Some(_) => Err(format!(
+                "wall {k}: the velocity must be finite, got {}",
+                vel.unwrap_or_default()
+            )),
+            None => Err(format!(
+                "wall {k}: the loading has {walls} walls (indices 0..{walls})"
+            )),
+        }
+    }
+
+    /// Advances one step and applies the run loop's rules after it; `Some(reason)` when the
+    /// run stops (then call [`Session::finish`]).
+    pub fn step(&mut self) -> Result<Option<StopReason>, String> {
+        let sim = &mut self.sim;
+        let dt = sim.solver.stable_dt();
+        advance_with(sim, dt, &self.wall_velocity);
         let steps = sim.solver.steps();
         let (stress, strain) = sim.controller.axial(&sim.boundary);
         let phase = sim.controller.phase();
         // The stall is checked after the general rules, so a non-finite state or the step
         // and time limits keep their own stop reasons.
-        let r = stop_state
-            .check(&stop_cfg, phase, stress, strain, steps, sim.solver.time())
+        let r = self
+            .stop_state
+            .check(&self.scene.stop, phase, stress, strain, steps, sim.solver.time())
             .or_else(|| {
                 sim.controller
                     .stalled()
                     .then_some(StopReason::StageNotReached)
             });
         // The guard checks every state that is recorded or written (curve rows, frames).
-        let record = steps % every == 0 || r.is_some();
-        if record || snap.due(steps) {
+        let record = steps % self.scene.output.curve_every == 0 || r.is_some();
+        if record || self.snap.due(steps) {
             let e = sim.solver.energies();
-            trip = check_guard_with(&sim, &e);
-            if trip.is_some() {
-                stop_state = good_stop;
-                break StopReason::Diverged;
+            self.trip = check_guard_with(sim, &e);
+            if self.trip.is_some() {
+                self.stop_state = self.good_stop.clone();
+                return Ok(Some(StopReason::Diverged));
             }
-            snap.keep(&sim);
-            good_axial = (stress, strain);
-            good_stop = stop_state.clone();
-            good_step = steps;
+            self.snap.keep(sim);
+            self.good_axial = (stress, strain);
+            self.good_stop = self.stop_state.clone();
+            self.good_step = steps;
             if record {
-                curve.push(record_row_with(&sim, &e));
+                self.curve.push(record_row_with(sim, &e));
             }
         }
-        snap.maybe(&sim, steps, r.is_some())?;
+        self.snap.maybe(sim, steps, r.is_some())?;
         if steps % 256 == 0 || r.is_some() {
             let c = CrackCounts::of(sim.solver.cracks());
-            progress.update(steps, sim.solver.time(), strain, stress, c.total());
+            self.progress
+                .update(steps, sim.solver.time(), strain, stress, c.total());
         }
-        if let Some(r) = r {
-            break r;
+        if r.is_some() {
+            return Ok(r);
         }
-        if let Some(r) = ck.after_step(&sim, &curve, &stop_state, &snap)? {
-            break r;
-        }
-    };
-    let loop_s = t_loop.elapsed().as_secs_f64();
-    progress.finish();
+        self.ck
+            .after_step(sim, &self.curve, &self.stop_state, &self.snap)
+    }
 
-    wr("curve.csv", &curve_csv(&curve))?;
-    // A diverged run reports the cracks up to the last state that passed the guard.
-    let cracks: Vec<_> = sim
-        .solver
-        .cracks()
-        .iter()
-        .filter(|c| trip.is_none() || c.step <= good_step)
-        .cloned()
-        .collect();
-    if scene.output.cracks {
-        wr("cracks.csv", &cracks_csv(&cracks))?;
-    }
-    let interrupted = reason == StopReason::Interrupted;
-    if !interrupted {
-        snap.finish(&sim, trip.is_some())?;
-    }
-    let steps = sim.solver.steps();
-    let stats = sim.solver.stats();
-    // A diverged run reports the last state that passed the guard.
-    let (final_stress, final_strain) = if trip.is_some() {
-        good_axial
-    } else {
-        sim.controller.axial(&sim.boundary)
-    };
-    let per_step_s = loop_s / steps.max(1) as f64;
-    let links = if stats0.bonds_initial > 0 {
-        stats0.bonds_initial
-    } else {
-        stats0.neighbour_pairs.max(1)
-    };
-    let summary = Summary {
-        scene: scene.name.clone(),
-        method: sim.solver.method().to_string(),
-        loading: sim.controller.describe(),
-        effects: sim
+    /// Ends the run that stopped for `reason`: writes `curve.csv`, `cracks.csv`, the final
+    /// frame, `summary.json` and the report, and releases the folder.
+    pub fn finish(mut self, reason: StopReason) -> Result<RunResult, String> {
+        let loop_s = self.t_loop.elapsed().as_secs_f64();
+        self.progress.finish();
+        let (scene, dir, sim) = (&self.scene, &self.dir, &self.sim);
+        let trip = self.trip.take();
+        write_in(dir, "curve.csv", &curve_csv(&self.curve))?;
+        // A diverged run reports the cracks up to the last state that passed the guard.
+        let cracks: Vec<_> = sim
             .solver
-            .active_effects()
+            .cracks()
             .iter()
-            .map(|e| e.name.to_string())
-            .collect(),
-        seed: scene.seed,
-        particles: n,
-        porosity: sim.specimen.porosity(),
-        bonds_initial: stats0.bonds_initial,
-        bonds_intact: stats.bonds_intact,
-        coordination: stats0.coordination,
-        dt,
-        steps,
-        time: sim.solver.time(),
-        stop: reason,
-        guard: trip,
-        peak_stress: stop_state.peak,
-        peak_strain: stop_state.peak_strain,
-        final_stress,
-        final_strain,
-        cracks: CrackCounts::of(&cracks),
-        performance: Performance {
-            wall_s: t_start.elapsed().as_secs_f64(),
-            setup_s: sim.setup_s,
-            loop_s,
-            threads: configure_threads(),
-            simd: saxum_core::simd::selected().to_string(),
-            particle_steps_per_s: n as f64 * steps as f64 / loop_s.max(1e-12),
-            ns_per_bond_step: per_step_s * 1e9 / links as f64,
-            stages: sim
-                .solver
-                .timers()
-                .entries()
-                .map(|(s, t, _)| (s.to_string(), t))
-                .collect(),
-            peak_memory_bytes: peak_memory_bytes(),
-        },
-    };
-    let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
-    wr("summary.json", json.as_bytes())?;
-    ck.finish(reason)?;
-    if scene.output.plots && !interrupted {
-        if let Err(e) = saxum_analysis::report::report(&dir) {
-            eprintln!("warning: report for {} failed: {e}", dir.display());
+            .filter(|c| trip.is_none() || c.step <= self.good_step)
+            .cloned()
+            .collect();
+        if scene.output.cracks {
+            write_in(dir, "cracks.csv", &cracks_csv(&cracks))?;
         }
+        let interrupted = reason == StopReason::Interrupted;
+        if !interrupted {
+            self.snap.finish(sim, trip.is_some())?;
+        }
+        let steps = sim.solver.steps();
+        let stats = sim.solver.stats();
+        // A diverged run reports the last state that passed the guard.
+        let (final_stress, final_strain) = if trip.is_some() {
+            self.good_axial
+        } else {
+            sim.controller.axial(&sim.boundary)
+        };
+        let per_step_s = loop_s / steps.max(1) as f64;
+        let stats0 = &self.stats0;
+        let links = if stats0.bonds_initial > 0 {
+            stats0.bonds_initial
+        } else {
+            stats0.neighbour_pairs.max(1)
+        };
+        let n = self.n;
+        let summary = Summary {
+            scene: scene.name.clone(),
+            method: sim.solver.method().to_string(),
+            loading: sim.controller.describe(),
+            effects: sim
+                .solver
+                .active_effects()
+                .iter()
+                .map(|e| e.name.to_string())
+                .collect(),
+            seed: scene.seed,
+            particles: n,
+            porosity: sim.specimen.porosity(),
+            bonds_initial: stats0.bonds_initial,
+            bonds_intact: stats.bonds_intact,
+            coordination: stats0.coordination,
+            dt: self.dt,
+            steps,
+            time: sim.solver.time(),
+            stop: reason,
+            guard: trip,
+            peak_stress: self.stop_state.peak,
+            peak_strain: self.stop_state.peak_strain,
+            final_stress,
+            final_strain,
+            cracks: CrackCounts::of(&cracks),
+            performance: Performance {
+                wall_s: self.t_start.elapsed().as_secs_f64(),
+                setup_s: sim.setup_s,
+                loop_s,
+                threads: configure_threads(),
+                simd: saxum_core::simd::selected().to_string(),
+                particle_steps_per_s: n as f64 * steps as f64 / loop_s.max(1e-12),
+                ns_per_bond_step: per_step_s * 1e9 / links as f64,
+                stages: sim
+                    .solver
+                    .timers()
+                    .entries()
+                    .map(|(s, t, _)| (s.to_string(), t))
+                    .collect(),
+                peak_memory_bytes: peak_memory_bytes(),
+            },
+        };
+        let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+        write_in(dir, "summary.json", json.as_bytes())?;
+        self.ck.finish(reason)?;
+        if scene.output.plots && !interrupted {
+            if let Err(e) = saxum_analysis::report::report(dir) {
+                eprintln!("warning: report for {} failed: {e}", dir.display());
+            }
+        }
+        if self.verbose {
+            print_end_report(&summary, sim.solver.timers(), dir);
+        }
+        Ok(RunResult {
+            dir: self.dir,
+            summary,
+            curve: self.curve,
+        })
     }
-    if opts.verbose {
-        print_end_report(&summary, sim.solver.timers(), &dir);
-    }
-    Ok(RunResult {
-        dir,
-        summary,
-        curve,
-    })
+}
+
+/// Writes `bytes` atomically to `dir/name`; errors name the file.
+fn write_in(dir: &Path, name: &str, bytes: &[u8]) -> Result<(), String> {
+    let p = dir.join(name);
+    write_atomic(&p, bytes).map_err(|e| format!("{}: {e}", p.display()))
 }
 
 /// Files of a run folder that Saxum writes (top level).

@@ -11,7 +11,7 @@ use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
 /// One child process.
@@ -40,6 +40,26 @@ pub enum Event<'a> {
     Started(usize, &'a Job),
     /// Job `index` ended.
     Finished(usize, &'a Job, Outcome),
+}
+
+/// The command that child runs start with when this process is not the `saxum` binary: the
+/// program and the arguments before the `saxum` arguments.
+static LAUNCHER: OnceLock<(PathBuf, Vec<OsString>)> = OnceLock::new();
+
+/// Starts child runs with `program prefix... ARGS` in place of this process's own binary (the
+/// Python package sets `python -m saxum`, its process being the interpreter). The first call
+/// sets it.
+pub fn set_launcher(program: PathBuf, prefix: Vec<OsString>) {
+    let _ = LAUNCHER.set((program, prefix));
+}
+
+/// The program of child `saxum` processes: the launcher's ([`set_launcher`]), else this
+/// process's binary.
+pub fn saxum_exe() -> Result<PathBuf, String> {
+    match LAUNCHER.get() {
+        Some((p, _)) => Ok(p.clone()),
+        None => std::env::current_exe().map_err(|e| format!("cannot find the saxum binary: {e}")),
+    }
 }
 
 /// Cores of this machine (1 when unknown).
@@ -208,7 +228,9 @@ fn pool(
 fn start(exe: &Path, job: &Job) -> Result<Child, String> {
     let out = std::fs::File::create(&job.log).map_err(|e| format!("{}: {e}", job.log.display()))?;
     let err = out.try_clone().map_err(|e| e.to_string())?;
+    let prefix = LAUNCHER.get().map(|(_, a)| a.as_slice()).unwrap_or_default();
     Command::new(exe)
+        .args(prefix)
         .args(&job.args)
         .stdin(Stdio::null())
         .stdout(out)

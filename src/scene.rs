@@ -31,6 +31,16 @@ pub fn load_with(path: &Path, sets: &[String]) -> Result<LoadedScene, SceneError
     saxum_core::scene::load_with(path, sets)
 }
 
+/// As [`load_with`], on scene text given for the file `path` (not read; it names the scene in
+/// errors, and relative paths in the scene resolve against its folder).
+pub fn load_text_with(
+    text: String,
+    path: &Path,
+    sets: &[String],
+) -> Result<LoadedScene, SceneError> {
+    saxum_core::scene::load_text_with(text, path, sets)
+}
+
 /// Parses and validates scene text; `file` names it in errors.
 pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
     saxum_core::scene::parse(text, file)

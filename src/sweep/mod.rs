@@ -443,7 +443,7 @@ pub fn run_sweep(plan: &Plan, opts: &SweepOptions) -> Result<(), String> {
             log: plan.log(t),
         })
         .collect();
-    let exe = std::env::current_exe().map_err(|e| format!("cannot find the saxum binary: {e}"))?;
+    let exe = crate::runner::saxum_exe()?;
     let bar = (opts.verbose && std::io::stderr().is_terminal() && !jobs.is_empty()).then(|| {
         let b = indicatif::ProgressBar::new(jobs.len() as u64);
         b.set_style(

@@ -285,14 +285,24 @@ pub fn load_with<M: MethodSpec, E: EffectEntry>(
     path: &Path,
     sets: &[String],
 ) -> Result<LoadedScene<M, E>, SceneError> {
-    let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| {
         SceneError::unlocated(
-            file.clone(),
+            path.display().to_string(),
             String::new(),
             format!("cannot read the scene file: {e}"),
         )
     })?;
+    load_text_with(text, path, sets)
+}
+
+/// As [`load_with`], on the scene text `text` of the file `path` (which names it in errors and
+/// whose folder relative paths in the scene resolve against; the file is not read).
+pub fn load_text_with<M: MethodSpec, E: EffectEntry>(
+    text: String,
+    path: &Path,
+    sets: &[String],
+) -> Result<LoadedScene<M, E>, SceneError> {
+    let file = path.display().to_string();
     // Editors may write a UTF-8 byte-order mark; it is not part of the scene.
     let text = match text.strip_prefix('\u{feff}') {
         Some(t) => t.to_string(),
