@@ -317,8 +317,9 @@ fn load(path: &Path, sets: &[String]) -> Result<scene::LoadedScene, String> {
 }
 
 /// A run that stopped because it failed (non-finite state, a stress-path stage that never
-/// settled) or was interrupted is an error of the command, after its outputs are written.
-fn failed_run(scene: &Path, r: &crate::run::RunResult) -> Result<(), String> {
+/// settled) or was interrupted is an error of the command, after its outputs are written: the
+/// message names the scene file, the step and the run folder.
+pub fn failed_run(scene: &Path, r: &crate::run::RunResult) -> Result<(), String> {
     use crate::run::StopReason;
     let s = &r.summary;
     match s.stop {

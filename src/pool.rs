@@ -1,6 +1,8 @@
 //! The rayon thread pool a job runs in (`--threads`): the whole job runs on a worker of the
 //! pool, and a thread count is checked against the machine's cores first.
 
+pub use rayon::ThreadPool;
+
 /// Runs `f` on a worker of a thread pool of `n` threads (default: `RAYON_NUM_THREADS` or
 /// one per core). Running the whole job inside the pool, rather than calling into it from
 /// the main thread, saves a cross-thread hand-off (a futex wake and sleep, microseconds) on
@@ -15,7 +17,7 @@ pub fn in_pool<T: Send>(
 /// The thread pool of `n` threads (default: `RAYON_NUM_THREADS` or one per core) that
 /// [`in_pool`] runs a job in, with 64 MiB worker stacks; `n` is checked first
 /// ([`check_threads`]).
-pub fn build(n: Option<usize>) -> Result<rayon::ThreadPool, String> {
+pub fn build(n: Option<usize>) -> Result<ThreadPool, String> {
     let mut b = rayon::ThreadPoolBuilder::new().stack_size(64 << 20);
     if let Some(n) = n {
         check_threads(

@@ -73,6 +73,9 @@ pub enum StopReason {
     /// SIGINT or SIGTERM (or [`RunOptions::interrupt_after`]): the state is in
     /// `checkpoint.bin`, `saxum resume` continues the run.
     Interrupted,
+    /// The owner of a stepped run ([`Session`], the Python package's `Simulation`) ended it
+    /// before its stop rule: all outputs are written, as at a stop rule.
+    Ended,
     /// A run-time guard failed ([`saxum_core::guard`]: a non-finite particle state, a particle
     /// far out of the specimen, runaway energy); `summary.json`'s `guard` names the step, the
     /// particle and the quantity, and the outputs hold the last state that passed.
@@ -470,6 +473,11 @@ impl Session {
     /// The scene of the run (resolved).
     pub fn scene(&self) -> &crate::scene::Scene {
         &self.scene
+    }
+
+    /// The velocity wall `k` is given in place of the controller's, if any.
+    pub fn wall_velocity(&self, k: usize) -> Option<f64> {
+        self.wall_velocity.get(k).copied().flatten()
     }
 
     /// Moves wall `k` (index into [`Simulation::boundary`]'s walls) at `vel` m/s along its
