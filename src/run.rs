@@ -522,21 +522,10 @@ impl Session {
             });
         // The guard checks every state that is recorded or written (curve rows, frames).
         let record = steps % self.scene.output.curve_every == 0 || r.is_some();
-        if record || self.snap.due(steps) {
-            let e = sim.solver.energies();
-            self.trip = check_guard_with(sim, &e);
-            if self.trip.is_some() {
-                self.stop_state = self.good_stop.clone();
-                return Ok(Some(StopReason::Diverged));
-            }
-            self.snap.keep(sim);
-            self.good_axial = (stress, strain);
-            self.good_stop = self.stop_state.clone();
-            self.good_step = steps;
-            if record {
-                self.curve.push(record_row_with(sim, &e));
-            }
+        if (record || self.snap.due(steps)) && !self.keep_state(record) {
+            return Ok(Some(StopReason::Diverged));
         }
+        let sim = &self.sim;
         self.snap.maybe(sim, steps, r.is_some())?;
         if steps % 256 == 0 || r.is_some() {
             let c = CrackCounts::of(sim.solver.cracks());
@@ -548,6 +537,40 @@ impl Session {
         }
         self.ck
             .after_step(sim, &self.curve, &self.stop_state, &self.snap)
+    }
+
+    /// Checks the current state with the guard; when it passes, keeps it as the last good
+    /// state (and its frames) and, if `record`, records its curve row. False when the guard
+    /// failed (the stop state is then the last good one's).
+    fn keep_state(&mut self, record: bool) -> bool {
+        let sim = &self.sim;
+        let e = sim.solver.energies();
+        self.trip = check_guard_with(sim, &e);
+        if self.trip.is_some() {
+            self.stop_state = self.good_stop.clone();
+            return false;
+        }
+        self.snap.keep(sim);
+        self.good_axial = sim.controller.axial(&sim.boundary);
+        self.good_stop = self.stop_state.clone();
+        self.good_step = sim.solver.steps();
+        if record {
+            self.curve.push(record_row_with(sim, &e));
+        }
+        true
+    }
+
+    /// Ends the run before its stop rule (its owner decided): records the current state's
+    /// curve row as a stop does, unless it is recorded already; returns the stop reason to
+    /// [`Session::finish`] the run with, `Ended` (or `Diverged` when the state fails the
+    /// guard).
+    pub fn end(&mut self) -> StopReason {
+        let steps = self.sim.solver.steps();
+        if self.curve.last().is_some_and(|r| r.step == steps) || self.keep_state(true) {
+            StopReason::Ended
+        } else {
+            StopReason::Diverged
+        }
     }
 
     /// Ends the run that stopped for `reason`: writes `curve.csv`, `cracks.csv`, the final

@@ -604,14 +604,18 @@ impl Simulation {
     }
 
     /// Ends the run: writes `curve.csv`, `cracks.csv`, the final frame, `summary.json` and the
-    /// report as `saxum run` does; a run not stopped by its rule ends with stop `Ended`.
+    /// report as `saxum run` does; a run not stopped by its rule ends with stop `Ended`
+    /// (its current state recorded as the last curve row and frame).
     /// Returns the folder and the CLI's error message of a failed run.
     fn finish(&mut self, py: Python<'_>) -> PyResult<(PathBuf, Option<String>)> {
-        let session = self
+        let mut session = self
             .session
             .take()
             .ok_or_else(|| run_err("the simulation is finished (finish() was called)"))?;
-        let reason = self.stopped.unwrap_or(StopReason::Ended);
+        let reason = match self.stopped {
+            Some(r) => r,
+            None => session.end(),
+        };
         let pool = &self.pool;
         let r = py
             .allow_threads(|| pool.install(|| session.finish(reason)))

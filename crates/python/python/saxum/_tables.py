@@ -22,6 +22,18 @@ except ImportError:  # pragma: no cover - exercised by monkeypatching `pd` in th
 Table = Union["pd.DataFrame", Dict[str, np.ndarray]]
 
 
+def _exact_option() -> dict:
+    """The `read_csv` option for exact floats: ``float_precision="round_trip"`` before pandas
+    3.1, whose one converter is exact (and which deprecates the option)."""
+    if pd is None:
+        return {}
+    major, minor = (int(x) for x in pd.__version__.split(".")[:2])
+    return {} if (major, minor) >= (3, 1) else {"float_precision": "round_trip"}
+
+
+_EXACT = _exact_option()
+
+
 def _column(values):
     """A numpy array of one CSV column: int64 where every value is an integer, float64 where
     every value is a number (`NaN`, `inf` included), else the strings."""
@@ -38,7 +50,7 @@ def _column(values):
 def parse_csv(text: str, source: str = "<text>") -> Table:
     """Parses CSV text with a header line (``source`` names it in errors)."""
     if pd is not None:
-        return pd.read_csv(io.StringIO(text), float_precision="round_trip")
+        return pd.read_csv(io.StringIO(text), **_EXACT)
     rows = list(csv.reader(io.StringIO(text)))
     if not rows:
         raise ValueError(f"{source}: empty file (no header line)")
