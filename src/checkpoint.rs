@@ -421,7 +421,10 @@ impl Checkpointer {
         let steps = sim.solver.steps();
         let interrupted = pending_signal().is_some()
             || self.interrupt_after.is_some_and(|k| steps >= k)
-            || self.stop.as_ref().is_some_and(|f| f.load(Ordering::Relaxed));
+            || self
+                .stop
+                .as_ref()
+                .is_some_and(|f| f.load(Ordering::Relaxed));
         let due = match self.every {
             CheckpointEvery::Never => false,
             CheckpointEvery::Steps(k) => steps.is_multiple_of(k),

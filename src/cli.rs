@@ -2,11 +2,11 @@
 //! `report` and `fit` ([`main_from`]; the `saxum` binary and the Python package's `saxum`
 //! command call it).
 
-use clap::{Parser, Subcommand};
 use crate::checkpoint::CheckpointEvery;
 use crate::pool::in_pool;
 use crate::run::{prepare, run_scene, RunOptions};
 use crate::scene;
+use clap::{Parser, Subcommand};
 use saxum_core::scene::MethodSpec;
 use std::path::{Path, PathBuf};
 use std::time::Instant;

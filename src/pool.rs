@@ -50,4 +50,3 @@ pub fn check_threads(n: usize, cores: usize) -> Result<(), String> {
     }
     Ok(())
 }
-

@@ -514,7 +514,14 @@ impl Session {
         // and time limits keep their own stop reasons.
         let r = self
             .stop_state
-            .check(&self.scene.stop, phase, stress, strain, steps, sim.solver.time())
+            .check(
+                &self.scene.stop,
+                phase,
+                stress,
+                strain,
+                steps,
+                sim.solver.time(),
+            )
             .or_else(|| {
                 sim.controller
                     .stalled()

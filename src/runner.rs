@@ -228,7 +228,10 @@ fn pool(
 fn start(exe: &Path, job: &Job) -> Result<Child, String> {
     let out = std::fs::File::create(&job.log).map_err(|e| format!("{}: {e}", job.log.display()))?;
     let err = out.try_clone().map_err(|e| e.to_string())?;
-    let prefix = LAUNCHER.get().map(|(_, a)| a.as_slice()).unwrap_or_default();
+    let prefix = LAUNCHER
+        .get()
+        .map(|(_, a)| a.as_slice())
+        .unwrap_or_default();
     Command::new(exe)
         .args(prefix)
         .args(&job.args)

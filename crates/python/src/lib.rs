@@ -98,7 +98,12 @@ impl RawScene {
     /// Parses and validates scene text; `path` names it in errors and its folder resolves
     /// relative paths (imports).
     #[staticmethod]
-    fn from_str(py: Python<'_>, text: String, path: PathBuf, sets: Vec<String>) -> PyResult<RawScene> {
+    fn from_str(
+        py: Python<'_>,
+        text: String,
+        path: PathBuf,
+        sets: Vec<String>,
+    ) -> PyResult<RawScene> {
         RawScene::make(py, text, &path, sets)
     }
 
@@ -298,8 +303,7 @@ fn frame_index(dir: PathBuf) -> PyResult<Vec<(u64, f64, PathBuf)>> {
     if !pvd.exists() {
         return Ok(Vec::new());
     }
-    let entries =
-        saxum::analysis::vtu::read_pvd(&pvd).map_err(|e| run_err(e.to_string()))?;
+    let entries = saxum::analysis::vtu::read_pvd(&pvd).map_err(|e| run_err(e.to_string()))?;
     let vtu = dir.join("vtu");
     entries
         .into_iter()
@@ -640,7 +644,11 @@ fn compare(
 ) -> PyResult<PathBuf> {
     use saxum::compare::{plan_from_file, plan_from_scenes, run_compare, CompareOptions};
     let plan = match inputs.len() {
-        0 => return Err(PyValueError::new_err("compare: give a compare file or scene files")),
+        0 => {
+            return Err(PyValueError::new_err(
+                "compare: give a compare file or scene files",
+            ))
+        }
         1 => plan_from_file(&inputs[0], &sets),
         _ => plan_from_scenes(&inputs, &sets),
     }

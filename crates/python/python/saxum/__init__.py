@@ -257,10 +257,17 @@ class Frame:
     def __len__(self) -> int:
         return len(self.positions)
 
+    @property
+    def reference_positions(self) -> np.ndarray:
+        """(n, 3) positions in the reference configuration (``positions - displacement``)."""
+        return self.positions - self.displacement
+
     def midplane(self, axis: int = 2, width: Optional[float] = None) -> np.ndarray:
-        """Indices of the particles within ``width`` (default: the largest radius) of the
-        specimen's mid-plane normal to ``axis`` (0 = x, 1 = y, 2 = z)."""
-        x = self.positions[:, axis]
+        """Indices of the particles whose reference position lies within ``width`` (default:
+        the largest radius) of the specimen's mid-plane normal to ``axis`` (0 = x, 1 = y,
+        2 = z). The reference configuration is used, so fragments thrown off after failure
+        do not move the plane or the selection."""
+        x = self.reference_positions[:, axis]
         mid = 0.5 * (x.min() + x.max())
         w = float(self.radii.max()) if width is None else float(width)
         return np.nonzero(np.abs(x - mid) <= w)[0]
