@@ -528,13 +528,13 @@ impl Session {
                     .then_some(StopReason::StageNotReached)
             });
         // The guard checks every state that is recorded or written (curve rows, frames).
-        let record = steps % self.scene.output.curve_every == 0 || r.is_some();
+        let record = steps.is_multiple_of(self.scene.output.curve_every) || r.is_some();
         if (record || self.snap.due(steps)) && !self.keep_state(record) {
             return Ok(Some(StopReason::Diverged));
         }
         let sim = &self.sim;
         self.snap.maybe(sim, steps, r.is_some())?;
-        if steps % 256 == 0 || r.is_some() {
+        if steps.is_multiple_of(256) || r.is_some() {
             let c = CrackCounts::of(sim.solver.cracks());
             self.progress
                 .update(steps, sim.solver.time(), strain, stress, c.total());

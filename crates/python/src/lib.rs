@@ -598,7 +598,7 @@ impl Simulation {
             .as_mut()
             .ok_or_else(|| run_err("the simulation is finished (finish() was called)"))?
             .set_wall_velocity(k, velocity)
-            .map_err(|e| PyValueError::new_err(e))
+            .map_err(PyValueError::new_err)
     }
 
     /// The `curve.csv` text of the rows recorded so far.
@@ -652,7 +652,7 @@ fn compare(
         1 => plan_from_file(&inputs[0], &sets),
         _ => plan_from_scenes(&inputs, &sets),
     }
-    .map_err(|e| SceneError::new_err(e))?;
+    .map_err(SceneError::new_err)?;
     if threads == Some(0) || jobs == Some(0) {
         return Err(PyValueError::new_err("threads and jobs must be >= 1"));
     }
@@ -673,7 +673,7 @@ fn compare(
 #[pyfunction]
 #[pyo3(signature = (study, out=None))]
 fn sweep_plan(study: PathBuf, out: Option<PathBuf>) -> PyResult<(PathBuf, Vec<(String, PathBuf)>)> {
-    let plan = saxum::sweep::plan(&study, out.as_deref()).map_err(|e| SceneError::new_err(e))?;
+    let plan = saxum::sweep::plan(&study, out.as_deref()).map_err(SceneError::new_err)?;
     let runs = plan
         .tasks
         .iter()
@@ -695,7 +695,7 @@ fn sweep(
     collect: bool,
     checkpoint_every: Option<String>,
 ) -> PyResult<PathBuf> {
-    let plan = saxum::sweep::plan(&study, out.as_deref()).map_err(|e| SceneError::new_err(e))?;
+    let plan = saxum::sweep::plan(&study, out.as_deref()).map_err(SceneError::new_err)?;
     if threads == Some(0) || jobs == Some(0) {
         return Err(PyValueError::new_err("threads and jobs must be >= 1"));
     }
