@@ -13,6 +13,7 @@
 //! VTU snapshots, figures and report), with checkpoints to resume an interrupted run
 //! ([`checkpoint`]).
 
+pub mod calibrate;
 pub mod checkpoint;
 pub mod compare;
 pub mod cost;

@@ -1,4 +1,4 @@
-//! The `saxum` command line: `run`, `resume`, `compare`, `sweep`, `check`, `info`, `export`,
+//! The `saxum` command line: `run`, `resume`, `compare`, `sweep`, `calibrate`, `check`, `info`, `export`,
 //! `report` and `fit`.
 
 use clap::{Parser, Subcommand};
@@ -93,6 +93,10 @@ enum Cmd {
     /// figures; or write a Slurm job-array script for them (--emit-slurm), or only the table
     /// (--collect).
     Sweep(saxum::sweep::SweepArgs),
+    /// Fit micro-parameters to macroscopic lab targets (E, ν, UCS, UTS) by
+    /// Levenberg–Marquardt over runs of one or more base scenes, resumably: DIR/calibration.csv,
+    /// calibration.md and calibrated/TEST.ron.
+    Calibrate(saxum::calibrate::CalibrateArgs),
     /// Validate a scene file without running it.
     Check {
         /// Scene files.
@@ -250,6 +254,7 @@ fn main() -> ExitCode {
                 .and_then(|r| failed_run(&dir.join("scene.ron"), &r))
         }),
         Cmd::Sweep(args) => saxum::sweep::main(&args),
+        Cmd::Calibrate(args) => saxum::calibrate::main(&args),
         Cmd::Check { scenes, sets } => {
             let mut bad = 0;
             for s in &scenes {

@@ -318,9 +318,15 @@ pub enum State {
 
 /// The state of run `t` (see the module docs).
 pub fn state(plan: &Plan, t: &Task) -> State {
-    let d = plan.run_dir(t);
+    run_state(&plan.run_dir(t), &t.scene)
+}
+
+/// The state of the run folder `d` for `scene`: finished when its `summary.json` exists, it
+/// did not stop by a signal and its `scene.ron` is `scene`; resumable with a checkpoint of
+/// `scene`; new when nothing was written; stale otherwise.
+pub fn run_state(d: &Path, scene: &Scene) -> State {
     let written = std::fs::read_to_string(d.join("scene.ron")).ok();
-    let same = written.as_deref() == Some(t.scene.to_ron().as_str());
+    let same = written.as_deref() == Some(scene.to_ron().as_str());
     let summary: Option<serde_json::Value> = std::fs::read_to_string(d.join("summary.json"))
         .ok()
         .and_then(|s| serde_json::from_str(&s).ok());
@@ -339,6 +345,19 @@ pub fn state(plan: &Plan, t: &Task) -> State {
 
 /// The arguments of the `saxum` process that brings run `t` to its end from `state`.
 fn job_args(plan: &Plan, t: &Task, st: &State, threads: usize, every: &str) -> Vec<OsString> {
+    run_args(&plan.scene_file(t), &plan.run_dir(t), st, threads, every)
+}
+
+/// The arguments of the `saxum` process that brings the run of `scene_file` in `run_dir`
+/// to its end from `st`: `resume` from a checkpoint, else `run` (with `--overwrite` over a
+/// stale folder).
+pub fn run_args(
+    scene_file: &Path,
+    run_dir: &Path,
+    st: &State,
+    threads: usize,
+    every: &str,
+) -> Vec<OsString> {
     let common: Vec<OsString> = vec![
         "--threads".into(),
         threads.to_string().into(),
@@ -346,12 +365,12 @@ fn job_args(plan: &Plan, t: &Task, st: &State, threads: usize, every: &str) -> V
         every.into(),
     ];
     let mut a: Vec<OsString> = match st {
-        State::Resumable => vec!["resume".into(), plan.run_dir(t).into()],
+        State::Resumable => vec!["resume".into(), run_dir.into()],
         _ => vec![
             "run".into(),
-            plan.scene_file(t).into(),
+            scene_file.into(),
             "--out".into(),
-            plan.run_dir(t).into(),
+            run_dir.into(),
         ],
     };
     if matches!(st, State::Stale(_)) {

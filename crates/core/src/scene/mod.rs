@@ -10,6 +10,7 @@
 //! Units are SI (m, kg, s, Pa). Stresses given in a scene (confining pressures) are
 //! **compression positive**, as in rock mechanics.
 
+pub mod calibration;
 pub mod compare;
 mod loading;
 pub mod plausible;

@@ -1,0 +1,624 @@
+//! `saxum calibrate`: fits micro-parameters of a method to macroscopic lab targets (a
+//! calibration file, [`saxum_core::scene::calibration`]), by Levenberg–Marquardt on
+//! log-parameters ([`solve`]) over child `saxum run` processes.
+//!
+//! **First step from physics.** The first Jacobian is not measured: it follows from the
+//! parameters' laws at the starting point's measured values (d ln Q / d ln p):
+//!
+//! * `Stiffness` (contact modulus Y): E ∝ Y (1);
+//! * `StiffnessRatio` α = k_s/k_n of bonded spheres: ν = (1 − α)/(4 + α) and
+//!   E ∝ (2 + 3α)/(4 + α) (random packings, Liao, Chang, Young & Chang 1997), so
+//!   dν/d ln α = k·α·(−5/(4 + α)²) with k the measured ν over that formula's ν, and
+//!   d ln E/d ln α = α·(3/(2 + 3α) − 1/(4 + α));
+//! * `TensileStrength` t: UTS ∝ t (1) in a tension test (direct tension, Brazilian), UCS ∝
+//!   √t (½) in compression;
+//! * `Cohesion` c: UCS ∝ √c (½) in compression, none in tension (bonds fail in tension
+//!   there).
+//!
+//! With E ∝ Y, UTS ∝ t, UCS ∝ √(t c) and ν(α) this first step is the classical by-hand
+//! recipe (scale Y by E_target/E, t by UTS_target/UTS, c to close the UCS, α from ν) done at
+//! once; the later steps correct it with the secants of the runs (Broyden) and, when a step
+//! fails, with finite differences (one parallel batch of one run per parameter and test).
+//!
+//! **Evaluations and resuming.** Parameter values are rounded to 4 significant digits; an
+//! evaluation is the runs of every test at those values, in `DIR/evals/KEY/TEST/` (KEY:
+//! `name=value_…`), with the expanded scene `DIR/evals/KEY/TEST.ron` and log `TEST.log`.
+//! A run folder holding a finished run of that scene is kept, an interrupted one resumes
+//! from its checkpoint (as `saxum sweep` does), so a killed calibration, run again, follows
+//! the same path (the search is deterministic) and runs only what was not finished.
+//!
+//! **Outputs** (`DIR`, written atomically after every evaluation): `calibration.csv` and
+//! `calibration.md` (every evaluation: iteration, kind, parameters, each target's value and
+//! error, cost, the runs' wall time), and, at the end, `calibrated/TEST.ron`: each test's
+//! scene at the best parameters.
+
+pub mod solve;
+
+use crate::results::{curve, load_run, RunOutcome};
+use crate::runner::{self, Event, Job};
+use crate::scene::{self, Scene};
+use crate::sweep::{run_args, run_state, State};
+use nalgebra::{DMatrix, DVector};
+use saxum_core::io::write_atomic;
+use saxum_core::scene::calibration::{
+    load_calibration, Calibration, Law, LoadedCalibration, Quantity, Tolerance,
+};
+use saxum_core::scene::LoadingConfig;
+use solve::{Evaluate, Kind};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Command-line arguments of `saxum calibrate`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct CalibrateArgs {
+    /// Calibration file (RON): tests, targets, parameters, budget.
+    pub calibration: PathBuf,
+    /// Calibration folder (default: the file's output.dir, else runs/<name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// rayon threads per run (default 1: the runs of an iteration run side by side).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// Simulations at a time (default: the file's `jobs`).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Check the file and every test's scene at the starting parameters; run nothing.
+    #[arg(long)]
+    pub check: bool,
+    /// Checkpoint cadence of each run, as for `saxum run`.
+    #[arg(long, value_name = "N|TIME", default_value = "10m")]
+    pub checkpoint_every: String,
+}
+
+/// Values rounded to 4 significant digits (the evaluation key's precision).
+fn rounded(x: f64) -> f64 {
+    format!("{x:.3e}").parse().unwrap_or(x)
+}
+
+/// The folder name of an evaluation: `short=value_…` of the rounded values.
+fn key(c: &Calibration, values: &[f64]) -> String {
+    c.parameters
+        .iter()
+        .zip(values)
+        .map(|(p, v)| format!("{}={v:.3e}", p.short()))
+        .collect::<Vec<_>>()
+        .join("_")
+        .chars()
+        .map(|ch| {
+            if ch.is_ascii_alphanumeric() || "._=+-".contains(ch) {
+                ch
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Test `k`'s scene at parameter `values` (its `sets`, then one `--set` per parameter),
+/// validated, with an absolute import path and no output folder of its own. Errors name the
+/// calibration file's field.
+fn test_scene(lc: &LoadedCalibration, k: usize, values: &[f64]) -> Result<Scene, String> {
+    let c = &lc.calibration;
+    let mut sets = c.tests[k].sets.clone();
+    sets.extend(
+        c.parameters
+            .iter()
+            .zip(values)
+            .map(|(p, v)| format!("{}={v:e}", p.path.trim())),
+    );
+    let path = &lc.scenes[k];
+    let base_dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
+    let field = format!("tests[{k}]");
+    let l = scene::load_with(path, &sets).map_err(|e| lc.error(&field, e.to_string()).to_string())?;
+    let file = path.display().to_string();
+    scene::check_geometry(&l.scene, &base_dir, "", &file)
+        .map_err(|e| lc.error(&field, e.to_string()).to_string())?;
+    let mut s = crate::compare::absolute_import(&l.scene, &base_dir);
+    s.output.dir = None;
+    Ok(s)
+}
+
+/// Whether a scene's test measures a tensile strength (direct tension, Brazilian disc).
+fn is_tension(s: &Scene) -> bool {
+    matches!(
+        s.loading,
+        LoadingConfig::DirectTension { .. } | LoadingConfig::Brazilian { .. }
+    )
+}
+
+/// One evaluation as tabulated.
+#[derive(Debug, Clone)]
+pub struct Row {
+    /// Iteration.
+    pub iteration: usize,
+    /// What it was for.
+    pub kind: Kind,
+    /// Parameter values (rounded).
+    pub values: Vec<f64>,
+    /// Per target, the measured value (NaN when missing).
+    pub measured: Vec<f64>,
+    /// Cost ½‖r‖².
+    pub cost: f64,
+    /// Sum of its runs' wall times (s, as their summary.json give them).
+    pub wall_s: f64,
+    /// Whether it became the best point.
+    pub accepted: bool,
+}
+
+/// The runs of a calibration: evaluates points as child processes in the calibration folder.
+struct Runs<'a> {
+    lc: &'a LoadedCalibration,
+    dir: PathBuf,
+    threads: usize,
+    jobs: usize,
+    every: String,
+    exe: PathBuf,
+    /// Every evaluation so far (iteration and acceptance are filled in by the caller).
+    rows: Vec<Row>,
+    /// Simulations run so far in this process (not kept ones).
+    ran: usize,
+}
+
+impl Runs<'_> {
+    fn eval_dir(&self, values: &[f64]) -> PathBuf {
+        self.dir.join("evals").join(key(&self.lc.calibration, values))
+    }
+
+    /// The measured value of every target from an evaluation's run folders.
+    fn measure(&self, values: &[f64]) -> (Vec<f64>, f64) {
+        let c = &self.lc.calibration;
+        let ed = self.eval_dir(values);
+        let mut wall = 0.0;
+        let mut per_test = Vec::new();
+        for t in &c.tests {
+            let dir = ed.join(&t.name);
+            let mut warnings = Vec::new();
+            let l = load_run(
+                &RunOutcome {
+                    label: t.name.clone(),
+                    dir,
+                    status: 0,
+                    wall_s: 0.0,
+                },
+                &mut warnings,
+            );
+            wall += l.summary["performance"]["wall_s"].as_f64().unwrap_or(0.0);
+            per_test.push(curve(&l).map(|a| (a.young_modulus, a.poisson_ratio, a.peak.stress)));
+        }
+        let measured = c
+            .targets
+            .iter()
+            .map(|tg| {
+                let k = c.tests.iter().position(|t| t.name == tg.test).unwrap_or(0);
+                per_test[k].map_or(f64::NAN, |(e, nu, peak)| match tg.quantity {
+                    Quantity::Young => e,
+                    Quantity::Poisson => nu,
+                    Quantity::Strength => peak,
+                })
+            })
+            .collect();
+        (measured, wall)
+    }
+}
+
+/// The residual of a target at measured value `v`: w·ln(v/target)/ln(1 + tol) for a
+/// relative tolerance (so |r| ≤ w implies |v/target − 1| ≤ tol on both sides, and E ∝ Y is
+/// linear in ln Y), w·(v − target)/tol for an absolute one.
+fn residual(t: &saxum_core::scene::calibration::Target, v: f64) -> f64 {
+    match t.tolerance {
+        Tolerance::Relative(tol) => t.weight * (v / t.value).ln() / tol.ln_1p(),
+        Tolerance::Absolute(tol) => t.weight * (v - t.value) / tol,
+    }
+}
+
+/// The measured value of a target from its residual (the inverse of [`residual`]).
+fn value_of(t: &saxum_core::scene::calibration::Target, r: f64) -> f64 {
+    match t.tolerance {
+        Tolerance::Relative(tol) => t.value * (r * tol.ln_1p() / t.weight).exp(),
+        Tolerance::Absolute(tol) => t.value + r * tol / t.weight,
+    }
+}
+
+/// Residuals of measured values (None when one is not finite, e.g. no peak).
+fn residuals(c: &Calibration, measured: &[f64]) -> Option<DVector<f64>> {
+    let r: Vec<f64> = c
+        .targets
+        .iter()
+        .zip(measured)
+        .map(|(t, v)| residual(t, *v))
+        .collect();
+    r.iter().all(|x| x.is_finite()).then(|| DVector::from_vec(r))
+}
+
+impl Evaluate for Runs<'_> {
+    fn evaluate(
+        &mut self,
+        zs: &[DVector<f64>],
+        kinds: &[Kind],
+    ) -> Result<Vec<Option<DVector<f64>>>, String> {
+        let c = &self.lc.calibration;
+        let points: Vec<Vec<f64>> = zs
+            .iter()
+            .map(|z| z.iter().map(|x| rounded(x.exp())).collect())
+            .collect();
+        let mut jobs = Vec::new();
+        for values in &points {
+            let ed = self.eval_dir(values);
+            std::fs::create_dir_all(&ed).map_err(|e| format!("{}: {e}", ed.display()))?;
+            for (k, t) in c.tests.iter().enumerate() {
+                let s = test_scene(self.lc, k, values)?;
+                let file = ed.join(format!("{}.ron", t.name));
+                write_atomic(&file, s.to_ron().as_bytes())
+                    .map_err(|e| format!("{}: {e}", file.display()))?;
+                let run_dir = ed.join(&t.name);
+                let log = ed.join(format!("{}.log", t.name));
+                if let Some(pid) = runner::still_running(&log) {
+                    return Err(format!(
+                        "{}: still being run by process {pid} (of an earlier calibration); \
+                         wait for it to end or stop it",
+                        run_dir.display()
+                    ));
+                }
+                let st = run_state(&run_dir, &s);
+                if st == State::Finished {
+                    continue;
+                }
+                jobs.push(Job {
+                    label: format!("{}/{}", key(c, values), t.name),
+                    args: run_args(&file, &run_dir, &st, self.threads, &self.every),
+                    log,
+                });
+            }
+        }
+        if !jobs.is_empty() {
+            let n = jobs.len();
+            let mut done = 0;
+            runner::run_all(&self.exe, &jobs, self.jobs, |ev| match ev {
+                Event::Started(_, j) => println!("  [{}] started", j.label),
+                Event::Finished(_, j, o) => {
+                    done += 1;
+                    println!(
+                        "  [{}] {} in {:.1} s ({done}/{n})",
+                        j.label,
+                        if o.status == 0 {
+                            "finished".to_string()
+                        } else {
+                            format!("FAILED (exit {}, log {})", o.status, j.log.display())
+                        },
+                        o.wall_s
+                    );
+                }
+            })?;
+            self.ran += n;
+        }
+        let mut out = Vec::new();
+        for (values, kind) in points.iter().zip(kinds) {
+            let (measured, wall_s) = self.measure(values);
+            let r = residuals(c, &measured);
+            let row = Row {
+                iteration: 0,
+                kind: *kind,
+                values: values.clone(),
+                measured,
+                cost: solve::cost(&r),
+                wall_s,
+                accepted: false,
+            };
+            println!("{}", line(c, &row));
+            self.rows.push(row);
+            out.push(r);
+        }
+        write_tables(&self.dir, c, &self.rows, None)?;
+        Ok(out)
+    }
+}
+
+/// A quantity's value as written (GPa, MPa, or plain for ν).
+fn show(q: Quantity, v: f64) -> String {
+    match q {
+        Quantity::Young => format!("{:.2} GPa", v / 1e9),
+        Quantity::Poisson => format!("{v:.3}"),
+        Quantity::Strength => format!("{:.2} MPa", v / 1e6),
+    }
+}
+
+/// A target's error as written: a percentage for a relative tolerance, else absolute.
+fn show_err(tol: Tolerance, e: f64) -> String {
+    match tol {
+        Tolerance::Relative(_) => format!("{:+.1}%", 100.0 * e),
+        Tolerance::Absolute(_) => format!("{e:+.3}"),
+    }
+}
+
+/// The progress line of an evaluation.
+fn line(c: &Calibration, r: &Row) -> String {
+    let p: Vec<String> = c
+        .parameters
+        .iter()
+        .zip(&r.values)
+        .map(|(p, v)| format!("{}={v:.4e}", p.short()))
+        .collect();
+    let t: Vec<String> = c
+        .targets
+        .iter()
+        .zip(&r.measured)
+        .map(|(t, v)| {
+            format!(
+                "{} {} {} ({})",
+                t.test,
+                t.quantity.key(),
+                show(t.quantity, *v),
+                show_err(t.tolerance, t.tolerance.error(*v, t.value))
+            )
+        })
+        .collect();
+    format!("{:<14} {}  ->  {}", r.kind.label(), p.join(" "), t.join(", "))
+}
+
+/// Files written by [`write_tables`].
+struct Written {
+    csv: PathBuf,
+    md: PathBuf,
+}
+
+/// Writes `calibration.csv` and `calibration.md` of the rows (with the end of the search
+/// when it ended).
+fn write_tables(
+    dir: &Path,
+    c: &Calibration,
+    rows: &[Row],
+    end: Option<(&str, usize)>,
+) -> Result<Written, String> {
+    let mut csv = String::from("evaluation,iteration,kind,accepted");
+    for p in &c.parameters {
+        let _ = write!(csv, ",{}", p.short());
+    }
+    for t in &c.targets {
+        let _ = write!(csv, ",{0}_{1},{0}_{1}_error", t.test, t.quantity.key());
+    }
+    csv.push_str(",cost,wall_s\n");
+    let mut md = format!("# Calibration `{}`\n\n", c.name);
+    if !c.description.is_empty() {
+        let _ = writeln!(md, "{}\n", c.description);
+    }
+    md.push_str("Targets: ");
+    let tg: Vec<String> = c
+        .targets
+        .iter()
+        .map(|t| {
+            format!(
+                "{} {} = {} (±{})",
+                t.test,
+                t.quantity.key(),
+                show(t.quantity, t.value),
+                match t.tolerance {
+                    Tolerance::Relative(x) => format!("{:.1}%", 100.0 * x),
+                    Tolerance::Absolute(x) => format!("{x}"),
+                }
+            )
+        })
+        .collect();
+    let _ = writeln!(md, "{}.\n", tg.join("; "));
+    md.push_str("| # | it. | kind | best |");
+    for p in &c.parameters {
+        let _ = write!(md, " {} |", p.short());
+    }
+    for t in &c.targets {
+        let _ = write!(md, " {} {} (error) |", t.test, t.quantity.key());
+    }
+    md.push_str(" cost | wall (s) |\n|");
+    for _ in 0..(4 + c.parameters.len() + c.targets.len() + 2) {
+        md.push_str("---|");
+    }
+    md.push('\n');
+    for (i, r) in rows.iter().enumerate() {
+        let _ = write!(
+            csv,
+            "{i},{},{},{}",
+            r.iteration,
+            r.kind.label(),
+            r.accepted as u8
+        );
+        let _ = write!(
+            md,
+            "| {i} | {} | {} | {} |",
+            r.iteration,
+            r.kind.label(),
+            if r.accepted { "✓" } else { "" }
+        );
+        for v in &r.values {
+            let _ = write!(csv, ",{v:e}");
+            let _ = write!(md, " {v:.4e} |");
+        }
+        for (t, v) in c.targets.iter().zip(&r.measured) {
+            let e = t.tolerance.error(*v, t.value);
+            let _ = write!(csv, ",{v:e},{e:e}");
+            let _ = write!(
+                md,
+                " {} ({}) |",
+                show(t.quantity, *v),
+                show_err(t.tolerance, e)
+            );
+        }
+        let _ = writeln!(csv, ",{:e},{:.2}", r.cost, r.wall_s);
+        let _ = writeln!(md, " {:.3} | {:.1} |", r.cost, r.wall_s);
+    }
+    let sims = rows.len() * c.tests.len();
+    let wall: f64 = rows.iter().map(|r| r.wall_s).sum();
+    let _ = writeln!(
+        md,
+        "\n{} evaluations, {sims} simulations, {wall:.0} s of run wall time in all.",
+        rows.len()
+    );
+    if let Some((end, best)) = end {
+        let _ = writeln!(md, "\n**{end}**; best: evaluation {best}.");
+    }
+    let files = Written {
+        csv: dir.join("calibration.csv"),
+        md: dir.join("calibration.md"),
+    };
+    write_atomic(&files.csv, csv.as_bytes()).map_err(|e| format!("{}: {e}", files.csv.display()))?;
+    write_atomic(&files.md, md.as_bytes()).map_err(|e| format!("{}: {e}", files.md.display()))?;
+    Ok(files)
+}
+
+/// The physics-based Jacobian d r / d z at a point with residuals `r` (module docs).
+fn physics_jacobian(
+    c: &Calibration,
+    tension: &[bool],
+    z: &DVector<f64>,
+    r: &DVector<f64>,
+) -> DMatrix<f64> {
+    let mut j = DMatrix::zeros(c.targets.len(), c.parameters.len());
+    for (i, t) in c.targets.iter().enumerate() {
+        let v = value_of(t, r[i]);
+        let k = c.tests.iter().position(|x| x.name == t.test).unwrap_or(0);
+        for (jj, p) in c.parameters.iter().enumerate() {
+            let a = z[jj].exp();
+            // d ln Q / d ln p (for ν: dν / d ln p).
+            let s = match (p.law, t.quantity) {
+                (Law::Stiffness, Quantity::Young) => 1.0,
+                (Law::StiffnessRatio, Quantity::Young) => {
+                    a * (3.0 / (2.0 + 3.0 * a) - 1.0 / (4.0 + a))
+                }
+                (Law::StiffnessRatio, Quantity::Poisson) => {
+                    let model = (1.0 - a) / (4.0 + a);
+                    let scale = if v.is_finite() && v > 0.0 && model > 0.0 {
+                        v / model
+                    } else {
+                        1.0
+                    };
+                    scale * a * (-5.0 / (4.0 + a).powi(2))
+                }
+                (Law::TensileStrength, Quantity::Strength) if tension[k] => 1.0,
+                (Law::TensileStrength, Quantity::Strength) => 0.5,
+                (Law::Cohesion, Quantity::Strength) if !tension[k] => 0.5,
+                _ => 0.0,
+            };
+            // d r / d z from d ln Q / d ln p (dν / d ln p for ν) and the residual's form.
+            let dq = match (t.tolerance, t.quantity) {
+                (Tolerance::Relative(tol), Quantity::Poisson) => s / v / tol.ln_1p(),
+                (Tolerance::Relative(tol), _) => s / tol.ln_1p(),
+                (Tolerance::Absolute(tol), Quantity::Poisson) => s / tol,
+                (Tolerance::Absolute(tol), _) => s * v / tol,
+            };
+            j[(i, jj)] = t.weight * dq;
+        }
+    }
+    j
+}
+
+/// `saxum calibrate` (see [`CalibrateArgs`] and the module docs).
+pub fn main(args: &CalibrateArgs) -> Result<(), String> {
+    if args.threads == 0 || args.jobs == Some(0) {
+        return Err("--threads and --jobs must be >= 1".into());
+    }
+    args.checkpoint_every
+        .parse::<crate::checkpoint::CheckpointEvery>()
+        .map_err(|e| format!("--checkpoint-every: {e}"))?;
+    let lc = load_calibration(&args.calibration).map_err(|e| e.to_string())?;
+    let c = &lc.calibration;
+    let start: Vec<f64> = c.parameters.iter().map(|p| rounded(p.start)).collect();
+    // Every test's scene at the start and at both corners of the box must build.
+    let lo: Vec<f64> = c.parameters.iter().map(|p| p.min).collect();
+    let hi: Vec<f64> = c.parameters.iter().map(|p| p.max).collect();
+    let mut tension = Vec::new();
+    for k in 0..c.tests.len() {
+        let s = test_scene(&lc, k, &start)?;
+        tension.push(is_tension(&s));
+        for (name, corner) in [("min", &lo), ("max", &hi)] {
+            test_scene(&lc, k, corner).map_err(|e| {
+                format!("{e} (with every parameter at its {name})")
+            })?;
+        }
+    }
+    let dir = c.output_dir(args.out.as_deref());
+    if args.check {
+        println!(
+            "{}: ok ({} tests, {} targets, {} parameters, budget {} simulations = {} \
+             evaluations) -> {}",
+            args.calibration.display(),
+            c.tests.len(),
+            c.targets.len(),
+            c.parameters.len(),
+            c.budget,
+            c.budget / c.tests.len(),
+            dir.display()
+        );
+        return Ok(());
+    }
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let jobs = args.jobs.unwrap_or(c.jobs);
+    println!(
+        "calibration     {} ({} parameters, {} targets, {} tests; budget {} simulations, {jobs} \
+         at a time, {} thread(s) each) -> {}",
+        c.name,
+        c.parameters.len(),
+        c.targets.len(),
+        c.tests.len(),
+        c.budget,
+        args.threads,
+        dir.display()
+    );
+    let mut runs = Runs {
+        lc: &lc,
+        dir: dir.clone(),
+        threads: args.threads,
+        jobs,
+        every: args.checkpoint_every.clone(),
+        exe: std::env::current_exe().map_err(|e| format!("cannot find the saxum binary: {e}"))?,
+        rows: Vec::new(),
+        ran: 0,
+    };
+    let ln = |v: &[f64]| DVector::from_iterator(v.len(), v.iter().map(|x| x.ln()));
+    let opts = solve::Options {
+        max_evaluations: c.budget / c.tests.len(),
+        fd_step: c.fd_step,
+        lo: ln(&lo),
+        hi: ln(&hi),
+        weights: DVector::from_iterator(c.targets.len(), c.targets.iter().map(|t| t.weight)),
+    };
+    let out = solve::minimise(
+        &mut runs,
+        ln(&start),
+        |z, r| physics_jacobian(c, &tension, z, r),
+        &opts,
+    )?;
+    let mut rows = std::mem::take(&mut runs.rows);
+    for (row, rec) in rows.iter_mut().zip(&out.records) {
+        row.iteration = rec.iteration;
+        row.accepted = rec.accepted;
+    }
+    let end = match out.end {
+        solve::End::Converged => "every target met",
+        solve::End::Budget => "budget spent before every target was met",
+        solve::End::Stalled => "stalled: no step lowers the cost (a target may be out of reach)",
+    };
+    let w = write_tables(&dir, c, &rows, Some((end, out.best)))?;
+    let best = &rows[out.best];
+    let cal = dir.join("calibrated");
+    std::fs::create_dir_all(&cal).map_err(|e| format!("{}: {e}", cal.display()))?;
+    for (k, t) in c.tests.iter().enumerate() {
+        let s = test_scene(&lc, k, &best.values)?;
+        let f = cal.join(format!("{}.ron", t.name));
+        write_atomic(&f, s.to_ron().as_bytes()).map_err(|e| format!("{}: {e}", f.display()))?;
+    }
+    println!(
+        "end             {end} after {} evaluations ({} simulations, {} run now)",
+        rows.len(),
+        rows.len() * c.tests.len(),
+        runs.ran
+    );
+    println!("best            {}", line(c, best));
+    println!("table           {}, {}", w.csv.display(), w.md.display());
+    println!("scenes          {}", cal.display());
+    if out.end == solve::End::Converged {
+        Ok(())
+    } else {
+        Err(format!(
+            "{}: {end}; the best point is in {}",
+            args.calibration.display(),
+            cal.display()
+        ))
+    }
+}
