@@ -508,6 +508,47 @@ fn physics_jacobian(
     j
 }
 
+/// Builds every test's scene with its own `sets` (an error is located at `tests[k]`), with
+/// each parameter alone at its start, min and max (at `parameters[j]`), and with all at the
+/// start and at both corners of the box; returns per test whether it measures a tensile
+/// strength.
+fn check_scenes(
+    lc: &LoadedCalibration,
+    start: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+) -> Result<Vec<bool>, String> {
+    let c = &lc.calibration;
+    let mut tension = Vec::new();
+    for (k, t) in c.tests.iter().enumerate() {
+        let path = &lc.scenes[k];
+        let own = scene::load_with(path, &t.sets).map_err(|e| {
+            lc.error(&format!("tests[{k}]"), format!("test {:?}: {e}", t.name))
+                .to_string()
+        })?;
+        tension.push(is_tension(&own.scene));
+        for (j, p) in c.parameters.iter().enumerate() {
+            for (what, v) in [("start", p.start), ("min", p.min), ("max", p.max)] {
+                let mut sets = t.sets.clone();
+                sets.push(format!("{}={v:e}", p.path.trim()));
+                scene::load_with(path, &sets).map_err(|e| {
+                    lc.error(
+                        &format!("parameters[{j}].{}", if what == "start" { "path" } else { what }),
+                        format!("`{}` = {v:e} ({what}) in test {:?}: {e}", p.path.trim(), t.name),
+                    )
+                    .to_string()
+                })?;
+            }
+        }
+        test_scene(lc, k, start)?;
+        for (name, corner) in [("min", lo), ("max", hi)] {
+            test_scene(lc, k, corner)
+                .map_err(|e| format!("{e} (with every parameter at its {name})"))?;
+        }
+    }
+    Ok(tension)
+}
+
 /// `saxum calibrate` (see [`CalibrateArgs`] and the module docs).
 pub fn main(args: &CalibrateArgs) -> Result<(), String> {
     if args.threads == 0 || args.jobs == Some(0) {
@@ -519,19 +560,9 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
     let lc = load_calibration(&args.calibration).map_err(|e| e.to_string())?;
     let c = &lc.calibration;
     let start: Vec<f64> = c.parameters.iter().map(|p| rounded(p.start)).collect();
-    // Every test's scene at the start and at both corners of the box must build.
     let lo: Vec<f64> = c.parameters.iter().map(|p| p.min).collect();
     let hi: Vec<f64> = c.parameters.iter().map(|p| p.max).collect();
-    let mut tension = Vec::new();
-    for k in 0..c.tests.len() {
-        let s = test_scene(&lc, k, &start)?;
-        tension.push(is_tension(&s));
-        for (name, corner) in [("min", &lo), ("max", &hi)] {
-            test_scene(&lc, k, corner).map_err(|e| {
-                format!("{e} (with every parameter at its {name})")
-            })?;
-        }
-    }
+    let tension = check_scenes(&lc, &start, &lo, &hi)?;
     let dir = c.output_dir(args.out.as_deref());
     if args.check {
         println!(

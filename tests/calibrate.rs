@@ -1,0 +1,164 @@
+//! `saxum calibrate` end to end: a reduced calibration (two parameters, a 300-sphere DEM
+//! sample) meets its targets, writes its tables and calibrated scene, and run again reruns
+//! nothing; bad calibration files are refused at their field before anything runs.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn saxum() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_saxum"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("saxum-calibrate-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// The value of column `name` in a CSV row.
+fn col<'a>(header: &str, row: &'a str, name: &str) -> &'a str {
+    let k = header
+        .split(',')
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name} in {header}"));
+    row.split(',').nth(k).unwrap()
+}
+
+#[test]
+fn a_reduced_calibration_meets_its_targets_and_resumes_without_rerunning() {
+    let out = tmp("tiny");
+    let file = root().join("tests/calibrate/tiny.ron");
+    let o = saxum()
+        .arg("calibrate")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("every target met"), "{t}");
+    let csv = std::fs::read_to_string(out.join("calibration.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    let rows: Vec<&str> = lines.collect();
+    // The start misses E by far (Y ×2.7), so at least one step was needed.
+    let e0: f64 = col(header, rows[0], "ucs_E_error").parse().unwrap();
+    assert!(e0 > 0.5, "{csv}");
+    assert!(rows.len() >= 2 && rows.len() <= 6, "{csv}");
+    // The best (last accepted) row meets both targets, and the calibrated scene holds its
+    // parameters.
+    let best = rows
+        .iter()
+        .rev()
+        .find(|r| col(header, r, "accepted") == "1")
+        .unwrap();
+    for q in ["ucs_E_error", "ucs_strength_error"] {
+        let e: f64 = col(header, best, q).parse().unwrap();
+        assert!(e.abs() <= 0.05, "{q} = {e}: {csv}");
+    }
+    let young: f64 = col(header, best, "young").parse().unwrap();
+    let scene = std::fs::read_to_string(out.join("calibrated/ucs.ron")).unwrap();
+    let cal = saxum()
+        .args(["check"])
+        .arg(out.join("calibrated/ucs.ron"))
+        .output()
+        .unwrap();
+    assert!(cal.status.success(), "{}", text(&cal));
+    assert!(
+        scene.contains(&format!("young: {young:?}")) || scene.contains(&format!("young: {young}")),
+        "young {young} not in {scene}"
+    );
+    assert!(std::fs::read_to_string(out.join("calibration.md"))
+        .unwrap()
+        .contains("every target met"));
+    // Run again: every evaluation is found finished; the table is the same.
+    let o = saxum()
+        .arg("calibrate")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains(", 0 run now)"), "{t}");
+    assert!(!t.contains("started"), "{t}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("calibration.csv")).unwrap(),
+        csv
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn bad_calibration_files_are_refused_at_their_field_before_anything_runs() {
+    let good = std::fs::read_to_string(root().join("tests/calibrate/tiny.ron")).unwrap();
+    let dir = tmp("bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = root().join("tests/scenes/good/small-dem.ron");
+    let good = good.replace("../scenes/good/small-dem.ron", &scene.display().to_string());
+    // (replacement, field in the message, bad value in the message, line)
+    let cases = [
+        (
+            ("test: \"ucs\", quantity: Young", "test: \"uniaxial\", quantity: Young"),
+            "targets[0].test",
+            "\"uniaxial\"",
+            13,
+        ),
+        (
+            ("path: \"method.cohesion\"", "path: \"method.cohesionn\""),
+            "parameters[1].path",
+            "cohesionn",
+            18,
+        ),
+        (
+            ("start: 50e6, min: 5e6", "start: 50e6, min: 80e6"),
+            "parameters[1].start",
+            "got 50000000",
+            18,
+        ),
+        (("budget: 8", "budget: 0"), "budget", "got 0", 20),
+        (
+            ("small-dem.ron", "no-such-scene.ron"),
+            "tests[0].scene",
+            "no-such-scene.ron",
+            8,
+        ),
+    ];
+    for ((from, to), field, bad, line) in cases {
+        let f = dir.join("c.ron");
+        assert!(good.contains(from), "{from}");
+        std::fs::write(&f, good.replace(from, to)).unwrap();
+        let out = dir.join("out");
+        let o = saxum()
+            .arg("calibrate")
+            .arg(&f)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let t = text(&o);
+        assert!(!o.status.success(), "{to}: {t}");
+        assert!(
+            t.contains(&format!("{}:{line}:", f.display())),
+            "{to}: line {line}: {t}"
+        );
+        assert!(t.contains(&format!("field `{field}`")), "{to}: {t}");
+        assert!(t.contains(bad), "{to}: {t}");
+        assert!(!out.exists(), "{to}: something ran");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
