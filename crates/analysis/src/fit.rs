@@ -8,6 +8,9 @@
 //! forms are linear least squares in (σc, k) at each b (b = 0: Mohr–Coulomb). Units are those
 //! of the data (MPa for the CSV).
 
+use argmin::core::{CostFunction, Error as ArgminError, Executor, State};
+use argmin::solver::neldermead::NelderMead;
+use nalgebra::DVector;
 use saxum_core::strength::nonlinear_unified_strength;
 
 /// One test at failure: σ3, σ2, σ1 (compression positive).
@@ -144,67 +147,50 @@ pub fn rms_nonlinear(data: &[TrueTriaxialPoint], b: f64, sigma_c: f64, m: f64, s
     (ss / data.len() as f64).sqrt()
 }
 
-/// Nelder–Mead minimisation in two variables from `x0` with initial steps `step`.
+/// The objective of [`nelder_mead`] as an argmin cost function.
+struct Objective<F>(F);
+
+impl<F: Fn([f64; 2]) -> f64> CostFunction for Objective<F> {
+    type Param = DVector<f64>;
+    type Output = f64;
+    fn cost(&self, p: &DVector<f64>) -> Result<f64, ArgminError> {
+        Ok((self.0)([p[0], p[1]]))
+    }
+}
+
+/// Nelder–Mead minimisation (Nelder & Mead 1965; argmin's solver, standard coefficients
+/// α = 1, γ = 2, ρ = σ = ½) in two variables from the simplex `x0`, `x0 + step[0]·e0`,
+/// `x0 + step[1]·e1`, for at most `iters` iterations or until the standard deviation of the
+/// simplex's values is below 1e-12·(1 + |f(x0)|). Returns the best vertex and its value
+/// (`x0` and `f(x0)` when the solver fails).
 pub fn nelder_mead(
     f: impl Fn([f64; 2]) -> f64,
     x0: [f64; 2],
     step: [f64; 2],
     iters: usize,
 ) -> ([f64; 2], f64) {
-    let mut s = [x0, [x0[0] + step[0], x0[1]], [x0[0], x0[1] + step[1]]];
-    let mut fv = [f(s[0]), f(s[1]), f(s[2])];
-    let add =
-        |a: [f64; 2], b: [f64; 2], t: f64| [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
-    for _ in 0..iters {
-        let mut idx = [0usize, 1, 2];
-        idx.sort_by(|&a, &b| fv[a].total_cmp(&fv[b]));
-        let (b, m, w) = (idx[0], idx[1], idx[2]);
-        let c = [(s[b][0] + s[m][0]) / 2.0, (s[b][1] + s[m][1]) / 2.0];
-        let xr = add(c, s[w], -1.0);
-        let fr = f(xr);
-        if fr < fv[b] {
-            let xe = add(c, s[w], -2.0);
-            let fe = f(xe);
-            if fe < fr {
-                s[w] = xe;
-                fv[w] = fe;
-            } else {
-                s[w] = xr;
-                fv[w] = fr;
-            }
-        } else if fr < fv[m] {
-            s[w] = xr;
-            fv[w] = fr;
-        } else {
-            let xc = if fr < fv[w] {
-                add(c, xr, 0.5)
-            } else {
-                add(c, s[w], 0.5)
-            };
-            let fc = f(xc);
-            if fc < fv[w].min(fr) {
-                s[w] = xc;
-                fv[w] = fc;
-            } else {
-                // Shrink towards the best vertex.
-                for k in [m, w] {
-                    s[k] = add(s[b], s[k], 0.5);
-                    fv[k] = f(s[k]);
-                }
-            }
-        }
-        let spread = (fv[w] - fv[b]).abs();
-        if spread < 1e-12 * (1.0 + fv[b].abs()) {
-            break;
-        }
+    let v = |a: [f64; 2]| DVector::from_vec(a.to_vec());
+    let f0 = f(x0);
+    let simplex = vec![
+        v(x0),
+        v([x0[0] + step[0], x0[1]]),
+        v([x0[0], x0[1] + step[1]]),
+    ];
+    let tol = 1e-12 * (1.0 + if f0.is_finite() { f0.abs() } else { 0.0 });
+    let run = NelderMead::new(simplex)
+        .with_sd_tolerance(tol)
+        .and_then(|solver| {
+            Executor::new(Objective(&f), solver)
+                .configure(|s| s.max_iters(iters as u64))
+                .run()
+        });
+    match run {
+        Ok(res) => match res.state().get_best_param() {
+            Some(p) => ([p[0], p[1]], res.state().get_best_cost()),
+            None => (x0, f0),
+        },
+        Err(_) => (x0, f0),
     }
-    let mut best = 0;
-    for k in 1..3 {
-        if fv[k] < fv[best] {
-            best = k;
-        }
-    }
-    (s[best], fv[best])
 }
 
 fn fit_nonlinear_at(data: &[TrueTriaxialPoint], b: f64, x0: [f64; 2]) -> NonlinearFit {
