@@ -29,8 +29,9 @@
 //!
 //! **Outputs** (`DIR`, written atomically after every evaluation): `calibration.csv` and
 //! `calibration.md` (every evaluation: iteration, kind, parameters, each target's value and
-//! error, cost, the runs' wall time), and, at the end, `calibrated/TEST.ron`: each test's
-//! scene at the best parameters.
+//! error, cost, the runs' wall time), and, at the end, `calibrated/TEST.ron` (each test's
+//! scene at the best parameters) and `figures/calibration.png|svg` (every target's value and
+//! every parameter against the evaluation number).
 
 pub mod solve;
 
@@ -462,6 +463,56 @@ fn write_tables(
     Ok(files)
 }
 
+/// `DIR/figures/calibration.png|svg`: per target its measured value against the evaluation
+/// number with the target as a line, per parameter its value (SI units; E and strengths in
+/// GPa and MPa).
+fn figure(dir: &Path, c: &Calibration, rows: &[Row]) -> Result<Vec<PathBuf>, String> {
+    use saxum_analysis::plot::{sweep_figure, SweepPanel};
+    let last = rows.len().saturating_sub(1) as f64;
+    let mut panels = Vec::new();
+    for (i, t) in c.targets.iter().enumerate() {
+        let (unit, scale) = match t.quantity {
+            Quantity::Young => ("GPa", 1e-9),
+            Quantity::Poisson => ("-", 1.0),
+            Quantity::Strength => ("MPa", 1e-6),
+        };
+        let pts: Vec<(f64, f64)> = rows
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.measured[i].is_finite())
+            .map(|(k, r)| (k as f64, r.measured[i] * scale))
+            .collect();
+        panels.push(SweepPanel {
+            metric: format!("{} {} ({unit})", t.test, t.quantity.key()),
+            series: vec![
+                ("runs".into(), pts),
+                ("target".into(), vec![(0.0, t.value * scale), (last, t.value * scale)]),
+            ],
+        });
+    }
+    for (j, p) in c.parameters.iter().enumerate() {
+        panels.push(SweepPanel {
+            metric: p.short().to_string(),
+            series: vec![(
+                String::new(),
+                rows.iter()
+                    .enumerate()
+                    .map(|(k, r)| (k as f64, r.values[j]))
+                    .collect(),
+            )],
+        });
+    }
+    let figs = dir.join("figures");
+    std::fs::create_dir_all(&figs).map_err(|e| format!("{}: {e}", figs.display()))?;
+    sweep_figure(
+        &figs.join("calibration"),
+        &format!("calibration {}: every evaluation", c.name),
+        "evaluation",
+        &panels,
+    )
+    .map_err(|e| e.to_string())
+}
+
 /// The physics-based Jacobian d r / d z at a point with residuals `r` (module docs).
 fn physics_jacobian(
     c: &Calibration,
@@ -626,6 +677,13 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
         solve::End::Stalled => "stalled: no step lowers the cost (a target may be out of reach)",
     };
     let w = write_tables(&dir, c, &rows, Some((end, out.best)))?;
+    let figures = match figure(&dir, c, &rows) {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("warning: no calibration figure: {e}");
+            Vec::new()
+        }
+    };
     let best = &rows[out.best];
     let cal = dir.join("calibrated");
     std::fs::create_dir_all(&cal).map_err(|e| format!("{}: {e}", cal.display()))?;
@@ -643,6 +701,9 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
     println!("best            {}", line(c, best));
     println!("table           {}, {}", w.csv.display(), w.md.display());
     println!("scenes          {}", cal.display());
+    for f in &figures {
+        println!("figure          {}", f.display());
+    }
     if out.end == solve::End::Converged {
         Ok(())
     } else {
