@@ -105,7 +105,7 @@ fn test_scene(lc: &LoadedCalibration, k: usize, values: &[f64]) -> Result<Scene,
         c.parameters
             .iter()
             .zip(values)
-            .map(|(p, v)| format!("{}={v:e}", p.path.trim())),
+            .map(|(p, v)| p.set(*v)),
     );
     let path = &lc.scenes[k];
     let base_dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
@@ -581,7 +581,7 @@ fn check_scenes(
         for (j, p) in c.parameters.iter().enumerate() {
             for (what, v) in [("start", p.start), ("min", p.min), ("max", p.max)] {
                 let mut sets = t.sets.clone();
-                sets.push(format!("{}={v:e}", p.path.trim()));
+                sets.push(p.set(v));
                 scene::load_with(path, &sets).map_err(|e| {
                     lc.error(
                         &format!("parameters[{j}].{}", if what == "start" { "path" } else { what }),

@@ -156,12 +156,26 @@ pub struct Parameter {
     /// The physics of the first step.
     #[serde(default)]
     pub law: Law,
+    /// RON text of the scene value with `{}` where the number goes, for a number inside an
+    /// enum (`"Coordination({})"` for `method.interaction`); default: the number itself.
+    #[serde(default)]
+    pub template: Option<String>,
 }
 
 impl Parameter {
     /// The last component of its path (`young`): its name in tables and folder names.
     pub fn short(&self) -> &str {
         self.path.trim().rsplit('.').next().unwrap_or("")
+    }
+
+    /// The `--set` override `path=value` that puts `v` in the scene (through the template).
+    pub fn set(&self, v: f64) -> String {
+        let num = format!("{v:e}");
+        let value = match &self.template {
+            Some(t) => t.replacen("{}", &num, 1),
+            None => num,
+        };
+        format!("{}={value}", self.path.trim())
     }
 }
 
@@ -296,6 +310,11 @@ impl Calibration {
             v.check(&format!("{f}.path"), !dup, || {
                 format!("parameter {path:?} is given twice")
             });
+            if let Some(t) = &p.template {
+                v.check(&format!("{f}.template"), t.matches("{}").count() == 1, || {
+                    format!("must hold `{{}}` once, where the number goes, got {t:?}")
+                });
+            }
             v.positive(&format!("{f}.min"), p.min);
             v.check(&format!("{f}.max"), p.max.is_finite() && p.max >= p.min, || {
                 format!("must be finite and >= min ({}), got {}", p.min, p.max)
@@ -433,6 +452,10 @@ mod tests {
         assert_eq!(c.fd_step, 0.15);
         assert_eq!(c.targets[0].weight, 1.0);
         assert_eq!(c.parameters[0].short(), "young");
+        assert_eq!(c.parameters[0].set(1.6e10), "method.young=1.6e10");
+        let mut p = c.parameters[0].clone();
+        p.template = Some("Coordination({})".into());
+        assert_eq!(p.set(13.0), "method.young=Coordination(1.3e1)");
         assert_eq!(c.output_dir(None), PathBuf::from("runs/c"));
     }
 
