@@ -2,9 +2,9 @@
 //! physics-based first Jacobian, Broyden updates after every evaluation, and
 //! finite-difference sensitivities (one batch of parallel evaluations) whenever a step fails.
 //!
-//! Unknowns are z = ln p, projected onto the box [ln min, ln max]. Residuals are
-//! r_i = w_i · e_i / tol_i (e_i the target's error), so the targets are met exactly when
-//! |r_i| ≤ w_i for every i. The cost is ½‖r‖².
+//! Unknowns are z = ln p, projected onto the box [ln min, ln max]. Residuals are scaled by
+//! the caller so that the targets are met when |r_i| ≤ w_i for every i (`saxum calibrate`:
+//! w·ln(value/target)/ln(1 + tol), or w·(value − target)/tol). The cost is ½‖r‖².
 //!
 //! One step solves the damped linear model (Marquardt 1963)
 //!
