@@ -1,4 +1,4 @@
-//! The `saxum` command line: `run`, `resume`, `compare`, `sweep`, `check`, `info`, `export`,
+//! The `saxum` command line: `run`, `resume`, `compare`, `sweep`, `calibrate`, `check`, `info`, `export`,
 //! `report` and `fit` ([`main_from`]; the `saxum` binary and the Python package's `saxum`
 //! command call it).
 
@@ -94,6 +94,10 @@ enum Cmd {
     /// figures; or write a Slurm job-array script for them (--emit-slurm), or only the table
     /// (--collect).
     Sweep(crate::sweep::SweepArgs),
+    /// Fit micro-parameters to macroscopic lab targets (E, ν, UCS, UTS) by
+    /// Levenberg–Marquardt over runs of one or more base scenes, resumably: DIR/calibration.csv,
+    /// calibration.md and calibrated/TEST.ron.
+    Calibrate(crate::calibrate::CalibrateArgs),
     /// Validate a scene file without running it.
     Check {
         /// Scene files.
@@ -217,6 +221,7 @@ where
                 .and_then(|r| failed_run(&dir.join("scene.ron"), &r))
         }),
         Cmd::Sweep(args) => crate::sweep::main(&args),
+        Cmd::Calibrate(args) => crate::calibrate::main(&args),
         Cmd::Check { scenes, sets } => {
             let mut bad = 0;
             for s in &scenes {
