@@ -224,19 +224,12 @@ pub struct Calibration {
     pub output: CalibrationOutput,
 }
 
-fn plain_name(n: &str) -> bool {
-    !(n.trim().is_empty()
-        || n == "."
-        || n == ".."
-        || n.chars().any(|c| c == '/' || c == '\\' || c.is_control()))
-}
-
 impl Calibration {
     /// Checks the file itself: plain names, unique tests and parameters, targets naming a
     /// test, positive tolerances and weights, bounds 0 < min ≤ start ≤ max, a budget of at
     /// least one evaluation. The scenes are checked by the caller, which can build them.
     pub fn validate(&self, v: &mut Validator) {
-        v.check("name", plain_name(&self.name), || {
+        v.check("name", validate::plain_name(&self.name), || {
             format!(
                 "must be a single folder name (no `/`, `\\`, `.` or `..`), got {:?}",
                 self.name
@@ -247,7 +240,7 @@ impl Calibration {
         });
         for (k, t) in self.tests.iter().enumerate() {
             let f = format!("tests[{k}]");
-            v.check(&format!("{f}.name"), plain_name(&t.name), || {
+            v.check(&format!("{f}.name"), validate::plain_name(&t.name), || {
                 format!("must be a single folder name, got {:?}", t.name)
             });
             let dup = self.tests[..k].iter().any(|o| o.name == t.name);
@@ -257,17 +250,7 @@ impl Calibration {
             v.check(&format!("{f}.scene"), !t.scene.trim().is_empty(), || {
                 "must name the test's scene file".into()
             });
-            for (j, s) in t.sets.iter().enumerate() {
-                let sf = format!("{f}.sets[{j}]");
-                match s.split_once('=') {
-                    Some((p, val)) if !p.trim().is_empty() => {
-                        if let Err(m) = validate::single_value(val) {
-                            v.check(&sf, false, || m);
-                        }
-                    }
-                    _ => v.check(&sf, false, || format!("expected PATH=VALUE, got {s:?}")),
-                }
-            }
+            validate::check_sets(v, &format!("{f}.sets"), &t.sets);
         }
         v.check("targets", !self.targets.is_empty(), || {
             "a calibration needs one or more targets".into()

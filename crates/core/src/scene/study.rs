@@ -322,27 +322,13 @@ impl<E: EffectEntry> Study<E> {
     /// scenes are checked by the caller, which can build them.
     pub fn validate(&self, v: &mut Validator) {
         let n = &self.name;
-        let plain = !(n.trim().is_empty()
-            || n == "."
-            || n == ".."
-            || n.chars().any(|c| c == '/' || c == '\\' || c.is_control()));
-        v.check("name", plain, || {
+        v.check("name", validate::plain_name(n), || {
             format!("must be a single folder name (no `/`, `\\`, `.` or `..`), got {n:?}")
         });
         v.check("base", !self.base.trim().is_empty(), || {
             "must name the base scene or compare file".into()
         });
-        for (k, s) in self.sets.iter().enumerate() {
-            let f = format!("sets[{k}]");
-            match s.split_once('=') {
-                Some((p, val)) if !p.trim().is_empty() => {
-                    if let Err(m) = validate::single_value(val) {
-                        v.check(&f, false, || m);
-                    }
-                }
-                _ => v.check(&f, false, || format!("expected PATH=VALUE, got {s:?}")),
-            }
-        }
+        validate::check_sets(v, "sets", &self.sets);
         v.check("axes", !self.axes.is_empty(), || {
             "a study needs one or more axes".into()
         });

@@ -488,12 +488,31 @@ fn struct_insert_point(text: &str, a: usize, b: usize) -> Option<usize> {
     (opened && first_is_field).then_some(i)
 }
 
-/// Rewrites the scene text for every `path=value` override that can be placed in it: a value
-/// written in the file is replaced (so enum values like `Velocity(0.05)` work), a field the
-/// file leaves at its default is inserted into its written parent struct (with any missing
-/// intermediate structs, `damage: (softening: Linear(strain_ratio: 3.0))`). Returns the new
-/// text and the overrides that could not be placed (list indices, variants the file lacks),
-/// which go through the serialised scene.
+/// True for a name usable as one folder name: not empty, not `.` or `..`, without `/`, `\`
+/// or control characters.
+pub(super) fn plain_name(n: &str) -> bool {
+    !(n.trim().is_empty()
+        || n == "."
+        || n == ".."
+        || n.chars().any(|c| c == '/' || c == '\\' || c.is_control()))
+}
+
+/// Checks `--set` overrides listed in a file (`PATH=VALUE`, one RON value each), the k-th at
+/// field `{prefix}[k]`.
+pub(super) fn check_sets(v: &mut Validator, prefix: &str, sets: &[String]) {
+    for (k, s) in sets.iter().enumerate() {
+        let f = format!("{prefix}[{k}]");
+        match s.split_once('=') {
+            Some((p, val)) if !p.trim().is_empty() => {
+                if let Err(m) = single_value(val) {
+                    v.check(&f, false, || m);
+                }
+            }
+            _ => v.check(&f, false, || format!("expected PATH=VALUE, got {s:?}")),
+        }
+    }
+}
+
 /// Checks that an override's value is one RON value: no `,` or `:` outside brackets and
 /// strings (`--set 'method.young=16e9, skin: 1.0'` would otherwise set a second field).
 /// Returns the message for the `--set` error.
@@ -523,6 +542,12 @@ pub(super) fn single_value(value: &str) -> Result<(), String> {
     Ok(())
 }
 
+/// Rewrites the scene text for every `path=value` override that can be placed in it: a value
+/// written in the file is replaced (so enum values like `Velocity(0.05)` work), a field the
+/// file leaves at its default is inserted into its written parent struct (with any missing
+/// intermediate structs, `damage: (softening: Linear(strain_ratio: 3.0))`). Returns the new
+/// text and the overrides that could not be placed (list indices, variants the file lacks),
+/// which go through the serialised scene.
 pub(super) fn apply_sets_text(text: &str, sets: &[String]) -> (String, Vec<String>) {
     let mut out = text.to_string();
     let mut rest = Vec::new();
