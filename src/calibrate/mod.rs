@@ -648,7 +648,7 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
         threads: args.threads,
         jobs,
         every: args.checkpoint_every.clone(),
-        exe: std::env::current_exe().map_err(|e| format!("cannot find the saxum binary: {e}"))?,
+        exe: runner::saxum_exe()?,
         rows: Vec::new(),
         ran: 0,
     };

@@ -729,6 +729,42 @@ fn sweep(
     Ok(plan.dir)
 }
 
+/// The folder a calibration file writes to (`out`, else its `output.dir`, else
+/// `runs/<name>`); a file that does not load raises `SceneError`.
+#[pyfunction]
+#[pyo3(signature = (calibration, out=None))]
+fn calibration_dir(calibration: PathBuf, out: Option<PathBuf>) -> PyResult<PathBuf> {
+    let lc = saxum::core::scene::calibration::load_calibration(&calibration)
+        .map_err(|e| SceneError::new_err(e.to_string()))?;
+    Ok(lc.calibration.output_dir(out.as_deref()))
+}
+
+/// Runs a calibration (`saxum calibrate`: evaluations already in its folder are kept) with
+/// the GIL released. Returns `(folder, error)`: the error text when the calibration ended
+/// without meeting every target or failed, else None.
+#[pyfunction]
+#[pyo3(signature = (calibration, out=None, threads=1, jobs=None, checkpoint_every=None))]
+fn calibrate(
+    py: Python<'_>,
+    calibration: PathBuf,
+    out: Option<PathBuf>,
+    threads: usize,
+    jobs: Option<usize>,
+    checkpoint_every: Option<String>,
+) -> PyResult<(PathBuf, Option<String>)> {
+    let dir = calibration_dir(calibration.clone(), out.clone())?;
+    let args = saxum::calibrate::CalibrateArgs {
+        calibration,
+        out,
+        threads,
+        jobs,
+        check: false,
+        checkpoint_every: checkpoint_every.unwrap_or_else(|| "10m".into()),
+    };
+    let r = py.allow_threads(|| saxum::calibrate::main(&args));
+    Ok((dir, r.err()))
+}
+
 /// Runs the `saxum` command line with `args` (without the program name) in this process;
 /// returns its exit status. `python -m saxum` calls it, and so do the child runs of
 /// comparisons and sweeps started from Python.
@@ -762,6 +798,8 @@ fn _saxum(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_plan, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(calibration_dir, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(cli, m)?)?;
     m.add_function(wrap_pyfunction!(set_launcher, m)?)?;
     Ok(())

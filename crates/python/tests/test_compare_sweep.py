@@ -90,3 +90,27 @@ def test_sweep_errors_name_the_study_file(tmp_path):
 def test_the_package_command_line_is_the_clis(capsys):
     assert saxum.cli(["check", str(SMALL_DEM)]) == 0
     assert saxum.cli(["check", str(ROOT / "tests" / "scenes" / "bad" / "density-negative.ron")]) == 1
+
+
+def test_calibrate_meets_the_tiny_targets_and_tabulates_its_evaluations(tmp_path):
+    calib = ROOT / "tests" / "calibrate" / "tiny.ron"
+    c = saxum.calibrate(calib, out=tmp_path / "cal", threads=1, jobs=2)
+    assert c.met, c.message
+    table = c.table
+    assert len(np.asarray(table["evaluation"])) >= 2
+    assert set(c.calibrated) == {"ucs"}
+    text = c.calibrated["ucs"].read_text()
+    assert "young" in text and "cohesion" in text
+    # A second call keeps every evaluation and ends met at once.
+    again = saxum.calibrate(calib, out=tmp_path / "cal", threads=1)
+    assert again.met and len(np.asarray(again.table["evaluation"])) == len(
+        np.asarray(table["evaluation"])
+    )
+
+
+def test_calibrate_errors_name_the_file(tmp_path):
+    bad = tmp_path / "bad.ron"
+    bad.write_text('Calibration(name: "x", tests: [], targets: [], parameters: [], budget: 1)')
+    with pytest.raises(saxum.SceneError) as e:
+        saxum.calibrate(bad, out=tmp_path / "out")
+    assert str(bad) in str(e.value)

@@ -45,6 +45,8 @@ __all__ = [
     "resume",
     "compare",
     "sweep",
+    "Calibration",
+    "calibrate",
     "cli",
     "__version__",
 ]
@@ -755,6 +757,52 @@ def sweep(
         checkpoint_every,
     )
     return Study(folder, dict(runs))
+
+
+class Calibration:
+    """A calibration folder (``saxum calibrate``): ``table`` (``calibration.csv``: every
+    evaluation's parameters, each target's value and error, wall time), ``calibrated`` (test
+    name → path of its calibrated scene, ``calibrated/TEST.ron``), ``met`` (every target met)
+    and ``message`` (why not, else None)."""
+
+    def __init__(self, folder: PathLike, message: Optional[str] = None):
+        self.dir = Path(folder)
+        self.message = message
+        self.met = message is None
+
+    @property
+    def table(self) -> "_tables.Table":
+        return _tables.read_csv(self.dir / "calibration.csv")
+
+    @property
+    def calibrated(self) -> Dict[str, Path]:
+        d = self.dir / "calibrated"
+        return {p.stem: p for p in sorted(d.glob("*.ron"))} if d.is_dir() else {}
+
+    def __repr__(self) -> str:
+        state = "met" if self.met else "not met"
+        return f"Calibration({str(self.dir)!r}, {state})"
+
+
+def calibrate(
+    calibration: PathLike,
+    out: Optional[PathLike] = None,
+    threads: int = 1,
+    jobs: Optional[int] = None,
+    checkpoint_every: Optional[str] = None,
+) -> Calibration:
+    """Runs a calibration file (``saxum calibrate``; evaluations already in its folder are
+    kept, so a stopped calibration continues) and returns the `Calibration`. A calibration
+    that ends without meeting every target returns with ``met`` False and the reason in
+    ``message``; a file that does not load raises `SceneError`."""
+    folder, message = _saxum.calibrate(
+        os.fspath(calibration),
+        None if out is None else os.fspath(out),
+        threads,
+        jobs,
+        checkpoint_every,
+    )
+    return Calibration(folder, message)
 
 
 def cli(args: Sequence) -> int:
