@@ -113,7 +113,10 @@ fn bad_calibration_files_are_refused_at_their_field_before_anything_runs() {
     // (replacement, field in the message, bad value in the message, line)
     let cases = [
         (
-            ("test: \"ucs\", quantity: Young", "test: \"uniaxial\", quantity: Young"),
+            (
+                "test: \"ucs\", quantity: Young",
+                "test: \"uniaxial\", quantity: Young",
+            ),
             "targets[0].test",
             "\"uniaxial\"",
             13,

@@ -101,16 +101,12 @@ fn key(c: &Calibration, values: &[f64]) -> String {
 fn test_scene(lc: &LoadedCalibration, k: usize, values: &[f64]) -> Result<Scene, String> {
     let c = &lc.calibration;
     let mut sets = c.tests[k].sets.clone();
-    sets.extend(
-        c.parameters
-            .iter()
-            .zip(values)
-            .map(|(p, v)| p.set(*v)),
-    );
+    sets.extend(c.parameters.iter().zip(values).map(|(p, v)| p.set(*v)));
     let path = &lc.scenes[k];
     let base_dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
     let field = format!("tests[{k}]");
-    let l = scene::load_with(path, &sets).map_err(|e| lc.error(&field, e.to_string()).to_string())?;
+    let l =
+        scene::load_with(path, &sets).map_err(|e| lc.error(&field, e.to_string()).to_string())?;
     let file = path.display().to_string();
     scene::check_geometry(&l.scene, &base_dir, "", &file)
         .map_err(|e| lc.error(&field, e.to_string()).to_string())?;
@@ -162,7 +158,9 @@ struct Runs<'a> {
 
 impl Runs<'_> {
     fn eval_dir(&self, values: &[f64]) -> PathBuf {
-        self.dir.join("evals").join(key(&self.lc.calibration, values))
+        self.dir
+            .join("evals")
+            .join(key(&self.lc.calibration, values))
     }
 
     /// The measured value of every target from an evaluation's run folders.
@@ -228,7 +226,9 @@ fn residuals(c: &Calibration, measured: &[f64]) -> Option<DVector<f64>> {
         .zip(measured)
         .map(|(t, v)| residual(t, *v))
         .collect();
-    r.iter().all(|x| x.is_finite()).then(|| DVector::from_vec(r))
+    r.iter()
+        .all(|x| x.is_finite())
+        .then(|| DVector::from_vec(r))
 }
 
 impl Evaluate for Runs<'_> {
@@ -353,7 +353,12 @@ fn line(c: &Calibration, r: &Row) -> String {
             )
         })
         .collect();
-    format!("{:<14} {}  ->  {}", r.kind.label(), p.join(" "), t.join(", "))
+    format!(
+        "{:<14} {}  ->  {}",
+        r.kind.label(),
+        p.join(" "),
+        t.join(", ")
+    )
 }
 
 /// Files written by [`write_tables`].
@@ -458,7 +463,8 @@ fn write_tables(
         csv: dir.join("calibration.csv"),
         md: dir.join("calibration.md"),
     };
-    write_atomic(&files.csv, csv.as_bytes()).map_err(|e| format!("{}: {e}", files.csv.display()))?;
+    write_atomic(&files.csv, csv.as_bytes())
+        .map_err(|e| format!("{}: {e}", files.csv.display()))?;
     write_atomic(&files.md, md.as_bytes()).map_err(|e| format!("{}: {e}", files.md.display()))?;
     Ok(files)
 }
@@ -486,7 +492,10 @@ fn figure(dir: &Path, c: &Calibration, rows: &[Row]) -> Result<Vec<PathBuf>, Str
             metric: format!("{} {} ({unit})", t.test, t.quantity.key()),
             series: vec![
                 ("runs".into(), pts),
-                ("target".into(), vec![(0.0, t.value * scale), (last, t.value * scale)]),
+                (
+                    "target".into(),
+                    vec![(0.0, t.value * scale), (last, t.value * scale)],
+                ),
             ],
         });
     }
@@ -584,8 +593,15 @@ fn check_scenes(
                 sets.push(p.set(v));
                 scene::load_with(path, &sets).map_err(|e| {
                     lc.error(
-                        &format!("parameters[{j}].{}", if what == "start" { "path" } else { what }),
-                        format!("`{}` = {v:e} ({what}) in test {:?}: {e}", p.path.trim(), t.name),
+                        &format!(
+                            "parameters[{j}].{}",
+                            if what == "start" { "path" } else { what }
+                        ),
+                        format!(
+                            "`{}` = {v:e} ({what}) in test {:?}: {e}",
+                            p.path.trim(),
+                            t.name
+                        ),
                     )
                     .to_string()
                 })?;

@@ -48,8 +48,11 @@ impl Kind {
 pub trait Evaluate {
     /// Residual vectors at the points `zs` (ln-parameters), evaluated together (in parallel
     /// where possible); None for a point whose evaluation gave no value.
-    fn evaluate(&mut self, zs: &[DVector<f64>], kinds: &[Kind])
-        -> Result<Vec<Option<DVector<f64>>>, String>;
+    fn evaluate(
+        &mut self,
+        zs: &[DVector<f64>],
+        kinds: &[Kind],
+    ) -> Result<Vec<Option<DVector<f64>>>, String>;
 }
 
 /// Settings of [`minimise`].
@@ -217,7 +220,9 @@ pub fn minimise(
 ) -> Result<Outcome, String> {
     let n = z0.len();
     let z0 = project(&z0, &o.lo, &o.hi);
-    let r0 = ev.evaluate(std::slice::from_ref(&z0), &[Kind::Start])?.remove(0);
+    let r0 = ev
+        .evaluate(std::slice::from_ref(&z0), &[Kind::Start])?
+        .remove(0);
     let mut records = vec![Record {
         z: z0.clone(),
         r: r0.clone(),
@@ -234,7 +239,10 @@ pub fn minimise(
     let mut lambda = LAMBDA_MIN;
     let mut iteration = 1;
     let end = loop {
-        let (bz, br) = (records[best].z.clone(), records[best].r.clone().unwrap_or_default());
+        let (bz, br) = (
+            records[best].z.clone(),
+            records[best].r.clone().unwrap_or_default(),
+        );
         if met(&records[best].r, &o.weights) {
             break End::Converged;
         }
@@ -244,7 +252,9 @@ pub fn minimise(
         let z = project(&(&bz + lm_step(&br, &j, lambda)?), &o.lo, &o.hi);
         let moved = (&z - &bz).amax() > 1e-4;
         if moved {
-            let r = ev.evaluate(std::slice::from_ref(&z), &[Kind::Step])?.remove(0);
+            let r = ev
+                .evaluate(std::slice::from_ref(&z), &[Kind::Step])?
+                .remove(0);
             if let Some(rv) = &r {
                 broyden(&mut j, &(&z - &bz), &(rv - &br));
             }
@@ -395,7 +405,11 @@ mod tests {
         };
         let z0 = DVector::from_vec(vec![32e9f64.ln(), 0.25f64.ln(), 5e6f64.ln(), 2e8f64.ln()]);
         let pr = prior(&m);
-        let mut ev = Analytic { target: m.target, tol: m.tol, calls: 0 };
+        let mut ev = Analytic {
+            target: m.target,
+            tol: m.tol,
+            calls: 0,
+        };
         let out = minimise(&mut ev, z0, pr, &options(30)).unwrap();
         assert_eq!(out.end, End::Converged, "{:#?}", out.records.last());
         let best = &out.records[out.best];
@@ -416,7 +430,11 @@ mod tests {
             calls: 0,
         };
         let z0 = DVector::from_vec(vec![16e9f64.ln(), 0.5f64.ln(), 10e6f64.ln(), 1e8f64.ln()]);
-        let mut ev = Analytic { target: m.target, tol: m.tol, calls: 0 };
+        let mut ev = Analytic {
+            target: m.target,
+            tol: m.tol,
+            calls: 0,
+        };
         let out = minimise(&mut ev, z0, prior(&m), &options(40)).unwrap();
         assert_ne!(out.end, End::Converged);
         let nu = Analytic::values(&out.records[out.best].z)[1];

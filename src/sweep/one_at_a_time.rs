@@ -40,16 +40,86 @@ enum Change {
 /// stresses and crack counts (and at least 20 cracks), 0.02 for ν, 5 points of the peak for
 /// the localization onset, 10° for the band angle.
 const ABLATION: [(&str, &str, Change); 10] = [
-    ("E_GPa", "E", Change::Relative { moved: 0.05, floor: 0.0 }),
-    ("nu", "ν", Change::Absolute { moved: 0.02, unit: "" }),
-    ("peak_sigma1_MPa", "peak", Change::Relative { moved: 0.05, floor: 0.0 }),
-    ("sigma_ci_MPa", "σci", Change::Relative { moved: 0.05, floor: 0.0 }),
-    ("sigma_cd_MPa", "σcd", Change::Relative { moved: 0.05, floor: 0.0 }),
-    ("onset_pct_of_peak", "onset", Change::Absolute { moved: 5.0, unit: " pts" }),
-    ("band_angle_deg", "band angle", Change::Absolute { moved: 10.0, unit: "°" }),
-    ("cracks_tensile", "tensile cracks", Change::Relative { moved: 0.05, floor: 20.0 }),
-    ("cracks_shear", "shear cracks", Change::Relative { moved: 0.05, floor: 20.0 }),
-    ("wall_s", "wall time", Change::Relative { moved: 0.05, floor: 0.0 }),
+    (
+        "E_GPa",
+        "E",
+        Change::Relative {
+            moved: 0.05,
+            floor: 0.0,
+        },
+    ),
+    (
+        "nu",
+        "ν",
+        Change::Absolute {
+            moved: 0.02,
+            unit: "",
+        },
+    ),
+    (
+        "peak_sigma1_MPa",
+        "peak",
+        Change::Relative {
+            moved: 0.05,
+            floor: 0.0,
+        },
+    ),
+    (
+        "sigma_ci_MPa",
+        "σci",
+        Change::Relative {
+            moved: 0.05,
+            floor: 0.0,
+        },
+    ),
+    (
+        "sigma_cd_MPa",
+        "σcd",
+        Change::Relative {
+            moved: 0.05,
+            floor: 0.0,
+        },
+    ),
+    (
+        "onset_pct_of_peak",
+        "onset",
+        Change::Absolute {
+            moved: 5.0,
+            unit: " pts",
+        },
+    ),
+    (
+        "band_angle_deg",
+        "band angle",
+        Change::Absolute {
+            moved: 10.0,
+            unit: "°",
+        },
+    ),
+    (
+        "cracks_tensile",
+        "tensile cracks",
+        Change::Relative {
+            moved: 0.05,
+            floor: 20.0,
+        },
+    ),
+    (
+        "cracks_shear",
+        "shear cracks",
+        Change::Relative {
+            moved: 0.05,
+            floor: 20.0,
+        },
+    ),
+    (
+        "wall_s",
+        "wall time",
+        Change::Relative {
+            moved: 0.05,
+            floor: 0.0,
+        },
+    ),
 ];
 
 impl Change {
@@ -121,7 +191,9 @@ pub fn ablation_table(done: &[Run], quantities: &[Quantity]) -> String {
             .fold(0.0, f64::max)
     };
     let seeds_keep_mode = |t: &Run| -> bool {
-        let Some(q) = by_key("strain_bands") else { return true };
+        let Some(q) = by_key("strain_bands") else {
+            return true;
+        };
         done.iter().enumerate().all(|(k, o)| {
             !(is_seed(o) && o.label == t.label)
                 || base_of(o).is_some_and(|b| mode_of(q, b) == mode_of(q, k))
@@ -145,8 +217,10 @@ pub fn ablation_table(done: &[Run], quantities: &[Quantity]) -> String {
             ""
         }
     );
-    let shown: Vec<&(&str, &str, Change)> =
-        ABLATION.iter().filter(|(k, _, _)| by_key(k).is_some()).collect();
+    let shown: Vec<&(&str, &str, Change)> = ABLATION
+        .iter()
+        .filter(|(k, _, _)| by_key(k).is_some())
+        .collect();
     let cols: Vec<&str> = shown.iter().map(|(_, t, _)| *t).collect();
     let _ = writeln!(md, "| run | change | {} | mode | moves |", cols.join(" | "));
     let _ = writeln!(md, "|{}", "---|".repeat(cols.len() + 4));
@@ -230,7 +304,11 @@ pub fn ablation_table(done: &[Run], quantities: &[Quantity]) -> String {
                 md,
                 "| | *threshold (seed scatter or the fixed one)* | {} | {} | |",
                 cells.join(" | "),
-                if seeds_keep_mode(t) { "kept" } else { "changes" }
+                if seeds_keep_mode(t) {
+                    "kept"
+                } else {
+                    "changes"
+                }
             );
         }
     }
@@ -299,7 +377,13 @@ pub fn accuracy_cost(
     // The cost: CPU time where every run reports it (other load on the machine does not
     // inflate it), else wall time.
     let by_cpu = (0..done.len()).all(|k| q("cpu_s", k).is_some());
-    let cost = |p: &Point| if by_cpu { p.cpu_s.unwrap_or(f64::NAN) } else { p.wall_s };
+    let cost = |p: &Point| {
+        if by_cpu {
+            p.cpu_s.unwrap_or(f64::NAN)
+        } else {
+            p.wall_s
+        }
+    };
     let cost_name = if by_cpu { "CPU time" } else { "wall time" };
     let mut md = String::new();
     let _ = writeln!(
@@ -347,7 +431,11 @@ pub fn accuracy_cost(
         let mut pts: Vec<Point> = members
             .iter()
             .map(|&k| {
-                let (e, peak, angle) = (q("E_GPa", k), q("peak_sigma1_MPa", k), q("band_angle_deg", k));
+                let (e, peak, angle) = (
+                    q("E_GPa", k),
+                    q("peak_sigma1_MPa", k),
+                    q("band_angle_deg", k),
+                );
                 let angle_err = match (angle, q("band_angle_deg", r)) {
                     (Some(x), Some(x0)) => Some((x - x0).abs()),
                     _ => None,
@@ -425,11 +513,11 @@ pub fn accuracy_cost(
             .iter()
             .map(|(_, pts)| {
                 pts.iter()
-                    .find(|p| {
-                        p.e_err.is_some_and(|x| x <= t) && p.peak_err.is_some_and(|x| x <= t)
-                    })
+                    .find(|p| p.e_err.is_some_and(|x| x <= t) && p.peak_err.is_some_and(|x| x <= t))
                     .filter(|p| p.e_err != Some(0.0) || p.peak_err != Some(0.0))
-                    .map_or("–".into(), |p| format!("`{}` ({:.0} s)", md_cell(&p.value), cost(p)))
+                    .map_or("–".into(), |p| {
+                        format!("`{}` ({:.0} s)", md_cell(&p.value), cost(p))
+                    })
             })
             .collect();
         let _ = writeln!(md, "| ≤ {t}% | {} |", cells.join(" | "));
@@ -440,7 +528,10 @@ pub fn accuracy_cost(
         series: knobs
             .iter()
             .map(|(k, pts)| {
-                let s = pts.iter().filter_map(|p| f(p).map(|y| (cost(p), y))).collect();
+                let s = pts
+                    .iter()
+                    .filter_map(|p| f(p).map(|y| (cost(p), y)))
+                    .collect();
                 (k.clone(), s)
             })
             .collect(),
@@ -502,7 +593,13 @@ mod tests {
                Set(path: "seed", values: ["2"])"#,
         );
         let vs = s.variants();
-        let runs: Vec<Run> = vs.iter().map(|v| Run { variant: v, label: None }).collect();
+        let runs: Vec<Run> = vs
+            .iter()
+            .map(|v| Run {
+                variant: v,
+                label: None,
+            })
+            .collect();
         let mut bands = quantity("strain_bands", &[0.0; 4]);
         bands.text = vec![
             "axial splitting (2°)".into(),
@@ -521,7 +618,10 @@ mod tests {
         // Run 1: peak +30% is within the seed's +35%; E +2% and 10 more shear cracks (+100%,
         // under 20) do not count either.
         let r1 = row(&md, "1");
-        assert!(r1.contains("+30.0%") && r1.ends_with("| same | nothing |"), "{r1}");
+        assert!(
+            r1.contains("+30.0%") && r1.ends_with("| same | nothing |"),
+            "{r1}"
+        );
         // Run 2: E +20% is beyond the 5% threshold (the seed moved E 1%); the seed keeps the
         // mode, so the mode change counts.
         let r2 = row(&md, "2");
@@ -529,7 +629,10 @@ mod tests {
         assert!(r2.ends_with("| E, mode |"), "{r2}");
         assert!(row(&md, "3").ends_with("| (seed scatter) |"), "{md}");
         let th = md.lines().find(|l| l.contains("*threshold")).unwrap();
-        assert!(th.contains("| 5.0% | 35.0% |") && th.ends_with("| kept | |"), "{th}");
+        assert!(
+            th.contains("| 5.0% | 35.0% |") && th.ends_with("| kept | |"),
+            "{th}"
+        );
         assert!(!md.contains("| 0 |"), "the base has no row:\n{md}");
         // Without the seed run the peak's +30% moves.
         let md = ablation_table(&runs[..3], &q);
@@ -544,7 +647,13 @@ mod tests {
         );
         let vs = s.variants();
         assert_eq!(vs.len(), 4);
-        let runs: Vec<Run> = vs.iter().map(|v| Run { variant: v, label: None }).collect();
+        let runs: Vec<Run> = vs
+            .iter()
+            .map(|v| Run {
+                variant: v,
+                label: None,
+            })
+            .collect();
         let q = vec![
             quantity("E_GPa", &[14.0, 14.5, 15.0, 14.0]),
             quantity("peak_sigma1_MPa", &[90.0, 95.0, 100.0, 90.9]),
@@ -570,8 +679,14 @@ mod tests {
             .lines()
             .find(|l| l.starts_with("| `specimen.count` | `base` |"))
             .unwrap();
-        assert!(base.contains("| 2.000e5 |") && base.contains("| 10.00 |"), "{base}");
-        assert!(base.contains("| 6.67 |") && base.contains("| 10 |"), "{base}");
+        assert!(
+            base.contains("| 2.000e5 |") && base.contains("| 10.00 |"),
+            "{base}"
+        );
+        assert!(
+            base.contains("| 6.67 |") && base.contains("| 10 |"),
+            "{base}"
+        );
         let r1 = md.lines().find(|l| l.contains("| `4000` | 1 |")).unwrap();
         assert!(r1.contains("| 5.00 |") && r1.contains("| 3.33 |"), "{r1}");
         // Time step: the base is 1% low against safety 0.25, E identical.

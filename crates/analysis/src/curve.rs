@@ -268,7 +268,11 @@ pub fn analyze_curve(
     // E and ν, over the window of the stress rise of the loading: from 0 in a uniaxial or
     // conventional triaxial test; from the stress at the start of loading where that is
     // already above the window's lower bound (true triaxial: σ1 − σ3 starts at σ2 − σ3).
-    let q0 = if q[0] > opts.modulus_lo * peak_q { q[0] } else { 0.0 };
+    let q0 = if q[0] > opts.modulus_lo * peak_q {
+        q[0]
+    } else {
+        0.0
+    };
     let (lo, hi) = (
         q0 + opts.modulus_lo * (peak_q - q0),
         q0 + opts.modulus_hi * (peak_q - q0),
@@ -590,7 +594,11 @@ pub(crate) mod tests {
         let a = analyze_curve(&rows, &[], &CurveOptions::default()).unwrap();
         assert!((a.peak.stress - 25e6).abs() < 1.0);
         assert!(a.modulus_rows > 10, "{} rows", a.modulus_rows);
-        assert!((a.young_modulus - 1e10).abs() / 1e10 < 1e-9, "{}", a.young_modulus);
+        assert!(
+            (a.young_modulus - 1e10).abs() / 1e10 < 1e-9,
+            "{}",
+            a.young_modulus
+        );
         assert!((a.poisson_ratio - 0.2).abs() < 1e-9);
     }
 }

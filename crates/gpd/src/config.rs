@@ -576,7 +576,13 @@ impl GpdConfig {
         let crit = crate::criterion::from_config(c);
         let q = format!("{path}.damage.softening.Linear");
         let branches = [
-            ("fracture_energy", band.tensile, crit.tensile_strength(), 0.0, "σt"),
+            (
+                "fracture_energy",
+                band.tensile,
+                crit.tensile_strength(),
+                0.0,
+                "σt",
+            ),
             (
                 "compressive_fracture_energy",
                 band.compressive,

@@ -127,7 +127,13 @@ impl CrackBand {
     /// `cell` (h = n_b·cell).
     #[inline]
     pub fn tensile_ratio(&self, tensile_strength: f64, young: f64, cell: f64) -> f64 {
-        Self::ratio(self.tensile, 0.0, tensile_strength, young, self.width * cell)
+        Self::ratio(
+            self.tensile,
+            0.0,
+            tensile_strength,
+            young,
+            self.width * cell,
+        )
     }
 
     /// κ_c = λ + 2 G_c E/(σp² h) of the shear branch with residual λ and peak σp = E·εc0 of

@@ -237,7 +237,11 @@ fn tension_bar_dissipates_the_fracture_energy_at_every_resolution() {
     let band: Vec<Pull> = [10, 20, 40].iter().map(|&m| pull(m, Law::Band)).collect();
     let s = report("crack band", &band);
     for p in &band {
-        assert!(p.last < 0.05, "the band is not open: {} of the peak", p.last);
+        assert!(
+            p.last < 0.05,
+            "the band is not open: {} of the peak",
+            p.last
+        );
         assert!(
             (p.fracture / GF - 1.0).abs() < 0.1,
             "G = {} J/m² at dx = {}",
@@ -246,10 +250,20 @@ fn tension_bar_dissipates_the_fracture_energy_at_every_resolution() {
         );
     }
     assert!(s[0] < 1.1, "crack band: G spread {}", s[0]);
-    assert!(s[1] < 1.1 && s[2] < 1.1, "crack band: δ50, δ20 spread {s:?}");
-    assert!(s[3] < 0.1, "crack band: post-peak curves differ by {}", s[3]);
+    assert!(
+        s[1] < 1.1 && s[2] < 1.1,
+        "crack band: δ50, δ20 spread {s:?}"
+    );
+    assert!(
+        s[3] < 0.1,
+        "crack band: post-peak curves differ by {}",
+        s[3]
+    );
     let k = kappa_mid();
-    let old: Vec<Pull> = [10, 20].iter().map(|&m| pull(m, Law::PerParticle(k))).collect();
+    let old: Vec<Pull> = [10, 20]
+        .iter()
+        .map(|&m| pull(m, Law::PerParticle(k)))
+        .collect();
     let s = report(&format!("per particle κ = {k}"), &old);
     assert!(s[0] > 1.1, "per particle: G spread {}", s[0]);
 }

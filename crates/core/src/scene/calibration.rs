@@ -258,9 +258,17 @@ impl Calibration {
         for (k, t) in self.targets.iter().enumerate() {
             let f = format!("targets[{k}]");
             let names: Vec<&str> = self.tests.iter().map(|x| x.name.as_str()).collect();
-            v.check(&format!("{f}.test"), names.contains(&t.test.as_str()), || {
-                format!("names no test (tests: {}), got {:?}", names.join(", "), t.test)
-            });
+            v.check(
+                &format!("{f}.test"),
+                names.contains(&t.test.as_str()),
+                || {
+                    format!(
+                        "names no test (tests: {}), got {:?}",
+                        names.join(", "),
+                        t.test
+                    )
+                },
+            );
             let dup = self.targets[..k]
                 .iter()
                 .any(|o| o.test == t.test && o.quantity == t.quantity);
@@ -294,18 +302,27 @@ impl Calibration {
                 format!("parameter {path:?} is given twice")
             });
             if let Some(t) = &p.template {
-                v.check(&format!("{f}.template"), t.matches("{}").count() == 1, || {
-                    format!("must hold `{{}}` once, where the number goes, got {t:?}")
-                });
+                v.check(
+                    &format!("{f}.template"),
+                    t.matches("{}").count() == 1,
+                    || format!("must hold `{{}}` once, where the number goes, got {t:?}"),
+                );
             }
             v.positive(&format!("{f}.min"), p.min);
-            v.check(&format!("{f}.max"), p.max.is_finite() && p.max >= p.min, || {
-                format!("must be finite and >= min ({}), got {}", p.min, p.max)
-            });
+            v.check(
+                &format!("{f}.max"),
+                p.max.is_finite() && p.max >= p.min,
+                || format!("must be finite and >= min ({}), got {}", p.min, p.max),
+            );
             v.check(
                 &format!("{f}.start"),
                 p.start.is_finite() && p.start >= p.min && p.start <= p.max,
-                || format!("must lie in [min, max] = [{}, {}], got {}", p.min, p.max, p.start),
+                || {
+                    format!(
+                        "must lie in [min, max] = [{}, {}], got {}",
+                        p.min, p.max, p.start
+                    )
+                },
             );
         }
         v.check("budget", self.budget >= self.tests.len().max(1), || {
@@ -321,7 +338,12 @@ impl Calibration {
         v.check(
             "fd_step",
             self.fd_step.is_finite() && self.fd_step > 0.0 && self.fd_step <= 1.0,
-            || format!("must be in (0, 1] (a step in ln(parameter)), got {}", self.fd_step),
+            || {
+                format!(
+                    "must be in (0, 1] (a step in ln(parameter)), got {}",
+                    self.fd_step
+                )
+            },
         );
     }
 
@@ -446,11 +468,35 @@ mod tests {
     #[test]
     fn bad_values_are_located() {
         let cases = [
-            ("test: \"ucs\", quantity: Young", "test: \"uc\", quantity: Young", "targets[0].test", 5, "\"uc\""),
-            ("start: 16e9", "start: 200e9", "parameters[0].start", 9, "200000000000"),
-            ("min: 1e9", "min: -1e9", "parameters[0].min", 9, "-1000000000"),
+            (
+                "test: \"ucs\", quantity: Young",
+                "test: \"uc\", quantity: Young",
+                "targets[0].test",
+                5,
+                "\"uc\"",
+            ),
+            (
+                "start: 16e9",
+                "start: 200e9",
+                "parameters[0].start",
+                9,
+                "200000000000",
+            ),
+            (
+                "min: 1e9",
+                "min: -1e9",
+                "parameters[0].min",
+                9,
+                "-1000000000",
+            ),
             ("value: 0.18", "value: 0.7", "targets[1].value", 6, "0.7"),
-            ("Absolute(0.03)", "Absolute(0)", "targets[1].tolerance", 6, "got 0"),
+            (
+                "Absolute(0.03)",
+                "Absolute(0)",
+                "targets[1].tolerance",
+                6,
+                "got 0",
+            ),
             ("budget: 10", "budget: 0", "budget", 11, "got 0"),
         ];
         for (from, to, field, line, bad) in cases {
@@ -462,8 +508,7 @@ mod tests {
             assert_eq!(e.file, "c.ron");
         }
         // An unknown field is refused by the parser, at its line.
-        let e = parse_calibration(&GOOD.replace("budget: 10", "budgett: 10"), "c.ron")
-            .unwrap_err();
+        let e = parse_calibration(&GOOD.replace("budget: 10", "budgett: 10"), "c.ron").unwrap_err();
         assert_eq!(e.line, 11, "{e}");
     }
 }

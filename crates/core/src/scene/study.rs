@@ -309,7 +309,12 @@ impl<E: EffectEntry> Study<E> {
                 .axes
                 .iter()
                 .zip(&choice)
-                .map(|(a, k)| (a.key(), k.map_or_else(|| "base".into(), |k| a.value_text(k))))
+                .map(|(a, k)| {
+                    (
+                        a.key(),
+                        k.map_or_else(|| "base".into(), |k| a.value_text(k)),
+                    )
+                })
                 .collect(),
             choice,
             sets,
@@ -525,7 +530,10 @@ mod tests {
         let text = TEXT.replace("axes:", "accuracy_cost: true,\n    axes:");
         let e = parse_study::<Fx>(&text, "t.ron").unwrap_err();
         assert_eq!(e.field, "accuracy_cost");
-        assert!(e.message.contains("OneAtATime") && e.message.contains("Grid"), "{e}");
+        assert!(
+            e.message.contains("OneAtATime") && e.message.contains("Grid"),
+            "{e}"
+        );
         let text = TEXT.replace(r#""20e9""#, r#""10e9""#);
         let e = parse_study::<Fx>(&text, "t.ron").unwrap_err();
         assert!(e.to_string().contains("listed twice"), "{e}");
