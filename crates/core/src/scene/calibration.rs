@@ -373,14 +373,7 @@ pub struct LoadedCalibration {
 impl LoadedCalibration {
     /// An error at a field of the calibration file, located in its text.
     pub fn error(&self, field: &str, message: impl Into<String>) -> SceneError {
-        let (line, col) = validate::locate_indexed(&self.text, field);
-        SceneError {
-            file: self.path.display().to_string(),
-            line,
-            col,
-            field: field.to_string(),
-            message: message.into(),
-        }
+        validate::located(&self.path, &self.text, field, message.into())
     }
 }
 

@@ -488,6 +488,24 @@ fn struct_insert_point(text: &str, a: usize, b: usize) -> Option<usize> {
     (opened && first_is_field).then_some(i)
 }
 
+/// The error at `field` of the file `path` whose text is `text`, located by
+/// [`locate_indexed`] (study and calibration files).
+pub(super) fn located(
+    path: &std::path::Path,
+    text: &str,
+    field: &str,
+    message: String,
+) -> SceneError {
+    let (line, col) = locate_indexed(text, field);
+    SceneError {
+        file: path.display().to_string(),
+        line,
+        col,
+        field: field.to_string(),
+        message,
+    }
+}
+
 /// True for a name usable as one folder name: not empty, not `.` or `..`, without `/`, `\`
 /// or control characters.
 pub(super) fn plain_name(n: &str) -> bool {
