@@ -165,3 +165,84 @@ fn bad_calibration_files_are_refused_at_their_field_before_anything_runs() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// An envelope calibration (two criterion parameters of a tiny homogeneous GPD specimen, three
+/// true-triaxial failure points of a known criterion, two of them fitted) meets its RMS, finds
+/// the criterion's σc, and confirms the best point at the third point; a fit index beyond the
+/// points is refused at its field.
+#[test]
+fn an_envelope_calibration_recovers_the_criterion_and_confirms_every_point() {
+    let out = tmp("envelope");
+    let file = root().join("tests/calibrate/envelope-tiny.ron");
+    let o = saxum()
+        .arg("calibrate")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("every target met"), "{t}");
+    // The start is 31–36% low; the criterion's σc (200 MPa) is found within 5%.
+    let csv = std::fs::read_to_string(out.join("calibration.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    let rows: Vec<&str> = lines.collect();
+    let e0: f64 = col(header, rows[0], "p0_sigma1_error").parse().unwrap();
+    assert!(e0 < -0.2, "{csv}");
+    let best = rows
+        .iter()
+        .rev()
+        .find(|r| col(header, r, "accepted") == "1")
+        .unwrap();
+    let sc: f64 = col(header, best, "sigma_c").parse().unwrap();
+    assert!((sc / 200e6 - 1.0).abs() < 0.05, "σc {sc}: {csv}");
+    // Every point, the unfitted p1 included, is in the envelope table with its simulated σ1.
+    let env = std::fs::read_to_string(out.join("envelope.csv")).unwrap();
+    let rows: Vec<&str> = env.lines().skip(1).collect();
+    assert_eq!(rows.len(), 3, "{env}");
+    let h = env.lines().next().unwrap();
+    assert_eq!(col(h, rows[1], "fitted"), "0");
+    for r in &rows {
+        let e: f64 = col(h, r, "error").parse().unwrap();
+        assert!(e.abs() < 0.06, "{env}");
+    }
+    assert!(std::fs::read_to_string(out.join("envelope.md"))
+        .unwrap()
+        .contains("**met**"));
+    assert!(out.join("figures/envelope.png").is_file());
+    let c = saxum()
+        .arg("check")
+        .arg(out.join("calibrated/envelope.ron"))
+        .output()
+        .unwrap();
+    assert!(c.status.success(), "{}", text(&c));
+    // A fit index beyond the three points is refused at its field, before anything runs.
+    let dir = tmp("envelope-bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = std::fs::read_to_string(&file)
+        .unwrap()
+        .replace("fit: [0, 2]", "fit: [0, 5]");
+    let scene = root().join("tests/calibrate/tiny-true-triaxial-gpd.ron");
+    let bad = bad.replace(
+        "\"tiny-true-triaxial-gpd.ron\"",
+        &format!("{:?}", scene.display().to_string()),
+    );
+    let f = dir.join("c.ron");
+    std::fs::write(&f, bad).unwrap();
+    let o = saxum()
+        .arg("calibrate")
+        .arg(&f)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert!(!o.status.success(), "{t}");
+    assert!(t.contains("field `envelope.fit[1]`"), "{t}");
+    assert!(t.contains("got 5"), "{t}");
+    assert!(!dir.join("out").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -13,12 +13,28 @@
 //! * `TensileStrength` t: UTS ∝ t (1) in a tension test (direct tension, Brazilian), UCS ∝
 //!   √t (½) in compression;
 //! * `Cohesion` c: UCS ∝ √c (½) in compression, none in tension (bonds fail in tension
-//!   there).
+//!   there);
+//! * `Poisson` (a continuum ν, GPD `poisson`): the specimen's ν ∝ it, dν/d ln p = ν;
+//! * `Criterion` (a parameter of a GPD strength criterion: `method.criterion.sigma_c`, `.m`,
+//!   `.b`, ...): a compression test's σ1 (or σ1 − σ3) changes as the scene's own criterion
+//!   at the test's σ2, σ3 does, d ln σ1/d ln p from central differences of the criterion
+//!   formula ([`envelope::criterion_slopes`]). The homogeneous specimen follows its
+//!   criterion (within 1.3% on the lattice cube); Weibull heterogeneity lowers the strength
+//!   by a factor that changes little with the confinement, which the first step then
+//!   corrects at once.
 //!
 //! With E ∝ Y, UTS ∝ t, UCS ∝ √(t c) and ν(α) this first step is the classical by-hand
 //! recipe (scale Y by E_target/E, t by UTS_target/UTS, c to close the UCS, α from ν) done at
 //! once; the later steps correct it with the secants of the runs (Broyden) and, when a step
 //! fails, with finite differences (one parallel batch of one run per parameter and test).
+//!
+//! **Envelopes** ([`envelope`]): the failure points of a strength envelope (lab tests, or a
+//! Hoek–Brown or Mohr–Coulomb envelope) become one test each (`p0`, `p1`, ...: the envelope
+//! scene at the point's σ3 and σ2) with a σ1 target; their residuals form a group met on
+//! its RMS (`solve::Options::groups`). The iterations run the listed `fit` points; at the
+//! end the best point runs at every point (`envelope.md|csv`, `figures/envelope.png|svg`,
+//! σ1 against σ2 per σ3, lab and simulated), and the calibration is met only when the
+//! envelope's RMS over every point is.
 //!
 //! **Evaluations and resuming.** Parameter values are rounded to 4 significant digits; an
 //! evaluation is the runs of every test at those values, in `DIR/evals/KEY/TEST/` (KEY:
@@ -33,6 +49,7 @@
 //! scene at the best parameters) and `figures/calibration.png|svg` (every target's value and
 //! every parameter against the evaluation number).
 
+pub mod envelope;
 pub mod solve;
 
 use crate::results::{curve, load_run, RunOutcome};
@@ -154,6 +171,8 @@ struct Runs<'a> {
     rows: Vec<Row>,
     /// Simulations run so far in this process (not kept ones).
     ran: usize,
+    /// Whether every evaluation rewrites `calibration.csv|md` (not for the confirmation).
+    tables: bool,
 }
 
 impl Runs<'_> {
@@ -182,17 +201,27 @@ impl Runs<'_> {
                 &mut warnings,
             );
             wall += l.summary["performance"]["wall_s"].as_f64().unwrap_or(0.0);
-            per_test.push(curve(&l).map(|a| (a.young_modulus, a.poisson_ratio, a.peak.stress)));
+            per_test.push(curve(&l).map(|a| {
+                // σ1 at the peak row of the loading rows (compression positive).
+                let s1 = l
+                    .rows
+                    .iter()
+                    .filter(|r| r.phase == 1)
+                    .nth(a.peak.row)
+                    .map_or(f64::NAN, |r| r.sig[0]);
+                (a.young_modulus, a.poisson_ratio, a.peak.stress, s1)
+            }));
         }
         let measured = c
             .targets
             .iter()
             .map(|tg| {
                 let k = c.tests.iter().position(|t| t.name == tg.test).unwrap_or(0);
-                per_test[k].map_or(f64::NAN, |(e, nu, peak)| match tg.quantity {
+                per_test[k].map_or(f64::NAN, |(e, nu, peak, s1)| match tg.quantity {
                     Quantity::Young => e,
                     Quantity::Poisson => nu,
                     Quantity::Strength => peak,
+                    Quantity::Sigma1 => s1,
                 })
             })
             .collect();
@@ -305,11 +334,15 @@ impl Evaluate for Runs<'_> {
                 wall_s,
                 accepted: false,
             };
-            println!("{}", line(c, &row));
+            if self.tables {
+                println!("{}", line(c, &row));
+            }
             self.rows.push(row);
             out.push(r);
         }
-        write_tables(&self.dir, c, &self.rows, None)?;
+        if self.tables {
+            write_tables(&self.dir, c, &self.rows, None)?;
+        }
         Ok(out)
     }
 }
@@ -319,7 +352,7 @@ fn show(q: Quantity, v: f64) -> String {
     match q {
         Quantity::Young => format!("{:.2} GPa", v / 1e9),
         Quantity::Poisson => format!("{v:.3}"),
-        Quantity::Strength => format!("{:.2} MPa", v / 1e6),
+        Quantity::Strength | Quantity::Sigma1 => format!("{:.2} MPa", v / 1e6),
     }
 }
 
@@ -480,7 +513,7 @@ fn figure(dir: &Path, c: &Calibration, rows: &[Row]) -> Result<Vec<PathBuf>, Str
         let (unit, scale) = match t.quantity {
             Quantity::Young => ("GPa", 1e-9),
             Quantity::Poisson => ("-", 1.0),
-            Quantity::Strength => ("MPa", 1e-6),
+            Quantity::Strength | Quantity::Sigma1 => ("MPa", 1e-6),
         };
         let pts: Vec<(f64, f64)> = rows
             .iter()
@@ -526,6 +559,7 @@ fn figure(dir: &Path, c: &Calibration, rows: &[Row]) -> Result<Vec<PathBuf>, Str
 fn physics_jacobian(
     c: &Calibration,
     tension: &[bool],
+    slopes: &[Vec<(f64, f64)>],
     z: &DVector<f64>,
     r: &DVector<f64>,
 ) -> DMatrix<f64> {
@@ -553,6 +587,9 @@ fn physics_jacobian(
                 (Law::TensileStrength, Quantity::Strength) if tension[k] => 1.0,
                 (Law::TensileStrength, Quantity::Strength) => 0.5,
                 (Law::Cohesion, Quantity::Strength) if !tension[k] => 0.5,
+                (Law::Poisson, Quantity::Poisson) if v.is_finite() => v,
+                (Law::Criterion, Quantity::Sigma1) => slopes[k][jj].0,
+                (Law::Criterion, Quantity::Strength) if !tension[k] => slopes[k][jj].1,
                 _ => 0.0,
             };
             // d r / d z from d ln Q / d ln p (dν / d ln p for ν) and the residual's form.
@@ -624,16 +661,29 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
     args.checkpoint_every
         .parse::<crate::checkpoint::CheckpointEvery>()
         .map_err(|e| format!("--checkpoint-every: {e}"))?;
-    let lc = load_calibration(&args.calibration).map_err(|e| e.to_string())?;
+    let file_lc = load_calibration(&args.calibration).map_err(|e| e.to_string())?;
+    let ex = envelope::expand(&file_lc)?;
+    let lc = ex.as_ref().map_or(&file_lc, |x| &x.fit);
     let c = &lc.calibration;
     let start: Vec<f64> = c.parameters.iter().map(|p| rounded(p.start)).collect();
     let lo: Vec<f64> = c.parameters.iter().map(|p| p.min).collect();
     let hi: Vec<f64> = c.parameters.iter().map(|p| p.max).collect();
-    let tension = check_scenes(&lc, &start, &lo, &hi)?;
+    let tension = check_scenes(lc, &start, &lo, &hi)?;
+    if let Some(x) = &ex {
+        check_scenes(&x.all, &start, &lo, &hi)?;
+    }
     let dir = c.output_dir(args.out.as_deref());
     if args.check {
+        let env = match &ex {
+            Some(x) => format!(
+                ", envelope of {} points ({} fitted)",
+                x.all.calibration.tests.len(),
+                x.group.len()
+            ),
+            None => String::new(),
+        };
         println!(
-            "{}: ok ({} tests, {} targets, {} parameters, budget {} simulations = {} \
+            "{}: ok ({} tests, {} targets, {} parameters{env}, budget {} simulations = {} \
              evaluations) -> {}",
             args.calibration.display(),
             c.tests.len(),
@@ -659,7 +709,7 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
         dir.display()
     );
     let mut runs = Runs {
-        lc: &lc,
+        lc,
         dir: dir.clone(),
         threads: args.threads,
         jobs,
@@ -667,6 +717,7 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
         exe: runner::saxum_exe()?,
         rows: Vec::new(),
         ran: 0,
+        tables: true,
     };
     let ln = |v: &[f64]| DVector::from_iterator(v.len(), v.iter().map(|x| x.ln()));
     let opts = solve::Options {
@@ -675,11 +726,17 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
         lo: ln(&lo),
         hi: ln(&hi),
         weights: DVector::from_iterator(c.targets.len(), c.targets.iter().map(|t| t.weight)),
+        groups: ex.iter().map(|x| x.group.clone()).collect(),
     };
     let out = solve::minimise(
         &mut runs,
         ln(&start),
-        |z, r| physics_jacobian(c, &tension, z, r),
+        |z, r| {
+            let values: Vec<f64> = z.iter().map(|x| x.exp()).collect();
+            let slopes =
+                envelope::criterion_slopes(c.tests.len(), &values, |k, v| test_scene(lc, k, v));
+            physics_jacobian(c, &tension, &slopes, z, r)
+        },
         &opts,
     )?;
     let mut rows = std::mem::take(&mut runs.rows);
@@ -687,11 +744,58 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
         row.iteration = rec.iteration;
         row.accepted = rec.accepted;
     }
-    let end = match out.end {
+    let mut end = match out.end {
         solve::End::Converged => "every target met",
         solve::End::Budget => "budget spent before every target was met",
         solve::End::Stalled => "stalled: no step lowers the cost (a target may be out of reach)",
     };
+    let best = rows[out.best].clone();
+    // The envelope at the best parameters, at every point (the fitted points' runs are
+    // reused).
+    let mut envelope_files = Vec::new();
+    let mut envelope_met = true;
+    if let (Some(x), Some(e)) = (&ex, &file_lc.calibration.envelope) {
+        let mut conf = Runs {
+            lc: &x.all,
+            dir: dir.clone(),
+            threads: args.threads,
+            jobs,
+            every: args.checkpoint_every.clone(),
+            exe: runner::saxum_exe()?,
+            rows: Vec::new(),
+            ran: 0,
+            tables: false,
+        };
+        println!(
+            "confirm         the best point at all {} envelope points",
+            x.all.calibration.tests.len()
+        );
+        conf.evaluate(&[ln(&best.values)], &[Kind::Confirm])?;
+        runs.ran += conf.ran;
+        let rep = envelope::Report::new(&file_lc.envelope_points, &conf.rows[0].measured);
+        let fitted: Vec<usize> = if e.fit.is_empty() {
+            (0..file_lc.envelope_points.len()).collect()
+        } else {
+            e.fit.clone()
+        };
+        envelope_files = envelope::write(&dir, &c.name, &fitted, e.rms, &rep)?;
+        envelope_met = rep.met(e.rms);
+        println!(
+            "envelope        RMS error {:.1}% of σ1 ({:.1} MPa) over {} points{}: {}",
+            100.0 * rep.rms_relative,
+            rep.rms_abs / 1e6,
+            rep.points.len() - rep.missing,
+            if rep.missing > 0 {
+                format!(" ({} without a peak)", rep.missing)
+            } else {
+                String::new()
+            },
+            if envelope_met { "met" } else { "not met" }
+        );
+        if out.end == solve::End::Converged && !envelope_met {
+            end = "the fitted points met, the envelope at every point not";
+        }
+    }
     let w = write_tables(&dir, c, &rows, Some((end, out.best)))?;
     let figures = match figure(&dir, c, &rows) {
         Ok(f) => f,
@@ -700,12 +804,24 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
             Vec::new()
         }
     };
-    let best = &rows[out.best];
     let cal = dir.join("calibrated");
     std::fs::create_dir_all(&cal).map_err(|e| format!("{}: {e}", cal.display()))?;
-    for (k, t) in c.tests.iter().enumerate() {
-        let s = test_scene(&lc, k, &best.values)?;
+    for (k, t) in file_lc.calibration.tests.iter().enumerate() {
+        let s = test_scene(&file_lc, k, &best.values)?;
         let f = cal.join(format!("{}.ron", t.name));
+        write_atomic(&f, s.to_ron().as_bytes()).map_err(|e| format!("{}: {e}", f.display()))?;
+    }
+    if let (Some(x), Some(e)) = (&ex, &file_lc.calibration.envelope) {
+        // The envelope's scene at the best parameters, without a point's stresses.
+        let mut one = x.all.clone();
+        one.calibration.tests = vec![saxum_core::scene::calibration::CalibrationTest {
+            name: "envelope".into(),
+            scene: e.scene.clone(),
+            sets: e.sets.clone(),
+        }];
+        one.scenes.truncate(1);
+        let s = test_scene(&one, 0, &best.values)?;
+        let f = cal.join("envelope.ron");
         write_atomic(&f, s.to_ron().as_bytes()).map_err(|e| format!("{}: {e}", f.display()))?;
     }
     println!(
@@ -714,13 +830,13 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
         rows.len() * c.tests.len(),
         runs.ran
     );
-    println!("best            {}", line(c, best));
+    println!("best            {}", line(c, &best));
     println!("table           {}, {}", w.csv.display(), w.md.display());
     println!("scenes          {}", cal.display());
-    for f in &figures {
-        println!("figure          {}", f.display());
+    for f in figures.iter().chain(&envelope_files) {
+        println!("output          {}", f.display());
     }
-    if out.end == solve::End::Converged {
+    if out.end == solve::End::Converged && envelope_met {
         Ok(())
     } else {
         Err(format!(

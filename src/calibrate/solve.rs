@@ -31,6 +31,8 @@ pub enum Kind {
     Step,
     /// A finite-difference point for parameter j.
     Sensitivity(usize),
+    /// The best point run at every envelope point (after the search).
+    Confirm,
 }
 
 impl Kind {
@@ -40,6 +42,7 @@ impl Kind {
             Kind::Start => "start".into(),
             Kind::Step => "step".into(),
             Kind::Sensitivity(j) => format!("sensitivity {j}"),
+            Kind::Confirm => "confirm".into(),
         }
     }
 }
@@ -66,8 +69,11 @@ pub struct Options {
     pub lo: DVector<f64>,
     /// Upper bounds of z.
     pub hi: DVector<f64>,
-    /// Weights w_i: converged when |r_i| ≤ w_i for every i.
+    /// Weights w_i: converged when |r_i| ≤ w_i for every i outside the groups.
     pub weights: DVector<f64>,
+    /// Groups of residuals met together: a group is met when the root mean square of its
+    /// r_i/w_i is at most 1 (an envelope's points), not each of them.
+    pub groups: Vec<Vec<usize>>,
 }
 
 /// One evaluation of the search.
@@ -116,10 +122,21 @@ pub fn cost(r: &Option<DVector<f64>>) -> f64 {
     }
 }
 
-/// Whether every target is met: |r_i| ≤ w_i.
-pub fn met(r: &Option<DVector<f64>>, w: &DVector<f64>) -> bool {
-    r.as_ref()
-        .is_some_and(|r| r.iter().zip(w.iter()).all(|(x, w)| x.abs() <= *w))
+/// Whether every target is met: |r_i| ≤ w_i outside the groups, RMS of r_i/w_i ≤ 1 within
+/// each group.
+pub fn met(r: &Option<DVector<f64>>, w: &DVector<f64>, groups: &[Vec<usize>]) -> bool {
+    let Some(r) = r.as_ref() else {
+        return false;
+    };
+    let grouped = |i: usize| groups.iter().any(|g| g.contains(&i));
+    let single = (0..r.len())
+        .filter(|&i| !grouped(i))
+        .all(|i| r[i].abs() <= w[i]);
+    single
+        && groups.iter().all(|g| {
+            let ms: f64 = g.iter().map(|&i| (r[i] / w[i]).powi(2)).sum::<f64>();
+            g.is_empty() || (ms / g.len() as f64).sqrt() <= 1.0
+        })
 }
 
 /// The damped linear model of one Levenberg–Marquardt step, as an argmin problem in δ.
@@ -243,7 +260,7 @@ pub fn minimise(
             records[best].z.clone(),
             records[best].r.clone().unwrap_or_default(),
         );
-        if met(&records[best].r, &o.weights) {
+        if met(&records[best].r, &o.weights, &o.groups) {
             break End::Converged;
         }
         if records.len() >= o.max_evaluations {
@@ -372,6 +389,7 @@ mod tests {
             lo: DVector::from_vec(vec![1e9f64.ln(), 0.02f64.ln(), 1e5f64.ln(), 1e6f64.ln()]),
             hi: DVector::from_vec(vec![1e12f64.ln(), 1.0f64.ln(), 1e9f64.ln(), 1e10f64.ln()]),
             weights: DVector::from_element(4, 1.0),
+            groups: Vec::new(),
         }
     }
 
@@ -413,7 +431,7 @@ mod tests {
         let out = minimise(&mut ev, z0, pr, &options(30)).unwrap();
         assert_eq!(out.end, End::Converged, "{:#?}", out.records.last());
         let best = &out.records[out.best];
-        assert!(met(&best.r, &options(1).weights));
+        assert!(met(&best.r, &options(1).weights, &[]));
         let r = m.residual(&best.z);
         assert!(r.amax() <= 1.0, "{r}");
         assert!(ev.calls <= 30 && ev.calls == out.records.len());
@@ -439,6 +457,19 @@ mod tests {
         assert_ne!(out.end, End::Converged);
         let nu = Analytic::values(&out.records[out.best].z)[1];
         assert!(nu > 0.25, "best ν {nu}");
+    }
+
+    /// A group is met on its RMS: one residual beyond its weight does not fail it when the
+    /// group's RMS is within 1; a single target still must be within its own weight.
+    #[test]
+    fn groups_are_met_on_their_rms() {
+        let w = DVector::from_element(4, 1.0);
+        let r = Some(DVector::from_vec(vec![0.5, 1.3, 0.4, 0.2]));
+        assert!(!met(&r, &w, &[]));
+        assert!(met(&r, &w, &[vec![1, 2, 3]]));
+        assert!(!met(&r, &w, &[vec![1]]));
+        let far = Some(DVector::from_vec(vec![1.2, 0.1, 0.1, 0.1]));
+        assert!(!met(&far, &w, &[vec![1, 2, 3]]));
     }
 
     #[test]

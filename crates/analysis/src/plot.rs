@@ -26,6 +26,8 @@ use std::sync::Once;
 
 mod compare;
 pub use compare::{compare_figures, CompareRun};
+mod envelope;
+pub use envelope::envelope_figure;
 mod sweep;
 pub use sweep::{pareto_figure, sweep_figure, SweepPanel};
 

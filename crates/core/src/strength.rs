@@ -63,3 +63,88 @@ pub fn nonlinear_unified_strength(s2: f64, s3: f64, sigma_c: f64, m: f64, s: f64
     let c = (1.0 + b) * (s3 + (m * sigma_c * s3 + sc2).max(0.0).sqrt()) - b * s2;
     a.min(c)
 }
+
+/// One test at failure: σ3, σ2, σ1 (compression positive).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrueTriaxialPoint {
+    /// Minor principal stress.
+    pub s3: f64,
+    /// Intermediate principal stress.
+    pub s2: f64,
+    /// Major principal stress at failure.
+    pub s1: f64,
+}
+
+/// Reads a `sigma3,sigma2,sigma1` CSV; lines starting with `#` and the header are skipped.
+pub fn read_csv(path: &std::path::Path) -> Result<Vec<TrueTriaxialPoint>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    parse_csv(&text)
+}
+
+/// Parses the text of a `sigma3,sigma2,sigma1` CSV.
+pub fn parse_csv(text: &str) -> Result<Vec<TrueTriaxialPoint>, String> {
+    let mut out = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let l = line.trim();
+        if l.is_empty() || l.starts_with('#') || l.starts_with("sigma") {
+            continue;
+        }
+        let v: Result<Vec<f64>, _> = l.split(',').map(|x| x.trim().parse::<f64>()).collect();
+        match v {
+            Ok(v) if v.len() == 3 => {
+                let p = TrueTriaxialPoint {
+                    s3: v[0],
+                    s2: v[1],
+                    s1: v[2],
+                };
+                check_point(&p).map_err(|e| format!("line {}: {e}", n + 1))?;
+                out.push(p)
+            }
+            _ => return Err(format!("line {}: expected three numbers, got `{l}`", n + 1)),
+        }
+    }
+    check_points(&out)?;
+    Ok(out)
+}
+
+/// A failure point must be finite, σ1 the major stress (σ1 ≥ σ2 and σ1 ≥ σ3, compression
+/// positive) and σ1 > 0. σ2 slightly below σ3 is accepted: lab series at σ2 ≈ σ3 report it.
+pub fn check_point(p: &TrueTriaxialPoint) -> Result<(), String> {
+    let (s1, s2, s3) = (p.s1, p.s2, p.s3);
+    if !(s1.is_finite() && s2.is_finite() && s3.is_finite()) {
+        return Err(format!(
+            "non-finite stress (σ3, σ2, σ1) = ({s3}, {s2}, {s1})"
+        ));
+    }
+    if !(s1 >= s2 && s1 >= s3) {
+        return Err(format!(
+            "σ1 must be the major stress (σ1 ≥ σ2, σ1 ≥ σ3, compression positive), got \
+             (σ3, σ2, σ1) = ({s3}, {s2}, {s1})"
+        ));
+    }
+    if s1 <= 0.0 {
+        return Err(format!(
+            "σ1 at failure must be > 0 (compression positive), got {s1}"
+        ));
+    }
+    Ok(())
+}
+
+/// The envelope has three parameters: the data must hold at least three distinct confinements
+/// (σ3, σ2), or every fit is degenerate.
+pub fn check_points(data: &[TrueTriaxialPoint]) -> Result<(), String> {
+    let mut states: Vec<(f64, f64)> = data.iter().map(|p| (p.s3, p.s2)).collect();
+    states.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    states.dedup();
+    if states.len() < 3 {
+        return Err(format!(
+            "need failure points at 3 or more distinct confinements (σ3, σ2) to fit a \
+             three-parameter envelope, got {} point(s) at {} confinement(s)",
+            data.len(),
+            states.len()
+        ));
+    }
+    Ok(())
+}
+
+

@@ -65,6 +65,9 @@ pub enum Quantity {
     /// Peak loading stress (Pa): σ1 − σ3 at the peak in compression (UCS, triaxial
     /// strength), −σ1 at the peak in tension (UTS).
     Strength,
+    /// The major principal stress σ1 at the peak (Pa, compression positive): the quantity of
+    /// a triaxial or true-triaxial failure point.
+    Sigma1,
 }
 
 impl Quantity {
@@ -74,6 +77,7 @@ impl Quantity {
             Quantity::Young => "E",
             Quantity::Poisson => "nu",
             Quantity::Strength => "strength",
+            Quantity::Sigma1 => "sigma1",
         }
     }
 }
@@ -139,6 +143,14 @@ pub enum Law {
     TensileStrength,
     /// A bond cohesion (shear strength): UCS ∝ its square root.
     Cohesion,
+    /// A continuum Poisson's ratio (GPD `poisson`): the specimen's ν ∝ it.
+    Poisson,
+    /// A parameter of a continuum method's strength criterion (GPD `method.criterion.sigma_c`,
+    /// `.m`, `.b`, ...): a strength of a compression test changes as the scene's own
+    /// criterion at the test's σ2, σ3 does (the homogeneous specimen follows its criterion,
+    /// and Weibull heterogeneity scales it down by a factor that depends little on the
+    /// confinement).
+    Criterion,
 }
 
 /// One parameter to vary.
@@ -176,6 +188,155 @@ impl Parameter {
             None => num,
         };
         format!("{}={value}", self.path.trim())
+    }
+}
+
+/// Failure points of a triaxial or true-triaxial envelope, (σ3, σ2, σ1) compression positive.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum EnvelopePoints {
+    /// A `sigma3,sigma2,sigma1` CSV file in **MPa** (lines starting with `#` and the header
+    /// skipped), relative to the calibration file: lab tests at failure.
+    Csv(String),
+    /// Points (σ3, σ2, σ1) in Pa.
+    Points(Vec<(f64, f64, f64)>),
+    /// A Hoek–Brown envelope σ1 = σ3 + √(m σc σ3 + s σc²) (Pa) at each σ3 (σ2 = σ3).
+    HoekBrown {
+        /// σc (Pa).
+        sigma_c: f64,
+        /// m.
+        m: f64,
+        /// s (default 1: intact rock).
+        #[serde(default = "one")]
+        s: f64,
+        /// Confinements σ3 (Pa).
+        sigma3: Vec<f64>,
+    },
+    /// A Mohr–Coulomb envelope σ1 = 2c cos φ/(1 − sin φ) + σ3 (1 + sin φ)/(1 − sin φ) (Pa) at
+    /// each σ3 (σ2 = σ3).
+    MohrCoulomb {
+        /// Cohesion c (Pa).
+        cohesion: f64,
+        /// Friction angle φ (degrees).
+        friction_deg: f64,
+        /// Confinements σ3 (Pa).
+        sigma3: Vec<f64>,
+    },
+}
+
+/// A strength envelope as targets: one test per failure point, the envelope scene at that
+/// point's σ3 (and σ2), its target the point's σ1.
+///
+/// Point k is test `p{k}` (k from 0, in the order of `points`) with the sets
+/// `loading.sigma3`, `loading.sigma2` (TrueTriaxial loading; σ2 below σ3, as lab series at
+/// σ2 ≈ σ3 report, is simulated at σ2 = σ3) or `loading.confining` (Triaxial loading; the
+/// point's σ2 must equal its σ3), after `sets`. Its target is `Sigma1` with a relative
+/// tolerance `rms` and weight `weight`. The envelope is met when the root mean square of
+/// ln(σ1_sim/σ1_lab) over the simulated points is at most ln(1 + rms) (≈ an RMS relative
+/// error of `rms`), not point by point.
+///
+/// The iterations simulate the points listed in `fit` (all when empty); at the end the best
+/// parameters are run at every point and the envelope's RMS over all of them is reported
+/// (`envelope.md`, `figures/envelope.png`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Envelope {
+    /// The scene of every point, relative to the calibration file (triaxial or
+    /// true-triaxial loading).
+    pub scene: String,
+    /// `--set` overrides applied to the scene before the point's stresses.
+    #[serde(default)]
+    pub sets: Vec<String>,
+    /// The failure points.
+    pub points: EnvelopePoints,
+    /// Points (indices into `points`) simulated by the iterations; empty: every point.
+    #[serde(default)]
+    pub fit: Vec<usize>,
+    /// RMS relative error of σ1 at which the envelope is met (0.10: 10%).
+    pub rms: f64,
+    /// Weight of each point's residual in the least-squares cost (default 1).
+    #[serde(default = "one")]
+    pub weight: f64,
+}
+
+/// One failure point of an envelope (Pa, compression positive).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnvelopePoint {
+    /// σ3.
+    pub s3: f64,
+    /// σ2.
+    pub s2: f64,
+    /// σ1 at failure.
+    pub s1: f64,
+}
+
+impl EnvelopePoints {
+    /// The points (Pa), the CSV read relative to `dir`.
+    pub fn resolve(&self, dir: &Path) -> Result<Vec<EnvelopePoint>, String> {
+        let pts: Vec<EnvelopePoint> = match self {
+            EnvelopePoints::Csv(f) => {
+                let path = dir.join(f.trim());
+                crate::strength::read_csv(&path)
+                    .map_err(|e| format!("{}: {e}", path.display()))?
+                    .iter()
+                    .map(|p| EnvelopePoint {
+                        s3: p.s3 * 1e6,
+                        s2: p.s2 * 1e6,
+                        s1: p.s1 * 1e6,
+                    })
+                    .collect()
+            }
+            EnvelopePoints::Points(v) => v
+                .iter()
+                .map(|&(s3, s2, s1)| EnvelopePoint { s3, s2, s1 })
+                .collect(),
+            EnvelopePoints::HoekBrown {
+                sigma_c,
+                m,
+                s,
+                sigma3,
+            } => sigma3
+                .iter()
+                .map(|&s3| EnvelopePoint {
+                    s3,
+                    s2: s3,
+                    s1: crate::strength::nonlinear_unified_strength(s3, s3, *sigma_c, *m, *s, 0.0),
+                })
+                .collect(),
+            EnvelopePoints::MohrCoulomb {
+                cohesion,
+                friction_deg,
+                sigma3,
+            } => {
+                let k = crate::strength::k_of_friction(*friction_deg);
+                let sc = 2.0 * cohesion * k.sqrt();
+                sigma3
+                    .iter()
+                    .map(|&s3| EnvelopePoint {
+                        s3,
+                        s2: s3,
+                        s1: sc + k * s3,
+                    })
+                    .collect()
+            }
+        };
+        if pts.is_empty() {
+            return Err("the envelope has no points".into());
+        }
+        for (k, p) in pts.iter().enumerate() {
+            let ok = p.s1.is_finite()
+                && p.s2.is_finite()
+                && p.s3.is_finite()
+                && p.s3 >= 0.0
+                && p.s1 > p.s2.max(p.s3);
+            if !ok {
+                return Err(format!(
+                    "point {k}: needs σ3 ≥ 0 and σ1 > σ2, σ3 (Pa, compression positive), got \
+                     (σ3, σ2, σ1) = ({:e}, {:e}, {:e})",
+                    p.s3, p.s2, p.s1
+                ));
+            }
+        }
+        Ok(pts)
     }
 }
 
@@ -219,6 +380,9 @@ pub struct Calibration {
     /// Finite-difference step of the sensitivities, in ln(parameter) (default 0.15: +16%).
     #[serde(default = "default_fd_step")]
     pub fd_step: f64,
+    /// A strength envelope as targets ([`Envelope`]): its points become tests `p0`, `p1`, ...
+    #[serde(default)]
+    pub envelope: Option<Envelope>,
     /// Where the calibration writes.
     #[serde(default)]
     pub output: CalibrationOutput,
@@ -235,8 +399,9 @@ impl Calibration {
                 self.name
             )
         });
-        v.check("tests", !self.tests.is_empty(), || {
-            "a calibration needs one or more tests".into()
+        let env = self.envelope.is_some();
+        v.check("tests", env || !self.tests.is_empty(), || {
+            "a calibration needs one or more tests (or an envelope)".into()
         });
         for (k, t) in self.tests.iter().enumerate() {
             let f = format!("tests[{k}]");
@@ -252,9 +417,65 @@ impl Calibration {
             });
             validate::check_sets(v, &format!("{f}.sets"), &t.sets);
         }
-        v.check("targets", !self.targets.is_empty(), || {
-            "a calibration needs one or more targets".into()
+        v.check("targets", env || !self.targets.is_empty(), || {
+            "a calibration needs one or more targets (or an envelope)".into()
         });
+        if let Some(e) = &self.envelope {
+            v.check("envelope.scene", !e.scene.trim().is_empty(), || {
+                "must name the envelope's scene file".into()
+            });
+            validate::check_sets(v, "envelope.sets", &e.sets);
+            v.check("envelope.rms", e.rms.is_finite() && e.rms > 0.0 && e.rms < 1.0, || {
+                format!("must be in (0, 1) (a relative RMS error), got {}", e.rms)
+            });
+            v.positive("envelope.weight", e.weight);
+            for (k, i) in e.fit.iter().enumerate() {
+                v.check(&format!("envelope.fit[{k}]"), !e.fit[..k].contains(i), || {
+                    format!("point {i} is listed twice")
+                });
+            }
+            match &e.points {
+                EnvelopePoints::Csv(f) => {
+                    v.check("envelope.points", !f.trim().is_empty(), || {
+                        "must name the CSV file".into()
+                    });
+                }
+                EnvelopePoints::Points(p) => {
+                    v.check("envelope.points", !p.is_empty(), || {
+                        "needs one or more (σ3, σ2, σ1) points".into()
+                    });
+                }
+                EnvelopePoints::HoekBrown {
+                    sigma_c,
+                    m,
+                    s,
+                    sigma3,
+                } => {
+                    v.positive("envelope.points.HoekBrown.sigma_c", *sigma_c);
+                    v.positive("envelope.points.HoekBrown.m", *m);
+                    v.positive("envelope.points.HoekBrown.s", *s);
+                    v.check("envelope.points.HoekBrown.sigma3", !sigma3.is_empty(), || {
+                        "needs one or more confinements".into()
+                    });
+                }
+                EnvelopePoints::MohrCoulomb {
+                    cohesion,
+                    friction_deg,
+                    sigma3,
+                } => {
+                    v.positive("envelope.points.MohrCoulomb.cohesion", *cohesion);
+                    v.in_range(
+                        "envelope.points.MohrCoulomb.friction_deg",
+                        *friction_deg,
+                        0.0,
+                        89.0,
+                    );
+                    v.check("envelope.points.MohrCoulomb.sigma3", !sigma3.is_empty(), || {
+                        "needs one or more confinements".into()
+                    });
+                }
+            }
+        }
         for (k, t) in self.targets.iter().enumerate() {
             let f = format!("targets[{k}]");
             let names: Vec<&str> = self.tests.iter().map(|x| x.name.as_str()).collect();
@@ -325,10 +546,14 @@ impl Calibration {
                 },
             );
         }
-        v.check("budget", self.budget >= self.tests.len().max(1), || {
+        let per_eval = self.tests.len()
+            + self
+                .envelope
+                .as_ref()
+                .map_or(0, |e| e.fit.len().max(1));
+        v.check("budget", self.budget >= per_eval.max(1), || {
             format!(
-                "must allow one evaluation ({} simulations: one per test), got {}",
-                self.tests.len(),
+                "must allow one evaluation ({per_eval} simulations: one per test), got {}",
                 self.budget
             )
         });
@@ -368,6 +593,10 @@ pub struct LoadedCalibration {
     pub text: String,
     /// Each test's scene file, resolved against the calibration file's folder.
     pub scenes: Vec<PathBuf>,
+    /// The envelope's points (Pa; empty without an envelope).
+    pub envelope_points: Vec<EnvelopePoint>,
+    /// The envelope's scene file, resolved against the calibration file's folder.
+    pub envelope_scene: Option<PathBuf>,
 }
 
 impl LoadedCalibration {
@@ -405,12 +634,57 @@ pub fn load_calibration(path: &Path) -> Result<LoadedCalibration, SceneError> {
         .iter()
         .map(|t| dir.join(t.scene.trim()))
         .collect();
-    let loaded = LoadedCalibration {
+    let envelope_scene = calibration
+        .envelope
+        .as_ref()
+        .map(|e| dir.join(e.scene.trim()));
+    let mut loaded = LoadedCalibration {
         calibration,
         path: path.to_path_buf(),
         text,
         scenes,
+        envelope_points: Vec::new(),
+        envelope_scene,
     };
+    if let Some(e) = &loaded.calibration.envelope {
+        let pts = e
+            .points
+            .resolve(dir)
+            .map_err(|m| loaded.error("envelope.points", m))?;
+        for (k, i) in e.fit.iter().enumerate() {
+            if *i >= pts.len() {
+                return Err(loaded.error(
+                    &format!("envelope.fit[{k}]"),
+                    format!("names no point (there are {}: 0 to {}), got {i}", pts.len(), pts.len() - 1),
+                ));
+            }
+        }
+        let n = loaded.calibration.tests.len()
+            + if e.fit.is_empty() { pts.len() } else { e.fit.len() };
+        if loaded.calibration.budget < n {
+            return Err(loaded.error(
+                "budget",
+                format!(
+                    "must allow one evaluation ({n} simulations: one per test and fitted \
+                     envelope point), got {}",
+                    loaded.calibration.budget
+                ),
+            ));
+        }
+        if let Some(s) = &loaded.envelope_scene {
+            if !s.is_file() {
+                let got = e.scene.clone();
+                return Err(loaded.error(
+                    "envelope.scene",
+                    format!(
+                        "no such file {} (the scene is relative to the calibration file), got {got:?}",
+                        s.display()
+                    ),
+                ));
+            }
+        }
+        loaded.envelope_points = pts;
+    }
     for (k, s) in loaded.scenes.iter().enumerate() {
         if !s.is_file() {
             return Err(loaded.error(
@@ -503,5 +777,54 @@ mod tests {
         // An unknown field is refused by the parser, at its line.
         let e = parse_calibration(&GOOD.replace("budget: 10", "budgett: 10"), "c.ron").unwrap_err();
         assert_eq!(e.line, 11, "{e}");
+    }
+    const ENVELOPE: &str = r#"Calibration(
+    name: "e",
+    tests: [],
+    targets: [],
+    envelope: Some((
+        scene: "s.ron",
+        points: HoekBrown(sigma_c: 100e6, m: 10.0, sigma3: [0.0, 10e6]),
+        rms: 0.1,
+    )),
+    parameters: [
+        Parameter(path: "method.criterion.sigma_c", start: 1e8, min: 1e7, max: 1e9, law: Criterion),
+    ],
+    budget: 4,
+)"#;
+
+    /// An envelope alone is a calibration; its Hoek–Brown and Mohr–Coulomb points are the
+    /// envelopes' σ1; a bad RMS or a repeated fit index is refused at its field.
+    #[test]
+    fn envelopes_parse_resolve_and_are_checked() {
+        let c = parse_calibration(ENVELOPE, "e.ron").unwrap();
+        let e = c.envelope.as_ref().unwrap();
+        assert_eq!(e.weight, 1.0);
+        let p = e.points.resolve(Path::new(".")).unwrap();
+        assert_eq!(p.len(), 2);
+        assert!((p[0].s1 - 100e6).abs() < 1.0, "{p:?}");
+        // σ1 = σ3 + √(m σc σ3 + σc²) = 10 + √(10·100·10 + 100²) = 10 + 141.42 MPa.
+        assert!((p[1].s1 - 151.421e6).abs() < 1e4, "{p:?}");
+        assert_eq!(p[1].s2, p[1].s3);
+        let mc = EnvelopePoints::MohrCoulomb {
+            cohesion: 10e6,
+            friction_deg: 30.0,
+            sigma3: vec![10e6],
+        };
+        // k = 3, σc = 2c√k = 34.64 MPa: σ1 = 34.64 + 30 MPa.
+        let p = mc.resolve(Path::new(".")).unwrap();
+        assert!((p[0].s1 - 64.641e6).abs() < 1e4, "{p:?}");
+        let e = parse_calibration(&ENVELOPE.replace("rms: 0.1", "rms: 1.5"), "e.ron").unwrap_err();
+        assert_eq!(e.field, "envelope.rms", "{e}");
+        assert_eq!(e.line, 8, "{e}");
+        assert!(e.message.contains("1.5"), "{e}");
+        let e = parse_calibration(
+            &ENVELOPE.replace("rms: 0.1,", "rms: 0.1, fit: [1, 1],"),
+            "e.ron",
+        )
+        .unwrap_err();
+        assert_eq!(e.field, "envelope.fit[1]", "{e}");
+        let bad = EnvelopePoints::Points(vec![(10e6, 5e6, 8e6)]);
+        assert!(bad.resolve(Path::new(".")).unwrap_err().contains("point 0"));
     }
 }
