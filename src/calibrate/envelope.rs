@@ -216,7 +216,8 @@ pub fn write(
     tol: f64,
     r: &Report,
 ) -> Result<Vec<PathBuf>, String> {
-    let mut csv = String::from("point,fitted,sigma3_pa,sigma2_pa,sigma1_lab_pa,sigma1_sim_pa,error\n");
+    let mut csv =
+        String::from("point,fitted,sigma3_pa,sigma2_pa,sigma1_lab_pa,sigma1_sim_pa,error\n");
     let mut md = format!(
         "# Envelope of calibration `{name}` at the best parameters\n\n\
          σ1 at failure, simulated against the lab, MPa (compression positive); `fit`: the \

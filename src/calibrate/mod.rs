@@ -118,7 +118,12 @@ fn key(c: &Calibration, values: &[f64]) -> String {
 fn test_scene(lc: &LoadedCalibration, k: usize, values: &[f64]) -> Result<Scene, String> {
     let c = &lc.calibration;
     let mut sets = c.tests[k].sets.clone();
-    sets.extend(c.parameters.iter().zip(values).map(|(p, v)| p.set(*v)));
+    sets.extend(
+        c.parameters
+            .iter()
+            .zip(values)
+            .flat_map(|(p, v)| p.sets(*v)),
+    );
     let path = &lc.scenes[k];
     let base_dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
     let field = format!("tests[{k}]");
@@ -201,6 +206,22 @@ impl Runs<'_> {
                 &mut warnings,
             );
             wall += l.summary["performance"]["wall_s"].as_f64().unwrap_or(0.0);
+            // A specimen that fails before its axial loading starts (no loading rows: a
+            // true-triaxial specimen weaker than its σ2 target at σ1 = σ2) failed at the
+            // highest σ1 it reached: that is its σ1 at failure.
+            let loading_rows = l.rows.iter().any(|r| r.phase == 1);
+            if !loading_rows && !l.rows.is_empty() {
+                let s1 = l.rows.iter().map(|r| r.sig[0]).fold(f64::NAN, f64::max);
+                println!(
+                    "  [{}/{}] failed before the axial loading, at σ1 = {:.1} MPa: its σ1 at \
+                     failure",
+                    key(c, values),
+                    t.name,
+                    s1 / 1e6
+                );
+                per_test.push(Some((f64::NAN, f64::NAN, f64::NAN, s1)));
+                continue;
+            }
             per_test.push(curve(&l).map(|a| {
                 // σ1 at the peak row of the loading rows (compression positive).
                 let s1 = l
@@ -627,7 +648,7 @@ fn check_scenes(
         for (j, p) in c.parameters.iter().enumerate() {
             for (what, v) in [("start", p.start), ("min", p.min), ("max", p.max)] {
                 let mut sets = t.sets.clone();
-                sets.push(p.set(v));
+                sets.extend(p.sets(v));
                 scene::load_with(path, &sets).map_err(|e| {
                     lc.error(
                         &format!(

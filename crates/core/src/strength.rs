@@ -146,5 +146,3 @@ pub fn check_points(data: &[TrueTriaxialPoint]) -> Result<(), String> {
     }
     Ok(())
 }
-
-

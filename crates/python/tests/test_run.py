@@ -176,6 +176,10 @@ def test_wall_velocity_override_holds_the_platens(tmp_path):
 
 
 def interrupt_soon(delay):
+    # Python raises KeyboardInterrupt on SIGINT only where SIGINT was not ignored when it
+    # started (a job started in the background by a shell inherits it ignored): install the
+    # default handler so the test does not depend on how it was started.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     t = threading.Timer(delay, lambda: os.kill(os.getpid(), signal.SIGINT))
     t.start()
     return t

@@ -172,6 +172,20 @@ pub struct Parameter {
     /// enum (`"Coordination({})"` for `method.interaction`); default: the number itself.
     #[serde(default)]
     pub template: Option<String>,
+    /// Scene values that follow this parameter in fixed proportion (a tensile strength kept
+    /// at a fixed ratio to σc): each is set to `ratio` × the parameter's value.
+    #[serde(default)]
+    pub ties: Vec<Tie>,
+}
+
+/// A scene value tied to a parameter: `path` = `ratio` × the parameter.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tie {
+    /// Dotted `--set` path of the tied value.
+    pub path: String,
+    /// Its ratio to the parameter (> 0).
+    pub ratio: f64,
 }
 
 impl Parameter {
@@ -188,6 +202,17 @@ impl Parameter {
             None => num,
         };
         format!("{}={value}", self.path.trim())
+    }
+
+    /// Every `--set` override of value `v`: the parameter's, then its ties'.
+    pub fn sets(&self, v: f64) -> Vec<String> {
+        let mut out = vec![self.set(v)];
+        out.extend(
+            self.ties
+                .iter()
+                .map(|t| format!("{}={:e}", t.path.trim(), t.ratio * v)),
+        );
+        out
     }
 }
 
@@ -425,14 +450,18 @@ impl Calibration {
                 "must name the envelope's scene file".into()
             });
             validate::check_sets(v, "envelope.sets", &e.sets);
-            v.check("envelope.rms", e.rms.is_finite() && e.rms > 0.0 && e.rms < 1.0, || {
-                format!("must be in (0, 1) (a relative RMS error), got {}", e.rms)
-            });
+            v.check(
+                "envelope.rms",
+                e.rms.is_finite() && e.rms > 0.0 && e.rms < 1.0,
+                || format!("must be in (0, 1) (a relative RMS error), got {}", e.rms),
+            );
             v.positive("envelope.weight", e.weight);
             for (k, i) in e.fit.iter().enumerate() {
-                v.check(&format!("envelope.fit[{k}]"), !e.fit[..k].contains(i), || {
-                    format!("point {i} is listed twice")
-                });
+                v.check(
+                    &format!("envelope.fit[{k}]"),
+                    !e.fit[..k].contains(i),
+                    || format!("point {i} is listed twice"),
+                );
             }
             match &e.points {
                 EnvelopePoints::Csv(f) => {
@@ -454,9 +483,11 @@ impl Calibration {
                     v.positive("envelope.points.HoekBrown.sigma_c", *sigma_c);
                     v.positive("envelope.points.HoekBrown.m", *m);
                     v.positive("envelope.points.HoekBrown.s", *s);
-                    v.check("envelope.points.HoekBrown.sigma3", !sigma3.is_empty(), || {
-                        "needs one or more confinements".into()
-                    });
+                    v.check(
+                        "envelope.points.HoekBrown.sigma3",
+                        !sigma3.is_empty(),
+                        || "needs one or more confinements".into(),
+                    );
                 }
                 EnvelopePoints::MohrCoulomb {
                     cohesion,
@@ -470,9 +501,11 @@ impl Calibration {
                         0.0,
                         89.0,
                     );
-                    v.check("envelope.points.MohrCoulomb.sigma3", !sigma3.is_empty(), || {
-                        "needs one or more confinements".into()
-                    });
+                    v.check(
+                        "envelope.points.MohrCoulomb.sigma3",
+                        !sigma3.is_empty(),
+                        || "needs one or more confinements".into(),
+                    );
                 }
             }
         }
@@ -522,6 +555,20 @@ impl Calibration {
             v.check(&format!("{f}.path"), !dup, || {
                 format!("parameter {path:?} is given twice")
             });
+            for (i, t) in p.ties.iter().enumerate() {
+                let tp = t.path.trim();
+                v.check(
+                    &format!("{f}.ties[{i}].path"),
+                    !tp.is_empty() && !tp.contains('=') && tp != path,
+                    || {
+                        format!(
+                            "must be a dotted field path other than the parameter's, got {:?}",
+                            t.path
+                        )
+                    },
+                );
+                v.positive(&format!("{f}.ties[{i}].ratio"), t.ratio);
+            }
             if let Some(t) = &p.template {
                 v.check(
                     &format!("{f}.template"),
@@ -546,11 +593,7 @@ impl Calibration {
                 },
             );
         }
-        let per_eval = self.tests.len()
-            + self
-                .envelope
-                .as_ref()
-                .map_or(0, |e| e.fit.len().max(1));
+        let per_eval = self.tests.len() + self.envelope.as_ref().map_or(0, |e| e.fit.len().max(1));
         v.check("budget", self.budget >= per_eval.max(1), || {
             format!(
                 "must allow one evaluation ({per_eval} simulations: one per test), got {}",
@@ -655,12 +698,20 @@ pub fn load_calibration(path: &Path) -> Result<LoadedCalibration, SceneError> {
             if *i >= pts.len() {
                 return Err(loaded.error(
                     &format!("envelope.fit[{k}]"),
-                    format!("names no point (there are {}: 0 to {}), got {i}", pts.len(), pts.len() - 1),
+                    format!(
+                        "names no point (there are {}: 0 to {}), got {i}",
+                        pts.len(),
+                        pts.len() - 1
+                    ),
                 ));
             }
         }
         let n = loaded.calibration.tests.len()
-            + if e.fit.is_empty() { pts.len() } else { e.fit.len() };
+            + if e.fit.is_empty() {
+                pts.len()
+            } else {
+                e.fit.len()
+            };
         if loaded.calibration.budget < n {
             return Err(loaded.error(
                 "budget",
