@@ -95,10 +95,10 @@ fn rounded(x: f64) -> f64 {
 
 /// The folder name of an evaluation: `short=value_…` of the rounded values.
 fn key(c: &Calibration, values: &[f64]) -> String {
-    c.parameters
+    c.labels()
         .iter()
         .zip(values)
-        .map(|(p, v)| format!("{}={v:.3e}", p.short()))
+        .map(|(p, v)| format!("{p}={v:.3e}"))
         .collect::<Vec<_>>()
         .join("_")
         .chars()
@@ -193,7 +193,7 @@ impl Runs<'_> {
         let ed = self.eval_dir(values);
         let mut wall = 0.0;
         let mut per_test = Vec::new();
-        for t in &c.tests {
+        for (k, t) in c.tests.iter().enumerate() {
             let dir = ed.join(&t.name);
             let mut warnings = Vec::new();
             let l = load_run(
@@ -208,10 +208,23 @@ impl Runs<'_> {
             wall += l.summary["performance"]["wall_s"].as_f64().unwrap_or(0.0);
             // A specimen that fails before its axial loading starts (no loading rows: a
             // true-triaxial specimen weaker than its σ2 target at σ1 = σ2) failed at the
-            // highest σ1 it reached: that is its σ1 at failure.
+            // highest σ1 it reached, which is at most its σ2 target (a run that diverges
+            // after such a failure can report more): that is its σ1 at failure.
             let loading_rows = l.rows.iter().any(|r| r.phase == 1);
             if !loading_rows && !l.rows.is_empty() {
-                let s1 = l.rows.iter().map(|r| r.sig[0]).fold(f64::NAN, f64::max);
+                let cap = test_scene(self.lc, k, values)
+                    .ok()
+                    .and_then(|s| match s.loading {
+                        LoadingConfig::TrueTriaxial { sigma2, .. } => Some(sigma2),
+                        _ => None,
+                    })
+                    .unwrap_or(f64::INFINITY);
+                let s1 = l
+                    .rows
+                    .iter()
+                    .map(|r| r.sig[0])
+                    .fold(f64::NAN, f64::max)
+                    .min(cap);
                 println!(
                     "  [{}/{}] failed before the axial loading, at σ1 = {:.1} MPa: its σ1 at \
                      failure",
@@ -388,10 +401,10 @@ fn show_err(tol: Tolerance, e: f64) -> String {
 /// The progress line of an evaluation.
 fn line(c: &Calibration, r: &Row) -> String {
     let p: Vec<String> = c
-        .parameters
+        .labels()
         .iter()
         .zip(&r.values)
-        .map(|(p, v)| format!("{}={v:.4e}", p.short()))
+        .map(|(p, v)| format!("{p}={v:.4e}"))
         .collect();
     let t: Vec<String> = c
         .targets
@@ -430,8 +443,8 @@ fn write_tables(
     end: Option<(&str, usize)>,
 ) -> Result<Written, String> {
     let mut csv = String::from("evaluation,iteration,kind,accepted");
-    for p in &c.parameters {
-        let _ = write!(csv, ",{}", p.short());
+    for p in c.labels() {
+        let _ = write!(csv, ",{p}");
     }
     for t in &c.targets {
         let _ = write!(csv, ",{0}_{1},{0}_{1}_error", t.test, t.quantity.key());
@@ -460,8 +473,8 @@ fn write_tables(
         .collect();
     let _ = writeln!(md, "{}.\n", tg.join("; "));
     md.push_str("| # | it. | kind | best |");
-    for p in &c.parameters {
-        let _ = write!(md, " {} |", p.short());
+    for p in c.labels() {
+        let _ = write!(md, " {p} |");
     }
     for t in &c.targets {
         let _ = write!(md, " {} {} (error) |", t.test, t.quantity.key());
@@ -553,9 +566,9 @@ fn figure(dir: &Path, c: &Calibration, rows: &[Row]) -> Result<Vec<PathBuf>, Str
             ],
         });
     }
-    for (j, p) in c.parameters.iter().enumerate() {
+    for (j, p) in c.labels().into_iter().enumerate() {
         panels.push(SweepPanel {
-            metric: p.short().to_string(),
+            metric: p,
             series: vec![(
                 String::new(),
                 rows.iter()

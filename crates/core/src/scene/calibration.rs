@@ -615,6 +615,29 @@ impl Calibration {
         );
     }
 
+    /// Each parameter's name in tables and folder names: the last component of its path, or
+    /// the last two (`criterion.m`, `heterogeneity.m`) where another parameter shares the
+    /// last.
+    pub fn labels(&self) -> Vec<String> {
+        self.parameters
+            .iter()
+            .map(|p| {
+                let shared = self
+                    .parameters
+                    .iter()
+                    .filter(|o| o.short() == p.short())
+                    .count()
+                    > 1;
+                if shared {
+                    let parts: Vec<&str> = p.path.trim().rsplit('.').take(2).collect();
+                    parts.into_iter().rev().collect::<Vec<_>>().join(".")
+                } else {
+                    p.short().to_string()
+                }
+            })
+            .collect()
+    }
+
     /// The calibration folder (the `--out` override wins).
     pub fn output_dir(&self, out: Option<&Path>) -> PathBuf {
         match (out, &self.output.dir) {
@@ -775,6 +798,12 @@ mod tests {
         assert_eq!(c.fd_step, 0.15);
         assert_eq!(c.targets[0].weight, 1.0);
         assert_eq!(c.parameters[0].short(), "young");
+        assert_eq!(c.labels(), ["young"]);
+        let mut two = c.clone();
+        two.parameters[0].path = "method.criterion.m".into();
+        two.parameters.push(two.parameters[0].clone());
+        two.parameters[1].path = "method.heterogeneity.m".into();
+        assert_eq!(two.labels(), ["criterion.m", "heterogeneity.m"]);
         assert_eq!(c.parameters[0].set(1.6e10), "method.young=1.6e10");
         let mut p = c.parameters[0].clone();
         p.template = Some("Coordination({})".into());
