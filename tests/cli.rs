@@ -658,3 +658,26 @@ fn every_simd_path_gives_the_same_run() {
         assert!(!out.status.success() && err.contains("lacks"), "{err}");
     }
 }
+
+/// Output to a closed pipe (`saxum info SCENE | head -1`) ends the process quietly, never
+/// with a panic message (status 141, or 0 when everything fit in the pipe before it closed).
+#[test]
+fn a_closed_stdout_ends_quietly_without_a_panic() {
+    use std::process::Stdio;
+    let scene = root().join("configs/andesite-ucs-dem-smoke.ron");
+    for cmd in ["info", "check"] {
+        let mut child = saxum()
+            .arg(cmd)
+            .arg(&scene)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("panicked"), "{cmd}: {err}");
+        let code = o.status.code();
+        assert!(code == Some(141) || code == Some(0), "{cmd}: {code:?} {err}");
+    }
+}
