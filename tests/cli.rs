@@ -678,6 +678,9 @@ fn a_closed_stdout_ends_quietly_without_a_panic() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!err.contains("panicked"), "{cmd}: {err}");
         let code = o.status.code();
-        assert!(code == Some(141) || code == Some(0), "{cmd}: {code:?} {err}");
+        assert!(
+            code == Some(141) || code == Some(0),
+            "{cmd}: {code:?} {err}"
+        );
     }
 }
