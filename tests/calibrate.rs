@@ -27,6 +27,36 @@ fn text(o: &Output) -> String {
     )
 }
 
+/// Runs `saxum calibrate FILE --out OUT`: its output and text.
+fn calibrate(file: &Path, out: &Path) -> (Output, String) {
+    let o = saxum()
+        .arg("calibrate")
+        .arg(file)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    let t = text(&o);
+    (o, t)
+}
+
+/// `calibration.csv` of a calibration folder: its text, header and rows.
+fn table(out: &Path) -> (String, String, Vec<String>) {
+    let csv = std::fs::read_to_string(out.join("calibration.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap().to_string();
+    let rows = lines.map(str::to_string).collect();
+    (csv, header, rows)
+}
+
+/// The best (last accepted) row of a calibration table.
+fn best<'a>(header: &str, rows: &'a [String]) -> &'a str {
+    rows.iter()
+        .rev()
+        .find(|r| col(header, r, "accepted") == "1")
+        .unwrap()
+}
+
 /// The value of column `name` in a CSV row.
 fn col<'a>(header: &str, row: &'a str, name: &str) -> &'a str {
     let k = header
@@ -40,31 +70,18 @@ fn col<'a>(header: &str, row: &'a str, name: &str) -> &'a str {
 fn a_reduced_calibration_meets_its_targets_and_resumes_without_rerunning() {
     let out = tmp("tiny");
     let file = root().join("tests/calibrate/tiny.ron");
-    let o = saxum()
-        .arg("calibrate")
-        .arg(&file)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    let t = text(&o);
+    let (o, t) = calibrate(&file, &out);
     assert!(o.status.success(), "{t}");
     assert!(t.contains("every target met"), "{t}");
-    let csv = std::fs::read_to_string(out.join("calibration.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header = lines.next().unwrap();
-    let rows: Vec<&str> = lines.collect();
+    let (csv, header, rows) = table(&out);
+    let header = header.as_str();
     // The start misses E by far (Y ×2.7), so at least one step was needed.
-    let e0: f64 = col(header, rows[0], "ucs_E_error").parse().unwrap();
+    let e0: f64 = col(header, &rows[0], "ucs_E_error").parse().unwrap();
     assert!(e0 > 0.5, "{csv}");
     assert!(rows.len() >= 2 && rows.len() <= 6, "{csv}");
     // The best (last accepted) row meets both targets, and the calibrated scene holds its
     // parameters.
-    let best = rows
-        .iter()
-        .rev()
-        .find(|r| col(header, r, "accepted") == "1")
-        .unwrap();
+    let best = best(header, &rows);
     for q in ["ucs_E_error", "ucs_strength_error"] {
         let e: f64 = col(header, best, q).parse().unwrap();
         assert!(e.abs() <= 0.05, "{q} = {e}: {csv}");
@@ -85,14 +102,7 @@ fn a_reduced_calibration_meets_its_targets_and_resumes_without_rerunning() {
         .unwrap()
         .contains("every target met"));
     // Run again: every evaluation is found finished; the table is the same.
-    let o = saxum()
-        .arg("calibrate")
-        .arg(&file)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    let t = text(&o);
+    let (o, t) = calibrate(&file, &out);
     assert!(o.status.success(), "{t}");
     assert!(t.contains(", 0 run now)"), "{t}");
     assert!(!t.contains("started"), "{t}");
@@ -146,14 +156,7 @@ fn bad_calibration_files_are_refused_at_their_field_before_anything_runs() {
         assert!(good.contains(from), "{from}");
         std::fs::write(&f, good.replace(from, to)).unwrap();
         let out = dir.join("out");
-        let o = saxum()
-            .arg("calibrate")
-            .arg(&f)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let t = text(&o);
+        let (o, t) = calibrate(&f, &out);
         assert!(!o.status.success(), "{to}: {t}");
         assert!(
             t.contains(&format!("{}:{line}:", f.display())),
@@ -174,28 +177,15 @@ fn bad_calibration_files_are_refused_at_their_field_before_anything_runs() {
 fn an_envelope_calibration_recovers_the_criterion_and_confirms_every_point() {
     let out = tmp("envelope");
     let file = root().join("tests/calibrate/envelope-tiny.ron");
-    let o = saxum()
-        .arg("calibrate")
-        .arg(&file)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    let t = text(&o);
+    let (o, t) = calibrate(&file, &out);
     assert!(o.status.success(), "{t}");
     assert!(t.contains("every target met"), "{t}");
     // The start is 31–36% low; the criterion's σc (200 MPa) is found within 5%.
-    let csv = std::fs::read_to_string(out.join("calibration.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header = lines.next().unwrap();
-    let rows: Vec<&str> = lines.collect();
-    let e0: f64 = col(header, rows[0], "p0_sigma1_error").parse().unwrap();
+    let (csv, header, rows) = table(&out);
+    let header = header.as_str();
+    let e0: f64 = col(header, &rows[0], "p0_sigma1_error").parse().unwrap();
     assert!(e0 < -0.2, "{csv}");
-    let best = rows
-        .iter()
-        .rev()
-        .find(|r| col(header, r, "accepted") == "1")
-        .unwrap();
+    let best = best(header, &rows);
     let sc: f64 = col(header, best, "sigma_c").parse().unwrap();
     assert!((sc / 200e6 - 1.0).abs() < 0.05, "σc {sc}: {csv}");
     // Every point, the unfitted p1 included, is in the envelope table with its simulated σ1.
@@ -231,14 +221,7 @@ fn an_envelope_calibration_recovers_the_criterion_and_confirms_every_point() {
     );
     let f = dir.join("c.ron");
     std::fs::write(&f, bad).unwrap();
-    let o = saxum()
-        .arg("calibrate")
-        .arg(&f)
-        .arg("--out")
-        .arg(dir.join("out"))
-        .output()
-        .unwrap();
-    let t = text(&o);
+    let (o, t) = calibrate(&f, &dir.join("out"));
     assert!(!o.status.success(), "{t}");
     assert!(t.contains("field `envelope.fit[1]`"), "{t}");
     assert!(t.contains("got 5"), "{t}");

@@ -180,7 +180,29 @@ struct Runs<'a> {
     tables: bool,
 }
 
-impl Runs<'_> {
+impl<'a> Runs<'a> {
+    /// The runs of `lc` in the calibration folder `dir`, `jobs` at a time; `tables`: whether
+    /// every evaluation rewrites the calibration tables.
+    fn new(
+        lc: &'a LoadedCalibration,
+        dir: &Path,
+        args: &CalibrateArgs,
+        jobs: usize,
+        tables: bool,
+    ) -> Result<Runs<'a>, String> {
+        Ok(Runs {
+            lc,
+            dir: dir.to_path_buf(),
+            threads: args.threads,
+            jobs,
+            every: args.checkpoint_every.clone(),
+            exe: runner::saxum_exe()?,
+            rows: Vec::new(),
+            ran: 0,
+            tables,
+        })
+    }
+
     fn eval_dir(&self, values: &[f64]) -> PathBuf {
         self.dir
             .join("evals")
@@ -742,17 +764,7 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
         args.threads,
         dir.display()
     );
-    let mut runs = Runs {
-        lc,
-        dir: dir.clone(),
-        threads: args.threads,
-        jobs,
-        every: args.checkpoint_every.clone(),
-        exe: runner::saxum_exe()?,
-        rows: Vec::new(),
-        ran: 0,
-        tables: true,
-    };
+    let mut runs = Runs::new(lc, &dir, args, jobs, true)?;
     let ln = |v: &[f64]| DVector::from_iterator(v.len(), v.iter().map(|x| x.ln()));
     let opts = solve::Options {
         max_evaluations: c.budget / c.tests.len(),
@@ -789,17 +801,7 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
     let mut envelope_files = Vec::new();
     let mut envelope_met = true;
     if let (Some(x), Some(e)) = (&ex, &file_lc.calibration.envelope) {
-        let mut conf = Runs {
-            lc: &x.all,
-            dir: dir.clone(),
-            threads: args.threads,
-            jobs,
-            every: args.checkpoint_every.clone(),
-            exe: runner::saxum_exe()?,
-            rows: Vec::new(),
-            ran: 0,
-            tables: false,
-        };
+        let mut conf = Runs::new(&x.all, &dir, args, jobs, false)?;
         println!(
             "confirm         the best point at all {} envelope points",
             x.all.calibration.tests.len()
