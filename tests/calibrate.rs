@@ -101,6 +101,19 @@ fn a_reduced_calibration_meets_its_targets_and_resumes_without_rerunning() {
     assert!(std::fs::read_to_string(out.join("calibration.md"))
         .unwrap()
         .contains("every target met"));
+    // The evaluations' runs write no VTU snapshots or figures (only what the targets need).
+    let mut stack = vec![out.join("evals")];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let ext = p.extension().and_then(|x| x.to_str()).unwrap_or("");
+                assert!(!matches!(ext, "vtu" | "pvd" | "png" | "svg"), "{}", p.display());
+            }
+        }
+    }
     // Run again: every evaluation is found finished; the table is the same.
     let (o, t) = calibrate(&file, &out);
     assert!(o.status.success(), "{t}");

@@ -137,6 +137,16 @@ fn test_scene(lc: &LoadedCalibration, k: usize, values: &[f64]) -> Result<Scene,
     Ok(s)
 }
 
+/// An evaluation's run writes what the targets are read from (`curve.csv`, the summary and
+/// the analysis) and no VTU snapshots, strain snapshots or figures; the calibrated scenes keep
+/// the test scene's own output settings.
+fn evaluation_scene(mut s: Scene) -> Scene {
+    s.output.snapshot_every = None;
+    s.output.strain_every = None;
+    s.output.plots = false;
+    s
+}
+
 /// Whether a scene's test measures a tensile strength (direct tension, Brazilian disc).
 fn is_tension(s: &Scene) -> bool {
     matches!(
@@ -332,7 +342,7 @@ impl Evaluate for Runs<'_> {
             let ed = self.eval_dir(values);
             std::fs::create_dir_all(&ed).map_err(|e| format!("{}: {e}", ed.display()))?;
             for (k, t) in c.tests.iter().enumerate() {
-                let s = test_scene(self.lc, k, values)?;
+                let s = evaluation_scene(test_scene(self.lc, k, values)?);
                 let file = ed.join(format!("{}.ron", t.name));
                 write_atomic(&file, s.to_ron().as_bytes())
                     .map_err(|e| format!("{}: {e}", file.display()))?;
