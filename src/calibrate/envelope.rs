@@ -1,4 +1,4 @@
-//! Strength envelopes as calibration targets ([`Envelope`]): the expansion of an envelope's
+//! Strength envelopes as calibration targets ([`saxum_core::scene::calibration::Envelope`]): the expansion of an envelope's
 //! failure points into tests and σ1 targets, the criterion slopes of the physics-based first
 //! step, and the envelope report (`envelope.md`, `envelope.csv`, `figures/envelope.png`).
 

@@ -39,7 +39,7 @@
 //! **Evaluations and resuming.** Parameter values are rounded to 4 significant digits; an
 //! evaluation is the runs of every test at those values, in `DIR/evals/KEY/TEST/` (KEY:
 //! `name=value_…`), with the expanded scene `DIR/evals/KEY/TEST.ron` (no VTU, strain
-//! snapshots or figures: [`evaluation_scene`]) and log `TEST.log`.
+//! snapshots or figures) and log `TEST.log`.
 //! A run folder holding a finished run of that scene is kept, an interrupted one resumes
 //! from its checkpoint (as `saxum sweep` does), so a killed calibration, run again, follows
 //! the same path (the search is deterministic) and runs only what was not finished.
