@@ -746,7 +746,7 @@ fn is_run_output(sub: &str, name: &str) -> bool {
 
 /// Makes `dir` ready for a new run. A folder that holds an earlier run (`summary.json` or
 /// `curve.csv`) is refused unless `overwrite`; with it, the files Saxum writes there (the
-/// [`RUN_FILES`], VTU frames and series under `vtu/`, figures under `figures/`, temporary
+/// `RUN_FILES`, VTU frames and series under `vtu/`, figures under `figures/`, temporary
 /// files of an interrupted write) are removed first, so no frame of the earlier run stays
 /// beside the new ones. Any other file in the folder is left alone.
 pub fn claim_run_dir(dir: &Path, overwrite: bool) -> Result<(), String> {

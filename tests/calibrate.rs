@@ -110,7 +110,11 @@ fn a_reduced_calibration_meets_its_targets_and_resumes_without_rerunning() {
                 stack.push(p);
             } else {
                 let ext = p.extension().and_then(|x| x.to_str()).unwrap_or("");
-                assert!(!matches!(ext, "vtu" | "pvd" | "png" | "svg"), "{}", p.display());
+                assert!(
+                    !matches!(ext, "vtu" | "pvd" | "png" | "svg"),
+                    "{}",
+                    p.display()
+                );
             }
         }
     }

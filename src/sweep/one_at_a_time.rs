@@ -170,7 +170,7 @@ fn mode_of(q: &Quantity, i: usize) -> String {
 
 /// The `OneAtATime` section of `study.md`: every run's change of each quantity against the
 /// base run (of the same method block), and the quantities it moves beyond the thresholds of
-/// [`ABLATION`] (the wall time is shown, not counted). Where the study has a `seed` axis (the
+/// `ABLATION` (the wall time is shown, not counted). Where the study has a `seed` axis (the
 /// base under other seeds), the largest change among those runs is the scatter of one
 /// realisation, and a change counts only beyond it (a mode change only where every seed keeps
 /// the base's mode). Empty when the base did not finish.
