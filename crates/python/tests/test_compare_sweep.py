@@ -108,6 +108,18 @@ def test_calibrate_meets_the_tiny_targets_and_tabulates_its_evaluations(tmp_path
     )
 
 
+def test_an_envelope_calibration_gives_every_point(tmp_path):
+    calib = ROOT / "tests" / "calibrate" / "envelope-tiny.ron"
+    c = saxum.calibrate(calib, out=tmp_path / "env", threads=1, jobs=2)
+    assert c.met, c.message
+    env = c.envelope
+    err = np.asarray(env["error"], dtype=float)
+    assert len(err) == 3 and np.all(np.abs(err) < 0.06)
+    assert list(np.asarray(env["fitted"], dtype=int)) == [1, 0, 1]
+    assert "envelope" in c.calibrated
+    assert saxum.Calibration(tmp_path / "nothing").envelope is None
+
+
 def test_calibrate_errors_name_the_file(tmp_path):
     bad = tmp_path / "bad.ron"
     bad.write_text('Calibration(name: "x", tests: [], targets: [], parameters: [], budget: 1)')

@@ -761,7 +761,8 @@ def sweep(
 
 class Calibration:
     """A calibration folder (``saxum calibrate``): ``table`` (``calibration.csv``: every
-    evaluation's parameters, each target's value and error, wall time), ``calibrated`` (test
+    evaluation's parameters, each target's value and error, wall time), ``envelope``
+    (``envelope.csv`` of an envelope calibration, else None), ``calibrated`` (test
     name → path of its calibrated scene, ``calibrated/TEST.ron``), ``met`` (every target met)
     and ``message`` (why not, else None)."""
 
@@ -773,6 +774,13 @@ class Calibration:
     @property
     def table(self) -> "_tables.Table":
         return _tables.read_csv(self.dir / "calibration.csv")
+
+    @property
+    def envelope(self) -> Optional["_tables.Table"]:
+        """``envelope.csv`` of an envelope calibration (every failure point: σ3, σ2, lab and
+        simulated σ1 in Pa, the relative error, whether it was fitted), else None."""
+        f = self.dir / "envelope.csv"
+        return _tables.read_csv(f) if f.is_file() else None
 
     @property
     def calibrated(self) -> Dict[str, Path]:
