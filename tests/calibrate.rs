@@ -101,6 +101,26 @@ fn a_reduced_calibration_meets_its_targets_and_resumes_without_rerunning() {
     assert!(std::fs::read_to_string(out.join("calibration.md"))
         .unwrap()
         .contains("every target met"));
+    // The confirmation ran the best point on 500 spheres: both targets tabulated, with the
+    // small sample's values of the best row and the confirmation's own.
+    let conf = std::fs::read_to_string(out.join("confirm.csv")).unwrap();
+    let lines: Vec<&str> = conf.lines().collect();
+    assert_eq!(lines.len(), 3, "{conf}");
+    let e_small: f64 = col(lines[0], lines[1], "calibrated_error").parse().unwrap();
+    let e_best: f64 = col(header, best, "ucs_E_error").parse().unwrap();
+    assert!((e_small - e_best).abs() < 1e-9, "{conf}");
+    let e_big: f64 = col(lines[0], lines[1], "confirmed").parse().unwrap();
+    assert!(e_big > 1e9 && e_big < 1e11, "{conf}");
+    let scene500 = std::fs::read_dir(out.join("confirm/evals"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path()
+        .join("ucs.ron");
+    assert!(std::fs::read_to_string(&scene500)
+        .unwrap()
+        .contains("count: 500"));
     // The evaluations' runs write no VTU snapshots or figures (only what the targets need).
     let mut stack = vec![out.join("evals")];
     while let Some(d) = stack.pop() {

@@ -36,6 +36,11 @@
 //! σ1 against σ2 per σ3, lab and simulated), and the calibration is met only when the
 //! envelope's RMS over every point is.
 //!
+//! **Confirmation** (`confirm` in the file): after the search the file's tests run once more
+//! at the best parameters with the confirmation's overrides (`specimen.count=10000`), in
+//! `DIR/confirm/`; `confirm.md|csv` tabulate every target there beside its value at the best
+//! point.
+//!
 //! **Evaluations and resuming.** Parameter values are rounded to 4 significant digits; an
 //! evaluation is the runs of every test at those values, in `DIR/evals/KEY/TEST/` (KEY:
 //! `name=value_…`), with the expanded scene `DIR/evals/KEY/TEST.ron` (no VTU, strain
@@ -146,6 +151,82 @@ fn evaluation_scene(mut s: Scene) -> Scene {
     s.output.strain_every = None;
     s.output.plots = false;
     s
+}
+
+/// The calibration of the confirmation: the file's tests with the confirmation's overrides
+/// after their own sets, the file's targets (None without a confirmation or without tests).
+fn confirmation(lc: &LoadedCalibration) -> Option<LoadedCalibration> {
+    let conf = lc.calibration.confirm.as_ref()?;
+    if lc.calibration.tests.is_empty() {
+        return None;
+    }
+    let mut c = lc.clone();
+    for t in &mut c.calibration.tests {
+        t.sets.extend(conf.sets.iter().cloned());
+    }
+    c.calibration.envelope = None;
+    Some(c)
+}
+
+/// Writes `confirm.csv` and `confirm.md`: each target at the best point on the calibration's
+/// tests and on the confirmation's.
+fn write_confirm(
+    dir: &Path,
+    c: &Calibration,
+    sets: &[String],
+    best: &Row,
+    conf: &Row,
+) -> Result<Vec<PathBuf>, String> {
+    let mut csv = String::from(
+        "test,quantity,target,calibrated,calibrated_error,confirmed,confirmed_error\n",
+    );
+    let mut md = format!(
+        "# Confirmation of calibration `{}`\n\nThe best point's tests run again with `{}`.\n\n\
+         | test | quantity | target | calibrated (error) | confirmed (error) |\n|---|---|---|---|---|\n",
+        c.name,
+        sets.join("`, `")
+    );
+    for (i, t) in c.targets.iter().enumerate() {
+        let (a, b) = (best.measured[i], conf.measured[i]);
+        let (ea, eb) = (t.tolerance.error(a, t.value), t.tolerance.error(b, t.value));
+        let _ = writeln!(
+            csv,
+            "{},{},{:e},{a:e},{ea:e},{b:e},{eb:e}",
+            t.test,
+            t.quantity.key(),
+            t.value
+        );
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} ({}) | {} ({}) |",
+            t.test,
+            t.quantity.key(),
+            show(t.quantity, t.value),
+            show(t.quantity, a),
+            show_err(t.tolerance, ea),
+            show(t.quantity, b),
+            show_err(t.tolerance, eb)
+        );
+    }
+    let met = c
+        .targets
+        .iter()
+        .zip(&conf.measured)
+        .all(|(t, v)| t.tolerance.error(*v, t.value).abs() <= t.tolerance.value());
+    let _ = writeln!(
+        md,
+        "\nAt the confirmation: {} ({:.0} s of run wall time).",
+        if met {
+            "every target within its tolerance"
+        } else {
+            "not every target within its tolerance"
+        },
+        conf.wall_s
+    );
+    let files = vec![dir.join("confirm.csv"), dir.join("confirm.md")];
+    write_atomic(&files[0], csv.as_bytes()).map_err(|e| format!("{}: {e}", files[0].display()))?;
+    write_atomic(&files[1], md.as_bytes()).map_err(|e| format!("{}: {e}", files[1].display()))?;
+    Ok(files)
 }
 
 /// Whether a scene's test measures a tensile strength (direct tension, Brazilian disc).
@@ -739,6 +820,13 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
     if let Some(x) = &ex {
         check_scenes(&x.all, &start, &lo, &hi)?;
     }
+    let confirm = confirmation(&file_lc);
+    if let Some(cf) = &confirm {
+        for k in 0..cf.calibration.tests.len() {
+            test_scene(cf, k, &start)
+                .map_err(|e| format!("{e} (with the confirmation's overrides)"))?;
+        }
+    }
     let dir = c.output_dir(args.out.as_deref());
     if args.check {
         let env = match &ex {
@@ -843,6 +931,23 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
             end = "the fitted points met, the envelope at every point not";
         }
     }
+    let mut confirm_files = Vec::new();
+    if let (Some(cf), Some(conf)) = (&confirm, &file_lc.calibration.confirm) {
+        println!(
+            "confirm         the best point's tests with {}",
+            conf.sets.join(", ")
+        );
+        let cdir = dir.join("confirm");
+        let mut runs_c = Runs::new(cf, &cdir, args, jobs, false)?;
+        runs_c.evaluate(&[ln(&best.values)], &[Kind::Confirm])?;
+        runs.ran += runs_c.ran;
+        let row = &runs_c.rows[0];
+        println!("confirmed       {}", line(&cf.calibration, row));
+        // The file's targets come first in the search's, in the same order.
+        let mut small = best.clone();
+        small.measured.truncate(cf.calibration.targets.len());
+        confirm_files = write_confirm(&dir, &cf.calibration, &conf.sets, &small, row)?;
+    }
     let w = write_tables(&dir, c, &rows, Some((end, out.best)))?;
     let figures = match figure(&dir, c, &rows) {
         Ok(f) => f,
@@ -880,7 +985,7 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
     println!("best            {}", line(c, &best));
     println!("table           {}, {}", w.csv.display(), w.md.display());
     println!("scenes          {}", cal.display());
-    for f in figures.iter().chain(&envelope_files) {
+    for f in figures.iter().chain(&envelope_files).chain(&confirm_files) {
         println!("output          {}", f.display());
     }
     if out.end == solve::End::Converged && envelope_met {

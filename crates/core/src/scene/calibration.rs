@@ -365,6 +365,17 @@ impl EnvelopePoints {
     }
 }
 
+/// The confirmation of a calibration: after the search, every test runs once more at the best
+/// parameters with these `--set` overrides after its own (`specimen.count=10000`: calibrate
+/// on a small sample, confirm at full size), and each target's value there is reported
+/// (`confirm.md`, `confirm.csv`). It does not decide whether the calibration is met.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Confirm {
+    /// The overrides of the confirmation runs (one or more).
+    pub sets: Vec<String>,
+}
+
 /// Output settings of a calibration.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -408,6 +419,9 @@ pub struct Calibration {
     /// A strength envelope as targets ([`Envelope`]): its points become tests `p0`, `p1`, ...
     #[serde(default)]
     pub envelope: Option<Envelope>,
+    /// A confirmation of the best point at another size ([`Confirm`]).
+    #[serde(default)]
+    pub confirm: Option<Confirm>,
     /// Where the calibration writes.
     #[serde(default)]
     pub output: CalibrationOutput,
@@ -539,6 +553,12 @@ impl Calibration {
             }
             v.positive(&format!("{f}.tolerance"), t.tolerance.value());
             v.positive(&format!("{f}.weight"), t.weight);
+        }
+        if let Some(c) = &self.confirm {
+            v.check("confirm.sets", !c.sets.is_empty(), || {
+                "a confirmation needs one or more overrides (`specimen.count=10000`)".into()
+            });
+            validate::check_sets(v, "confirm.sets", &c.sets);
         }
         v.check("parameters", !self.parameters.is_empty(), || {
             "a calibration needs one or more parameters".into()
