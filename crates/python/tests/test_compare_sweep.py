@@ -101,6 +101,10 @@ def test_calibrate_meets_the_tiny_targets_and_tabulates_its_evaluations(tmp_path
     assert set(c.calibrated) == {"ucs"}
     text = c.calibrated["ucs"].read_text()
     assert "young" in text and "cohesion" in text
+    # tiny.ron confirms the best point on 500 spheres.
+    conf = c.confirm
+    assert list(conf["quantity"]) == ["E", "strength"]
+    assert np.all(np.asarray(conf["confirmed"], dtype=float) > 0)
     # A second call keeps every evaluation and ends met at once.
     again = saxum.calibrate(calib, out=tmp_path / "cal", threads=1)
     assert again.met and len(np.asarray(again.table["evaluation"])) == len(

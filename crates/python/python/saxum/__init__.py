@@ -762,7 +762,8 @@ def sweep(
 class Calibration:
     """A calibration folder (``saxum calibrate``): ``table`` (``calibration.csv``: every
     evaluation's parameters, each target's value and error, wall time), ``envelope``
-    (``envelope.csv`` of an envelope calibration, else None), ``calibrated`` (test
+    (``envelope.csv`` of an envelope calibration, else None), ``confirm`` (``confirm.csv``
+    of a confirmation, else None), ``calibrated`` (test
     name → path of its calibrated scene, ``calibrated/TEST.ron``), ``met`` (every target met)
     and ``message`` (why not, else None)."""
 
@@ -780,6 +781,13 @@ class Calibration:
         """``envelope.csv`` of an envelope calibration (every failure point: σ3, σ2, lab and
         simulated σ1 in Pa, the relative error, whether it was fitted), else None."""
         f = self.dir / "envelope.csv"
+        return _tables.read_csv(f) if f.is_file() else None
+
+    @property
+    def confirm(self) -> Optional["_tables.Table"]:
+        """``confirm.csv`` of a calibration with a confirmation (each target at the best point
+        on the calibration's tests and on the confirmation's), else None."""
+        f = self.dir / "confirm.csv"
         return _tables.read_csv(f) if f.is_file() else None
 
     @property
