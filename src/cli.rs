@@ -275,7 +275,7 @@ where
         Err(e) => {
             eprintln!("error: {e}");
             // Killed by a signal, as the shells report it: 128 + the signal number.
-            match crate::checkpoint::pending_signal() {
+            match crate::checkpoint::pending_signal().or_else(crate::runner::stopped_signal) {
                 Some(sig) => (128 + sig).clamp(1, 255) as u8,
                 None => 1,
             }

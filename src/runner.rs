@@ -121,6 +121,18 @@ fn terminate(child: &Child) {
         .status();
 }
 
+/// The signal that stopped the last [`run_all`] of this process (0: none).
+static STOPPED_BY: AtomicUsize = AtomicUsize::new(0);
+
+/// The signal (SIGINT, SIGTERM) that stopped a [`run_all`] of this process, if one did: the
+/// command then exits with 128 + it, as `saxum run` does.
+pub fn stopped_signal() -> Option<i32> {
+    match STOPPED_BY.load(Ordering::Relaxed) {
+        0 => None,
+        s => Some(s as i32),
+    }
+}
+
 /// Runs the jobs, `at_once` at a time, in order, with the `saxum` binary `exe`; `on` sees
 /// every start and end. Returns one outcome per job, or an error when a job cannot start or
 /// a signal stopped the pool (after the live jobs have ended).
@@ -217,11 +229,14 @@ fn pool(
                 })
             })
             .collect()),
-        sig => Err(format!(
-            "stopped by signal {sig}: the running jobs were asked to stop (a run writes its \
+        sig => Err({
+            STOPPED_BY.store(sig, Ordering::Relaxed);
+            format!(
+                "stopped by signal {sig}: the running jobs were asked to stop (a run writes its \
              checkpoint); {} job(s) did not start",
-            pending.len()
-        )),
+                pending.len()
+            )
+        }),
     }
 }
 

@@ -80,6 +80,8 @@ fn a_killed_sweep_resumes_and_tabulates_three_variants() {
     assert!(kill.success());
     let st = child.wait().unwrap();
     assert!(!st.success(), "a sweep stopped by SIGTERM must fail");
+    // With 128 + SIGTERM, as a shell reports a command stopped by it (and as `saxum run` does).
+    assert_eq!(st.code(), Some(143), "{st:?}");
     // The running run was asked to stop: it kept its checkpoint; run 2 never started.
     assert!(run(1).join("checkpoint.bin").exists());
     assert!(!run(2).exists());
