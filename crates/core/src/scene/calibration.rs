@@ -878,6 +878,7 @@ mod tests {
         let e = parse_calibration(&GOOD.replace("budget: 10", "budgett: 10"), "c.ron").unwrap_err();
         assert_eq!(e.line, 11, "{e}");
     }
+
     const ENVELOPE: &str = r#"Calibration(
     name: "e",
     tests: [],
