@@ -50,6 +50,11 @@ pub struct Expanded {
     pub all: LoadedCalibration,
     /// Indices of the fitted points' targets in `fit.calibration.targets`.
     pub group: Vec<usize>,
+    /// The fitted points (indices into the envelope's points).
+    pub fitted: Vec<usize>,
+    /// The envelope's scene as one test `envelope` without a point's stresses (the
+    /// calibrated `envelope.ron`).
+    pub scene: LoadedCalibration,
 }
 
 /// Expands the envelope of `lc` (None without one). Errors name the calibration file's
@@ -103,6 +108,14 @@ pub fn expand(lc: &LoadedCalibration) -> Result<Option<Expanded>, String> {
         fit.calibration.targets.push(targets[k].clone());
         fit.scenes.push(path.clone());
     }
+    let mut scene = lc.clone();
+    scene.scenes = vec![path.clone()];
+    scene.calibration.tests = vec![CalibrationTest {
+        name: "envelope".into(),
+        scene: e.scene.clone(),
+        sets: e.sets.clone(),
+    }];
+    scene.calibration.targets = Vec::new();
     let mut all = lc.clone();
     all.scenes = vec![path; tests.len()];
     all.calibration.tests = tests;
@@ -111,6 +124,8 @@ pub fn expand(lc: &LoadedCalibration) -> Result<Option<Expanded>, String> {
         fit,
         all,
         group: (n0..n0 + fitted.len()).collect(),
+        fitted,
+        scene,
     }))
 }
 

@@ -273,14 +273,13 @@ struct Runs<'a> {
 }
 
 impl<'a> Runs<'a> {
-    /// The runs of `lc` in the calibration folder `dir`, `jobs` at a time; `tables`: whether
-    /// every evaluation rewrites the calibration tables.
+    /// The search's runs of `lc` in the calibration folder `dir`, `jobs` at a time (every
+    /// evaluation rewrites the calibration tables).
     fn new(
         lc: &'a LoadedCalibration,
         dir: &Path,
         args: &CalibrateArgs,
         jobs: usize,
-        tables: bool,
     ) -> Result<Runs<'a>, String> {
         Ok(Runs {
             lc,
@@ -291,8 +290,24 @@ impl<'a> Runs<'a> {
             exe: runner::saxum_exe()?,
             rows: Vec::new(),
             ran: 0,
-            tables,
+            tables: true,
         })
+    }
+
+    /// Runs of another calibration `lc` in folder `dir` with this one's settings, which do
+    /// not rewrite the calibration tables (the confirmations).
+    fn sibling<'b>(&self, lc: &'b LoadedCalibration, dir: PathBuf) -> Runs<'b> {
+        Runs {
+            lc,
+            dir,
+            threads: self.threads,
+            jobs: self.jobs,
+            every: self.every.clone(),
+            exe: self.exe.clone(),
+            rows: Vec::new(),
+            ran: 0,
+            tables: false,
+        }
     }
 
     fn eval_dir(&self, values: &[f64]) -> PathBuf {
@@ -801,6 +816,73 @@ fn check_scenes(
     Ok(tension)
 }
 
+/// The envelope at the best point `best`, at every point (the fitted points' runs are kept),
+/// with the runs of `search` (its folder and settings): writes the envelope report and
+/// returns its files and whether its RMS meets `rms`.
+fn confirm_envelope(
+    x: &envelope::Expanded,
+    file_lc: &LoadedCalibration,
+    rms: f64,
+    search: &mut Runs,
+    best: &Row,
+) -> Result<(Vec<PathBuf>, bool), String> {
+    println!(
+        "confirm         the best point at all {} envelope points",
+        x.all.calibration.tests.len()
+    );
+    let mut conf = search.sibling(&x.all, search.dir.clone());
+    conf.evaluate(&[ln_of(&best.values)], &[Kind::Confirm])?;
+    search.ran += conf.ran;
+    let rep = envelope::Report::new(&file_lc.envelope_points, &conf.rows[0].measured);
+    let files = envelope::write(&search.dir, &file_lc.calibration.name, &x.fitted, rms, &rep)?;
+    let met = rep.met(rms);
+    println!(
+        "envelope        RMS error {:.1}% of σ1 ({:.1} MPa) over {} points{}: {}",
+        100.0 * rep.rms_relative,
+        rep.rms_abs / 1e6,
+        rep.points.len() - rep.missing,
+        if rep.missing > 0 {
+            format!(" ({} without a peak)", rep.missing)
+        } else {
+            String::new()
+        },
+        if met { "met" } else { "not met" }
+    );
+    Ok((files, met))
+}
+
+/// The confirmation `cf` ([`confirmation`]) of the best point `best`, in `DIR/confirm/`:
+/// writes `confirm.md|csv` and returns their files.
+fn confirm_size(
+    cf: &LoadedCalibration,
+    search: &mut Runs,
+    best: &Row,
+) -> Result<Vec<PathBuf>, String> {
+    let sets = cf
+        .calibration
+        .confirm
+        .as_ref()
+        .map_or(Vec::new(), |c| c.sets.clone());
+    println!(
+        "confirm         the best point's tests with {}",
+        sets.join(", ")
+    );
+    let mut conf = search.sibling(cf, search.dir.join("confirm"));
+    conf.evaluate(&[ln_of(&best.values)], &[Kind::Confirm])?;
+    search.ran += conf.ran;
+    let row = &conf.rows[0];
+    println!("confirmed       {}", line(&cf.calibration, row));
+    // The file's targets come first in the search's, in the same order.
+    let mut small = best.clone();
+    small.measured.truncate(cf.calibration.targets.len());
+    write_confirm(&search.dir, &cf.calibration, &sets, &small, row)
+}
+
+/// ln of every value.
+fn ln_of(v: &[f64]) -> DVector<f64> {
+    DVector::from_iterator(v.len(), v.iter().map(|x| x.ln()))
+}
+
 /// `saxum calibrate` (see [`CalibrateArgs`] and the module docs).
 pub fn main(args: &CalibrateArgs) -> Result<(), String> {
     if args.threads == 0 || args.jobs == Some(0) {
@@ -863,19 +945,18 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
         args.threads,
         dir.display()
     );
-    let mut runs = Runs::new(lc, &dir, args, jobs, true)?;
-    let ln = |v: &[f64]| DVector::from_iterator(v.len(), v.iter().map(|x| x.ln()));
+    let mut runs = Runs::new(lc, &dir, args, jobs)?;
     let opts = solve::Options {
         max_evaluations: c.budget / c.tests.len(),
         fd_step: c.fd_step,
-        lo: ln(&lo),
-        hi: ln(&hi),
+        lo: ln_of(&lo),
+        hi: ln_of(&hi),
         weights: DVector::from_iterator(c.targets.len(), c.targets.iter().map(|t| t.weight)),
         groups: ex.iter().map(|x| x.group.clone()).collect(),
     };
     let out = solve::minimise(
         &mut runs,
-        ln(&start),
+        ln_of(&start),
         |z, r| {
             let values: Vec<f64> = z.iter().map(|x| x.exp()).collect();
             let slopes =
@@ -895,59 +976,19 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
         solve::End::Stalled => "stalled: no step lowers the cost (a target may be out of reach)",
     };
     let best = rows[out.best].clone();
-    // The envelope at the best parameters, at every point (the fitted points' runs are
-    // reused).
     let mut envelope_files = Vec::new();
     let mut envelope_met = true;
     if let (Some(x), Some(e)) = (&ex, &file_lc.calibration.envelope) {
-        let mut conf = Runs::new(&x.all, &dir, args, jobs, false)?;
-        println!(
-            "confirm         the best point at all {} envelope points",
-            x.all.calibration.tests.len()
-        );
-        conf.evaluate(&[ln(&best.values)], &[Kind::Confirm])?;
-        runs.ran += conf.ran;
-        let rep = envelope::Report::new(&file_lc.envelope_points, &conf.rows[0].measured);
-        let fitted: Vec<usize> = if e.fit.is_empty() {
-            (0..file_lc.envelope_points.len()).collect()
-        } else {
-            e.fit.clone()
-        };
-        envelope_files = envelope::write(&dir, &c.name, &fitted, e.rms, &rep)?;
-        envelope_met = rep.met(e.rms);
-        println!(
-            "envelope        RMS error {:.1}% of σ1 ({:.1} MPa) over {} points{}: {}",
-            100.0 * rep.rms_relative,
-            rep.rms_abs / 1e6,
-            rep.points.len() - rep.missing,
-            if rep.missing > 0 {
-                format!(" ({} without a peak)", rep.missing)
-            } else {
-                String::new()
-            },
-            if envelope_met { "met" } else { "not met" }
-        );
+        let (files, met) = confirm_envelope(x, &file_lc, e.rms, &mut runs, &best)?;
+        (envelope_files, envelope_met) = (files, met);
         if out.end == solve::End::Converged && !envelope_met {
             end = "the fitted points met, the envelope at every point not";
         }
     }
-    let mut confirm_files = Vec::new();
-    if let (Some(cf), Some(conf)) = (&confirm, &file_lc.calibration.confirm) {
-        println!(
-            "confirm         the best point's tests with {}",
-            conf.sets.join(", ")
-        );
-        let cdir = dir.join("confirm");
-        let mut runs_c = Runs::new(cf, &cdir, args, jobs, false)?;
-        runs_c.evaluate(&[ln(&best.values)], &[Kind::Confirm])?;
-        runs.ran += runs_c.ran;
-        let row = &runs_c.rows[0];
-        println!("confirmed       {}", line(&cf.calibration, row));
-        // The file's targets come first in the search's, in the same order.
-        let mut small = best.clone();
-        small.measured.truncate(cf.calibration.targets.len());
-        confirm_files = write_confirm(&dir, &cf.calibration, &conf.sets, &small, row)?;
-    }
+    let confirm_files = match &confirm {
+        Some(cf) => confirm_size(cf, &mut runs, &best)?,
+        None => Vec::new(),
+    };
     let w = write_tables(&dir, c, &rows, Some((end, out.best)))?;
     let figures = match figure(&dir, c, &rows) {
         Ok(f) => f,
@@ -963,16 +1004,9 @@ pub fn main(args: &CalibrateArgs) -> Result<(), String> {
         let f = cal.join(format!("{}.ron", t.name));
         write_atomic(&f, s.to_ron().as_bytes()).map_err(|e| format!("{}: {e}", f.display()))?;
     }
-    if let (Some(x), Some(e)) = (&ex, &file_lc.calibration.envelope) {
+    if let Some(x) = &ex {
         // The envelope's scene at the best parameters, without a point's stresses.
-        let mut one = x.all.clone();
-        one.calibration.tests = vec![saxum_core::scene::calibration::CalibrationTest {
-            name: "envelope".into(),
-            scene: e.scene.clone(),
-            sets: e.sets.clone(),
-        }];
-        one.scenes.truncate(1);
-        let s = test_scene(&one, 0, &best.values)?;
+        let s = test_scene(&x.scene, 0, &best.values)?;
         let f = cal.join("envelope.ron");
         write_atomic(&f, s.to_ron().as_bytes()).map_err(|e| format!("{}: {e}", f.display()))?;
     }
