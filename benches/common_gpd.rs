@@ -51,6 +51,7 @@ pub fn cube() -> (Specimen, GpdConfig, usize, f64) {
         gradient_refresh: 0.0,
         auto_correction: true,
         momentum: Default::default(),
+        residual_refresh: 1e-3,
     };
     (spec, cfg, n, dx)
 }

@@ -49,6 +49,7 @@ fn cfg(gradient_refresh: f64) -> GpdConfig {
         gradient_refresh,
         auto_correction: true,
         momentum: Default::default(),
+        residual_refresh: 1e-3,
     }
 }
 

@@ -311,6 +311,21 @@ pub struct GpdConfig {
     /// on a lattice, `Consistent` on a packing or an import).
     #[serde(default)]
     pub momentum: MomentumForm,
+    /// Strain tolerance ε_q of the `Consistent` form's residual q (default 1e-3): q is
+    /// recomputed from the current positions when the wall contacts change and when the
+    /// stretch λ_ia of some undamaged particle along an axis has changed by more than ε_q
+    /// since q was last computed. q is a small sum of large pair terms, so it drifts by
+    /// about (pair terms / q)·ε, tens of times the strain ε: kept from the first contact
+    /// to the peak (strain ≈ 1%) it scattered the stress of a homogeneous 8,000-sphere cube
+    /// by 8% and moved its true-triaxial peak by −7.6% (docs/validation.md, "GPD peaks on
+    /// large packings"). 0 recomputes q every step; 1 keeps it from one wall contact change to
+    /// the next. Range [0, 1].
+    #[serde(default = "default_residual_refresh")]
+    pub residual_refresh: f64,
+}
+
+fn default_residual_refresh() -> f64 {
+    1e-3
 }
 
 /// Form of the stress divergence of the momentum equation.
@@ -343,8 +358,9 @@ pub struct GpdConfig {
 /// any part of the correction, a particle near a free face has a non-symmetric
 /// self-stiffness and its non-affine displacement grows exponentially at constant load
 /// (docs/validation.md). The correction is left out on particles
-/// whose damage reached the crack damage, and q is computed when the wall contacts change
-/// (small strains and rotations; `solver/consistency.rs`). On a cylinder the curved face
+/// whose damage reached the crack damage, and q is recomputed from the current positions
+/// when the wall contacts change and when the deformation since its last computation
+/// exceeds `residual_refresh` (`solver/consistency.rs`). On a cylinder the curved face
 /// has no mirror, so q_i = 0 on the particles whose support reaches it. The form is not
 /// antisymmetric: total momentum is conserved to Σ_i m_i (σ̄_i/ρ̄_i²)·q_i (measured: the two
 /// platen loads of a 1,000-sphere cube differ by 5e-5 of their mean, docs/validation.md).
@@ -461,6 +477,12 @@ impl GpdConfig {
             self.gradient_refresh,
             0.0,
             0.1,
+        );
+        v.in_range(
+            &format!("{p}.residual_refresh"),
+            self.residual_refresh,
+            0.0,
+            1.0,
         );
         v.check(
             &format!("{p}.dimension"),

@@ -5,7 +5,7 @@
 //! 1.5): a linear velocity field gives a uniform strain rate; the P-wave speed with both
 //! momentum forms; the homogeneous cube's uniaxial and true-triaxial peaks against its
 //! strength criterion on a 1,000-sphere packing (default suite) and on the 8,000-sphere one
-//! (`#[ignore]`; its true-triaxial peak fails at present).
+//! (`#[ignore]`: minutes); the residual of the `Consistent` form following the deformation.
 mod common;
 use common::*;
 use saxum_core::effect::{entry as ef, NONE};
@@ -213,6 +213,12 @@ fn uniaxial(rate: f64) -> LoadingConfig {
     }
 }
 
+/// σ2 = 20, σ3 = 5 MPa, the servo targets of consolidation and the σ2 raise ramped over
+/// 0.5 ms (about ten P-wave transits of the cube, as in the shipped true-triaxial scenes):
+/// with a step target the servo walls meet the packing's rough faces at metres per second,
+/// σ2 reads 22.8 MPa for one step against its 5 MPa consolidation target, and the impact
+/// damages particles at the edges before any axial load (−35% on 2,000 and 8,000 spheres;
+/// docs/validation.md).
 fn true_triaxial(rate: f64) -> LoadingConfig {
     LoadingConfig::TrueTriaxial {
         axis1: Axis::Y,
@@ -221,7 +227,10 @@ fn true_triaxial(rate: f64) -> LoadingConfig {
         sigma3: 5e6,
         rate: Rate::StrainRate(rate),
         ramp_time: 0.0,
-        servo: ServoConfig::default(),
+        servo: ServoConfig {
+            ramp_time: 5e-4,
+            ..ServoConfig::default()
+        },
         platen_friction: 0.0,
     }
 }
@@ -262,8 +271,8 @@ fn homogeneous_lattice_peaks_match_the_criterion() {
 }
 
 /// The homogeneous 1,000-sphere packing with the default momentum form (`Consistent` on
-/// packings): uniaxial and true-triaxial peaks within 3% of the criterion (measured −0.69%
-/// and −1.49%; the `Symmetric` form peaks at −56% uniaxially, its stress scattering from
+/// packings): uniaxial and true-triaxial peaks within 3% of the criterion (measured −0.92%
+/// and −1.99%; the `Symmetric` form peaks at −56% uniaxially, its stress scattering from
 /// 0.57 to 1.36 of σ1 between the 5th and 95th percentiles in the elastic range, against
 /// 0.993–1.006 with `Consistent`).
 #[test]
@@ -272,8 +281,8 @@ fn homogeneous_packing_peaks_match_the_criterion() {
     peaks_within(&spec, 1500.0, 0.03);
 }
 
-/// The homogeneous 8,000-sphere cube, uniaxial (as above; `#[ignore]`: 132 s): measured
-/// −1.00% (−37% when part of the `Consistent` correction used the particle's own stress, an
+/// The homogeneous 8,000-sphere cube, uniaxial (as above; `#[ignore]`: 2–3 min): measured
+/// −0.38% (−37% when part of the `Consistent` correction used the particle's own stress, an
 /// instability at the free faces; docs/validation.md).
 #[test]
 #[ignore]
@@ -281,9 +290,9 @@ fn homogeneous_packing_uniaxial_peak_matches_the_criterion_8000() {
     peak_within(cube_8000(), "uniaxial", uniaxial, 3000.0, 0.03);
 }
 
-/// The homogeneous 8,000-sphere cube, true triaxial (`#[ignore]`: minutes). **Fails at
-/// present**: 55.69 MPa against 86.38 (−35.5%); edge particles between two walls are
-/// damaged by the first-contact transient of the servo walls and lead the failure
+/// The homogeneous 8,000-sphere cube, true triaxial (`#[ignore]`: 4–5 min): measured
+/// −1.93%. −35.5% with the servo's step targets (the walls' impact damages the edges) and,
+/// with the ramped targets, −7.6% when q was kept from the first wall contact to the peak
 /// (docs/validation.md, "GPD peaks on large packings").
 #[test]
 #[ignore]
@@ -291,12 +300,93 @@ fn homogeneous_packing_true_triaxial_peak_matches_the_criterion_8000() {
     peak_within(cube_8000(), "true triaxial", true_triaxial, 3000.0, 0.03);
 }
 
-/// The homogeneous 2,000-sphere cube of radius ratio 2 (as above; `#[ignore]`: 4 min).
-/// **Fails at present**: true triaxial −34.5% (the first-contact transient, as on the
-/// 8,000-sphere cube; docs/validation.md).
+/// The homogeneous 2,000-sphere cube of radius ratio 2 (as above; `#[ignore]`: 2 min):
+/// measured −0.64% and −1.32% (true triaxial −34.5% with the servo's step targets, −3.2%
+/// with q kept from the first wall contact; docs/validation.md).
 #[test]
 #[ignore]
 fn homogeneous_packing_peaks_match_the_criterion_2000_ratio_2() {
     let spec = packing([0.1, 0.1, 0.1], 2000, 2.0, 11);
     peaks_within(&spec, 2000.0, 0.03);
+}
+
+/// Largest force on the interior particles of the 8,000-sphere packing after it has been
+/// strained affinely (kinematically: v = A·x every step, 1% axial shortening along y with
+/// 0.25% lateral extension in 100 steps) with the `Consistent` form and residual tolerance
+/// `tol`, over |σ|·s_i² (the force of the stress on a cell face). A uniform stress
+/// exerts no force on an interior particle when q belongs to the current positions.
+fn interior_force_after_strain(tol: f64) -> (f64, u64) {
+    let spec = cube_8000();
+    let mut cfg = elastic(10e9, 0.25);
+    cfg.residual_refresh = tol;
+    let mut s = GpdSolver::new(spec, 2500.0, &cfg, NONE, 1).unwrap();
+    let dt = s.stable_dt();
+    let a = Mat3::from_diagonal(&saxum_core::Vec3::new(0.25, -1.0, 0.25)) * (1e-4 / dt);
+    let mut b = Boundary::default();
+    for _ in 0..100 {
+        let p = s.particles_mut();
+        let c = 0.5 * (spec.bbox_min + spec.bbox_max);
+        for i in 0..p.len() {
+            p.vel[i] = a * (p.pos[i] - c);
+        }
+        s.step(dt, &mut b);
+    }
+    // The mean stress and density on every particle, at rest; one step of a negligible dt
+    // forms the forces of that uniform state at the strained positions.
+    let mut st = Vec::new();
+    s.stress(&mut st);
+    let mean = st.iter().sum::<Mat3>() / st.len() as f64;
+    let pm = -mean.trace() / 3.0;
+    let dev = mean + Mat3::identity() * pm;
+    let rho = s.state().mat.iter().map(|m| m.rho).sum::<f64>() / st.len() as f64;
+    {
+        let state = s.state_mut();
+        for m in state.mat.iter_mut() {
+            m.rho = rho;
+            m.s = dev;
+            m.p = pm;
+        }
+        for v in state.particles.vel.iter_mut() {
+            *v = saxum_core::Vec3::zeros();
+        }
+    }
+    s.step(1e-9 * dt, &mut b);
+    s.stress(&mut st);
+    let p = s.particles();
+    let (mut lo, mut hi) = (p.pos[0], p.pos[0]);
+    for x in &p.pos {
+        lo = lo.inf(x);
+        hi = hi.sup(x);
+    }
+    let vol = &s.state().vol;
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    for i in 0..p.len() {
+        let cell = vol[i].cbrt();
+        let margin = 4.0 * cell;
+        let inside = (0..3).all(|k| p.pos[i][k] - lo[k] > margin && hi[k] - p.pos[i][k] > margin);
+        if inside {
+            n += 1;
+            worst = worst.max(p.force[i].norm() / (st[i].norm() * cell * cell));
+        }
+    }
+    assert!(n > 1000, "{n} interior particles");
+    (worst, s.residual_refreshes())
+}
+
+/// The `Consistent` form's residual q follows the deformation: after a 1% affine strain a
+/// uniform stress leaves the interior particles of a packing (nearly) without force with the
+/// default tolerance ε_q = 1e-3, while q kept from the undeformed specimen leaves a
+/// residual force of the order of the strain times the pair terms (measured below; the
+/// cause of the −7.6% true-triaxial peak of the 8,000-sphere cube, docs/validation.md).
+#[test]
+fn consistent_residual_follows_the_deformation() {
+    let (kept, n_kept) = interior_force_after_strain(1.0);
+    let (fresh, n_fresh) = interior_force_after_strain(1e-3);
+    println!(
+        "after 1% strain: largest interior force / (|σ| s²) {kept:.3e} with q of the \
+         undeformed specimen ({n_kept} computations), {fresh:.3e} with ε_q = 1e-3 ({n_fresh})"
+    );
+    assert!(n_kept == 1 && n_fresh >= 10, "{n_kept} {n_fresh}");
+    assert!(fresh < 0.1 * kept, "{fresh} vs {kept}");
 }

@@ -2,7 +2,7 @@
 //!
 //! The whole [`GpdSolver`] is serialised (serde derive) except its `#[serde(skip)]` fields,
 //! which a solver built from the same scene already holds: the effects and their list, the
-//! pair options, the strength criterion, and the timers. Everything
+//! pair options, the strength criterion, the residual's refresh tolerance and the timers. Everything
 //! that decides the next steps is included, bit for bit: particles, per-particle properties
 //! and material state (damage, stresses, stretches), the Verlet list with the positions of its
 //! last build, the pair rows of the support and the kernel-gradient cache with its reference
@@ -36,6 +36,9 @@ impl GpdSolver {
         s.opts = self.opts;
         s.crit = self.crit.take();
         s.timers = std::mem::take(&mut self.timers);
+        if let (Some(r), Some(mine)) = (s.q0.as_mut(), self.q0.as_ref()) {
+            r.tol = mine.tol;
+        }
         *self = s;
         Ok(())
     }

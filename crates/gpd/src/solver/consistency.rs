@@ -19,9 +19,11 @@
 //! the free-face traction of the antisymmetric form, whose free-cube wave speed is exact
 //! (the normal components of r_i there, the mirrored exterior's traction with the run's
 //! truncated-support B, stiffen a free face: c_p +7.6% on the free 8,000-sphere cube;
-//! docs/validation.md). q and the wall-load factors κ are computed when the wall contacts
-//! change (at the first step and when a wall comes into or out of contact) and kept in
-//! between (a small-strain, small-rotation approximation). On a cylinder, whose curved face
+//! docs/validation.md). q and the wall-load factors κ are computed from the current
+//! positions at the first step, when a wall comes into or out of contact, and when the
+//! stretch of some undamaged particle along an axis has changed by more than
+//! `GpdConfig::residual_refresh` since the last computation; they are kept in between (an
+//! approximation for strains and rotations below that tolerance). On a cylinder, whose curved face
 //! is not a box face, q_i = 0 on the particles whose support reaches that face.
 
 use super::images::{face_gap, image_tensor, unpack, NONE};
@@ -44,11 +46,24 @@ pub(super) struct Residual {
     /// Per wall slot: the face area over the image load of a unit uniform normal stress
     /// (1 for a wall out of contact), the factor of the wall's measured load.
     pub kappa: Vec<f64>,
+    /// The stretches λ_i when q was computed.
+    stretch_ref: Vec<Vec3>,
+    /// The strain tolerance ε_q (`GpdConfig::residual_refresh`; from the scene, not the
+    /// checkpoint).
+    #[serde(skip)]
+    pub tol: f64,
+    /// Number of computations of q.
+    pub refreshes: u64,
 }
 
 impl Residual {
     /// The residual state of the particles at `pos` with smoothing lengths `h_of(i)`.
-    pub(super) fn new(spec: &Specimen, pos: &[Vec3], h_of: impl Fn(usize) -> f64) -> Residual {
+    pub(super) fn new(
+        spec: &Specimen,
+        pos: &[Vec3],
+        h_of: impl Fn(usize) -> f64,
+        tol: f64,
+    ) -> Residual {
         let skip = (0..pos.len())
             .map(|i| match spec.shape {
                 Some(Shape::Cylinder { radius, axis, .. }) => {
@@ -64,16 +79,40 @@ impl Residual {
             key: None,
             skip,
             kappa: Vec::new(),
+            stretch_ref: Vec::new(),
+            tol,
+            refreshes: 0,
         }
     }
 }
 
 impl GpdSolver {
-    /// Recomputes q when the wall contacts differ from those it was computed for (after the
-    /// images of the step are built).
+    /// True when q must be recomputed: the wall contacts differ from those it was computed
+    /// for, or some undamaged particle's stretch along an axis has changed by more than the
+    /// tolerance since (a max-reduction: independent of the thread count).
+    fn residual_stale(&self, res: &Residual) -> bool {
+        if res.key.as_deref() != Some(self.gon.as_slice()) {
+            return true;
+        }
+        let mat = &self.st.mat;
+        if res.stretch_ref.len() != mat.len() {
+            return true;
+        }
+        let tol = res.tol;
+        if tol <= 0.0 {
+            return true;
+        }
+        mat.par_iter()
+            .zip(res.stretch_ref.par_iter())
+            .with_min_len(4096)
+            .any(|(m, l0)| m.d == 0.0 && (m.stretch - l0).amax() > tol)
+    }
+
+    /// Recomputes q from the current positions when it is stale (after the images of the
+    /// step are built).
     pub(super) fn refresh_residual(&mut self, boundary: &Boundary) {
         let Some(res) = &self.q0 else { return };
-        if res.key.as_deref() == Some(self.gon.as_slice()) {
+        if !self.residual_stale(res) {
             return;
         }
         // B of the run: the real pairs and the images of the walls in contact.
@@ -142,6 +181,10 @@ impl GpdSolver {
             }
         });
         res.key = Some(gon_run.clone());
+        res.stretch_ref.clear();
+        res.stretch_ref
+            .extend(self.st.mat.iter().map(|m| m.stretch));
+        res.refreshes += 1;
         // Back to the images of the run.
         self.gon = gon_run;
         self.gkey = None;

@@ -311,6 +311,12 @@ impl GpdSolver {
         (0..n).filter(|&i| find(&mut parent, i) == i).count()
     }
 
+    /// How many times the `Consistent` form's residual q was computed (0 with the
+    /// `Symmetric` form).
+    pub fn residual_refreshes(&self) -> u64 {
+        self.q0.as_ref().map_or(0, |r| r.refreshes)
+    }
+
     /// Number of times the pair gradients were computed (every step without a cache).
     pub fn gradient_refreshes(&self) -> u64 {
         self.grad_refreshes
@@ -490,8 +496,12 @@ impl Solver for GpdSolver {
             crate::config::MomentumForm::Auto => ", by Auto",
             _ => "",
         };
-        let form = if self.q0.is_some() {
-            format!("Consistent{how} (irregular particle set: residual of the undeformed specimen removed)")
+        let form = if let Some(r) = &self.q0 {
+            format!(
+                "Consistent{how} (irregular particle set: residual of a uniform stress removed, \
+                 recomputed at wall contact changes and after a stretch of {:e})",
+                r.tol
+            )
         } else {
             format!("Symmetric{how} (momentum-conserving pair form)")
         };

@@ -253,9 +253,12 @@ impl GpdSolver {
         if consistent {
             let h = s.kernel.h;
             let hs = s.h_slice();
-            let r = super::consistency::Residual::new(specimen, &s.st.particles.pos, |i| {
-                hs.get(i).copied().unwrap_or(h)
-            });
+            let r = super::consistency::Residual::new(
+                specimen,
+                &s.st.particles.pos,
+                |i| hs.get(i).copied().unwrap_or(h),
+                cfg.residual_refresh,
+            );
             s.q0 = Some(r);
         }
         let p = &s.st.particles;

@@ -66,6 +66,7 @@ pub fn elastic(young: f64, poisson: f64) -> GpdConfig {
         gradient_refresh: 0.0,
         auto_correction: true,
         momentum: Default::default(),
+        residual_refresh: 1e-3,
     }
 }
 
