@@ -15,6 +15,12 @@
 //! `$XDG_CACHE_HOME/saxum/packings`, else `$HOME/.cache/saxum/packings`. Lattices and imports
 //! are not cached (they are built from their description in milliseconds, or read from their
 //! file), nor are packings below [`MIN_COUNT`] spheres.
+//!
+//! The folder is bounded: a reused file's modification time is set to now, and after a new
+//! file is stored the least recently used `packing-*.xyzr` files are deleted until the
+//! folder's packings take at most `$SAXUM_CACHE_MAX_MB` MiB (default [`DEFAULT_MAX_MB`]; the
+//! file just stored is always kept). A run that loses its file to another run's pruning
+//! between the check and the read regenerates it (the warning above).
 
 use crate::compare::{read_specimen, specimen_text};
 use saxum_core::specimen::{self, Specimen, SpecimenConfig};
@@ -23,6 +29,25 @@ use std::time::Instant;
 
 /// Packings of fewer spheres are generated every time (well under a second).
 pub const MIN_COUNT: usize = 1000;
+
+/// Default size bound of the cache folder (MiB): about 250 packings of 100,000 spheres.
+pub const DEFAULT_MAX_MB: u64 = 2048;
+
+/// The size bound from `$SAXUM_CACHE_MAX_MB` (bytes); an unset, empty or unreadable value
+/// gives [`DEFAULT_MAX_MB`] (with a warning when unreadable).
+pub fn max_bytes() -> u64 {
+    let mb = match std::env::var("SAXUM_CACHE_MAX_MB") {
+        Ok(v) if !v.trim().is_empty() => v.trim().parse::<u64>().unwrap_or_else(|_| {
+            eprintln!(
+                "warning: SAXUM_CACHE_MAX_MB = `{v}` is not a whole number of MiB; the packing \
+                 cache keeps its default bound of {DEFAULT_MAX_MB} MiB"
+            );
+            DEFAULT_MAX_MB
+        }),
+        _ => DEFAULT_MAX_MB,
+    };
+    mb.saturating_mul(1 << 20)
+}
 
 /// Where a run's specimen came from.
 #[derive(Debug, Clone, PartialEq)]
@@ -127,13 +152,19 @@ pub fn specimen_with_cache(
     let path = dir.join(format!("packing-{count}-{:016x}.xyzr", fnv1a(&key)));
     if path.is_file() {
         match read_cached(&path, &key, cfg) {
-            Ok(s) => return Ok((s, Origin::Reused(path))),
+            Ok(s) => {
+                touch(&path);
+                return Ok((s, Origin::Reused(path)));
+            }
             Err(e) => eprintln!("warning: {e}; the packing is generated again"),
         }
     }
     let (s, seconds) = generate()?;
     let stored = match store(&path, &key, &s) {
-        Ok(()) => Some(path),
+        Ok(()) => {
+            prune(dir, &path, max_bytes());
+            Some(path)
+        }
         Err(e) => {
             eprintln!("warning: the packing cache: {e}");
             None
@@ -161,6 +192,50 @@ fn read_cached(path: &Path, key: &str, cfg: &SpecimenConfig) -> Result<Specimen,
     let s = read_specimen(path)?;
     crate::compare::check_specimen(cfg, &s, path)?;
     Ok(s)
+}
+
+/// Marks a reused file as recently used (its modification time set to now; best effort).
+fn touch(path: &Path) {
+    if let Ok(f) = std::fs::File::options().append(true).open(path) {
+        let _ = f.set_modified(std::time::SystemTime::now());
+    }
+}
+
+/// Deletes the least recently used packings of `dir` (by modification time, then name)
+/// until those left take at most `max` bytes, keeping `keep`. Returns the files deleted.
+/// Best effort: a file that cannot be read or deleted is skipped.
+fn prune(dir: &Path, keep: &Path, max: u64) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut files: Vec<(std::time::SystemTime, PathBuf, u64)> = entries
+        .filter_map(|e| e.ok())
+        .filter(|e| {
+            let n = e.file_name();
+            let n = n.to_string_lossy();
+            n.starts_with("packing-") && n.ends_with(".xyzr")
+        })
+        .filter_map(|e| {
+            let m = e.metadata().ok()?;
+            Some((m.modified().ok()?, e.path(), m.len()))
+        })
+        .collect();
+    let mut total: u64 = files.iter().map(|f| f.2).sum();
+    files.sort();
+    let mut gone = Vec::new();
+    for (_, p, len) in files {
+        if total <= max {
+            break;
+        }
+        if p == keep {
+            continue;
+        }
+        if std::fs::remove_file(&p).is_ok() {
+            total -= len;
+            gone.push(p);
+        }
+    }
+    gone
 }
 
 fn store(path: &Path, key: &str, s: &Specimen) -> Result<(), String> {
@@ -236,6 +311,40 @@ mod tests {
         let (_, o) = specimen_with_cache(&cfg(1000), 5, Path::new("."), None).unwrap();
         assert!(matches!(o, Origin::Generated { stored: None, .. }));
         assert!(!d.exists());
+    }
+
+    #[test]
+    fn the_least_recently_used_packings_are_pruned_to_the_bound() {
+        let d = dir("prune");
+        std::fs::create_dir_all(&d).unwrap();
+        let now = std::time::SystemTime::now();
+        let age = |s: u64| now - std::time::Duration::from_secs(s);
+        // Four 1,000-byte packings, oldest first, and a file that is not a packing.
+        let mut paths = Vec::new();
+        for (k, secs) in [400, 300, 200, 100].into_iter().enumerate() {
+            let p = d.join(format!("packing-1000-{k:016x}.xyzr"));
+            std::fs::write(&p, vec![b'x'; 1000]).unwrap();
+            std::fs::File::options()
+                .append(true)
+                .open(&p)
+                .unwrap()
+                .set_modified(age(secs))
+                .unwrap();
+            paths.push(p);
+        }
+        let other = d.join("notes.txt");
+        std::fs::write(&other, vec![b'x'; 5000]).unwrap();
+        // Reusing the oldest makes it the most recent.
+        touch(&paths[0]);
+        // A bound of 2,500 bytes keeps two: the one kept by the caller and the newest other.
+        let gone = prune(&d, &paths[2], 2500);
+        assert_eq!(gone, vec![paths[1].clone(), paths[3].clone()]);
+        assert!(paths[0].is_file() && paths[2].is_file() && other.is_file());
+        // The file kept by the caller survives a bound below its own size.
+        let gone = prune(&d, &paths[2], 10);
+        assert_eq!(gone, vec![paths[0].clone()]);
+        assert!(paths[2].is_file());
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]
