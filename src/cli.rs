@@ -28,7 +28,7 @@ enum Cmd {
     Run {
         /// Scene file (RON).
         scene: PathBuf,
-        /// Output folder (default: the scene's output.dir, else runs/<name>).
+        /// Output folder (default: the scene's output.dir, else runs/NAME).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Override a scene value: --set method.young=17e9 (repeatable).
@@ -71,7 +71,7 @@ enum Cmd {
         /// A compare file, or two or more scene files.
         #[arg(required = true)]
         inputs: Vec<PathBuf>,
-        /// Output folder (default: the file's output.dir, else runs/<name>).
+        /// Output folder (default: the file's output.dir, else runs/NAME).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Override a value: a shared field (`loading.sigma2=40e6`) or one method block's

@@ -1,7 +1,7 @@
 //! # Saxum
 //!
 //! A research framework that simulates how rock specimens crack and localize damage under
-//! load, with two particle methods behind one [`Solver`](saxum_core::Solver) trait:
+//! load, with two particle methods behind one [`saxum_core::Solver`] trait:
 //!
 //! * bonded-particle DEM ([`dem`], Scholtès–Donzé law as in Yade's JCFpm);
 //! * GPD ([`gpd`], an SPH-like continuum with a nonlinear unified strength criterion, damage

@@ -1,6 +1,6 @@
 //! The scene types of this build: the core's [`saxum_core::scene::Scene`] with the method
 //! enum ([`Method`], one line per method crate) and the effect enum
-//! ([`EffectConfig`](crate::effects::EffectConfig), one line per effect).
+//! ([`crate::effects::EffectConfig`], one line per effect).
 
 pub use crate::effects::EffectConfig;
 pub use saxum_core::scene::*;

@@ -77,7 +77,7 @@ use std::path::{Path, PathBuf};
 pub struct CalibrateArgs {
     /// Calibration file (RON): tests, targets, parameters, budget.
     pub calibration: PathBuf,
-    /// Calibration folder (default: the file's output.dir, else runs/<name>).
+    /// Calibration folder (default: the file's output.dir, else runs/NAME).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// rayon threads per run (default 1: the runs of an iteration run side by side).

@@ -44,7 +44,7 @@ pub type LoadedStudy = saxum_core::scene::study::LoadedStudy<EffectConfig>;
 pub struct SweepArgs {
     /// Study file (RON): a base scene or compare file and axes of overrides.
     pub study: PathBuf,
-    /// Study folder (default: the study's output.dir, else runs/<name>).
+    /// Study folder (default: the study's output.dir, else runs/NAME).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// rayon threads per run (default: the cores shared among the runs; with

@@ -32,7 +32,7 @@ const MAIN: [(&str, &str); 12] = [
     ("peak_memory_MB", "peak memory (MB)"),
 ];
 
-/// What [`write`] wrote.
+/// What [`write`](fn@write) wrote.
 #[derive(Debug, Clone)]
 pub struct Written {
     /// `study.csv`.

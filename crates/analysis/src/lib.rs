@@ -14,7 +14,7 @@
 //! * [`plot`] — PNG and SVG figures (plotters, embedded DejaVu Sans font);
 //! * [`fit`] — least-squares fits of the strength criteria (nonlinear and linear unified,
 //!   Hoek–Brown, Mohr–Coulomb) to true-triaxial failure data (`saxum fit`);
-//! * [`report`] — `saxum report RUNDIR`: reads a run folder, writes `figures/`, `report.md`
+//! * [`report`](mod@report) — `saxum report RUNDIR`: reads a run folder, writes `figures/`, `report.md`
 //!   and `analysis.json`.
 
 pub mod curve;

@@ -8,7 +8,7 @@
 //!   [`kdtree`] (kiddo) for one-off radius and nearest queries;
 //! * [`integrate`] — explicit kick–drift–kick (leapfrog / velocity-Verlet) time integration of
 //!   translation and rotation, and critical time-step estimates;
-//! * [`solver`] — the [`Solver`](solver::Solver) trait that every particle method implements;
+//! * [`solver`] — the [`solver::Solver`] trait that every particle method implements;
 //! * [`effect`] — effect composition: stages, stage masks and the state each effect needs;
 //! * [`boundary`] — rigid planar walls and gripped particle groups that the loading crate drives
 //!   and each solver contacts in its own way;

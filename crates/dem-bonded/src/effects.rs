@@ -16,7 +16,7 @@
 //!
 //! The body effects written once for every method ([`saxum_core::effects`]: gravity, viscous
 //! damping, ...) run on [`DemState`] through [`BodyState`]. [`accepts`] and [`build`] are the
-//! registration: the DEM runs the types listed in [`own`] and every body effect.
+//! registration: the DEM runs the types listed in `own` and every body effect.
 //! Energy sums run over fixed-size particle chunks summed sequentially, so the account does
 //! not depend on the number of threads.
 

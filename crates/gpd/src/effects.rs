@@ -18,7 +18,7 @@
 //!
 //! The body effects written once for every method ([`saxum_core::effects`]: gravity, viscous
 //! damping, ...) run on [`GpdState`] through [`BodyState`], in their stages. [`accepts`] and
-//! [`build`] are the registration: GPD runs the types listed in [`own`] and every body effect.
+//! [`build`] are the registration: GPD runs the types listed in `own` and every body effect.
 
 use crate::state::GpdState;
 use crate::GpdError;

@@ -708,7 +708,7 @@ pub fn preview(cfg: &SpecimenConfig, base_dir: &Path) -> Result<Preview, Specime
     }
 }
 
-/// Version of the packer's output: raised whenever a change to [`packing`] changes the
+/// Version of the packer's output: raised whenever a change to the `packing` module changes the
 /// spheres it places for some input, so that packings cached by an earlier version (the
 /// `saxum` packing cache keys on it) are not reused. The test
 /// `packing_output_is_that_of_its_version` holds a checksum of one packing per version.
