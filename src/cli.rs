@@ -117,6 +117,10 @@ enum Cmd {
         /// rayon threads.
         #[arg(long)]
         threads: Option<usize>,
+        /// Also run the scene to its stop rule on a specimen of 1/8 of the particles and
+        /// estimate the steps from its simulated time (costs a few per cent of the run).
+        #[arg(long)]
+        pilot: bool,
     },
     /// Write the specimen of a scene (as a run would build it) as an `x y z r` file (one sphere
     /// per line, metres): the packing for another code, e.g. Yade (`validation/yade/`).
@@ -249,7 +253,8 @@ where
             scene,
             sets,
             threads: t,
-        } => in_pool(t, || info(&scene, &sets)),
+            pilot,
+        } => in_pool(t, || info(&scene, &sets, pilot)),
         Cmd::Export {
             scene,
             out,
@@ -448,7 +453,7 @@ fn simd_line() -> String {
     format!("{} ({how}; supported: {})", selected(), all.join(", "))
 }
 
-fn info(path: &Path, sets: &[String]) -> Result<(), String> {
+fn info(path: &Path, sets: &[String], pilot: bool) -> Result<(), String> {
     let loaded = load(path, sets)?;
     let s = &loaded.scene;
     let t0 = Instant::now();
@@ -516,6 +521,19 @@ fn info(path: &Path, sets: &[String]) -> Result<(), String> {
             s.stop.max_steps,
             c.loop_s()
         ),
+    }
+    if pilot {
+        let p = crate::cost::pilot(&loaded)?;
+        let n = p.steps_at(dt, s.stop.max_steps);
+        println!(
+            "pilot           {} particles, {} steps, {:.4e} s simulated to its stop {}, {:.1} s",
+            p.particles, p.steps, p.time, p.stop, p.wall_s
+        );
+        println!(
+            "estimated       {} steps, {:.0} s of loop time (from the pilot's simulated time)",
+            n,
+            n as f64 * c.step_s
+        );
     }
     Ok(())
 }

@@ -84,3 +84,76 @@ pub fn resident_bytes() -> Option<u64> {
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb * 1024)
 }
+
+/// Particle count factor of the pilot run of [`pilot`].
+pub const PILOT_FACTOR: usize = 8;
+
+/// The pilot run of a scene ([`pilot`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pilot {
+    /// Particles of the pilot specimen.
+    pub particles: usize,
+    /// Steps the pilot ran.
+    pub steps: u64,
+    /// Simulated time at its stop (s).
+    pub time: f64,
+    /// Why it stopped (`summary.json`'s name).
+    pub stop: String,
+    /// Its wall time (s).
+    pub wall_s: f64,
+}
+
+impl Pilot {
+    /// Steps of the full run at time step `dt`: the pilot's simulated time over `dt`, capped
+    /// by `max_steps`.
+    pub fn steps_at(&self, dt: f64, max_steps: u64) -> u64 {
+        ((self.time / dt).ceil() as u64).min(max_steps)
+    }
+}
+
+/// Runs the scene once on a specimen of about 1/[`PILOT_FACTOR`] of its particles (a
+/// `Lattice` at twice the spacing, a `Packing` of count/8 spheres, at least 125) to its own
+/// stop rule, without snapshots, strain maps or figures, in a temporary folder that is
+/// removed after. The loading is strain-rate or velocity controlled and its stages are
+/// timed (servo ramps, axial ramp), so the simulated time to the stop does not depend on the
+/// resolution to first order: the full run takes about that time over its own dt. An
+/// `Import` specimen has no smaller version (error).
+pub fn pilot(loaded: &crate::scene::LoadedScene) -> Result<Pilot, String> {
+    use saxum_core::specimen::SpecimenConfig as S;
+    let mut small = loaded.clone();
+    let s = &mut small.scene;
+    match &mut s.specimen {
+        S::Lattice { spacing, .. } => *spacing *= 2.0,
+        S::Packing { count, .. } => *count = (*count / PILOT_FACTOR).max(125),
+        S::Import { path } => {
+            return Err(format!(
+                "specimen: an Import ({path}) has no smaller version for a pilot run"
+            ))
+        }
+    }
+    s.output.snapshot_every = None;
+    s.output.strain_every = None;
+    s.output.plots = false;
+    let dir = std::env::temp_dir().join(format!("saxum-pilot-{}", std::process::id()));
+    let opts = crate::run::RunOptions {
+        out: Some(dir.clone()),
+        overwrite: true,
+        ..Default::default()
+    };
+    let t0 = Instant::now();
+    let result = crate::run::run_scene(&small, &opts);
+    let wall_s = t0.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&dir);
+    let r = result.map_err(|e| format!("pilot run: {e}"))?;
+    let stop = serde_json::to_value(r.summary.stop)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_else(|| format!("{:?}", r.summary.stop));
+    Ok(Pilot {
+        particles: r.summary.particles,
+        steps: r.summary.steps,
+        time: r.summary.time,
+        stop,
+        wall_s,
+    })
+}

@@ -684,3 +684,57 @@ fn a_closed_stdout_ends_quietly_without_a_panic() {
         );
     }
 }
+
+/// `saxum info --pilot` runs the scene on 1/8 of the particles and estimates the steps from
+/// its simulated time: on the Dunham true-triaxial GPD cube at 8³ (Weibull m = 8.7, stop at
+/// a post-peak drop) the estimate is within 50% of the steps the run takes (measured +12%:
+/// 4,214 against 3,775) and closer than the estimate to the strain limit (13,364).
+#[test]
+fn the_pilot_estimates_the_steps_of_a_run_that_stops_after_its_peak() {
+    let scene = root().join("configs/dunham-true-triaxial-gpd.ron");
+    let sets = ["--set", "specimen.spacing=0.0125", "--threads", "1"];
+    let out = saxum()
+        .args(["info", "--pilot"])
+        .arg(&scene)
+        .args(sets)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let estimates: Vec<f64> = text
+        .lines()
+        .filter(|l| l.starts_with("estimated "))
+        .map(|l| l.split_whitespace().nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(estimates.len(), 2, "{text}");
+    assert!(text.contains("pilot           64 particles"), "{text}");
+    let dir = tmp("pilot-run");
+    let st = saxum()
+        .arg("run")
+        .arg(&scene)
+        .args(sets)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let steps = summary["steps"].as_f64().unwrap();
+    let (strain, pilot) = (estimates[0] / steps, estimates[1] / steps);
+    println!("steps {steps}: strain-limit estimate ×{strain:.2}, pilot estimate ×{pilot:.2}");
+    assert!((0.67..1.5).contains(&pilot), "pilot estimate ×{pilot}");
+    assert!(
+        (pilot - 1.0).abs() < (strain - 1.0).abs(),
+        "{pilot} {strain}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
