@@ -314,7 +314,8 @@ pub struct GpdConfig {
     /// Strain tolerance ε_q of the `Consistent` form's residual q (default 1e-3): q is
     /// recomputed from the current positions when the wall contacts change and when the
     /// stretch λ_ia of some undamaged particle along an axis has changed by more than ε_q
-    /// since q was last computed. q is a small sum of large pair terms, so it drifts by
+    /// since q was last computed (normal strains along the axes; shear and rotation do not
+    /// trigger it). q is a small sum of large pair terms, so it drifts by
     /// about (pair terms / q)·ε, tens of times the strain ε: kept from the first contact
     /// to the peak (strain ≈ 1%) it scattered the stress of a homogeneous 8,000-sphere cube
     /// by 8% and moved its true-triaxial peak by −7.6% (docs/validation.md, "GPD peaks on

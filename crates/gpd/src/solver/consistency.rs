@@ -22,9 +22,10 @@
 //! docs/validation.md). q and the wall-load factors κ are computed from the current
 //! positions at the first step, when a wall comes into or out of contact, and when the
 //! stretch of some undamaged particle along an axis has changed by more than
-//! `GpdConfig::residual_refresh` since the last computation; they are kept in between (an
-//! approximation for strains and rotations below that tolerance). On a cylinder, whose curved face
-//! is not a box face, q_i = 0 on the particles whose support reaches that face.
+//! `GpdConfig::residual_refresh` since the last computation, and kept in between. The
+//! stretches follow the normal strains along the axes (those of the box tests); shear
+//! strain and rotation of the specimen do not trigger a computation. On a cylinder, whose
+//! curved face is not a box face, q_i = 0 on the particles whose support reaches that face.
 
 use super::images::{face_gap, image_tensor, unpack, NONE};
 use super::tensor::mat_vec;
