@@ -526,7 +526,7 @@ fn info(path: &Path, sets: &[String], pilot: bool) -> Result<(), String> {
         let p = crate::cost::pilot(&loaded)?;
         let n = p.steps_at(dt, s.stop.max_steps);
         println!(
-            "pilot           {} particles, {} steps, {:.4e} s simulated to its stop {}, {:.1} s",
+            "pilot           {} particles, {} steps, {:.4e} s simulated to its stop {:?}, {:.1} s",
             p.particles, p.steps, p.time, p.stop, p.wall_s
         );
         println!(

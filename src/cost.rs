@@ -97,8 +97,8 @@ pub struct Pilot {
     pub steps: u64,
     /// Simulated time at its stop (s).
     pub time: f64,
-    /// Why it stopped (`summary.json`'s name).
-    pub stop: String,
+    /// Why it stopped.
+    pub stop: crate::run::StopReason,
     /// Its wall time (s).
     pub wall_s: f64,
 }
@@ -131,9 +131,7 @@ pub fn pilot(loaded: &crate::scene::LoadedScene) -> Result<Pilot, String> {
             ))
         }
     }
-    s.output.snapshot_every = None;
-    s.output.strain_every = None;
-    s.output.plots = false;
+    crate::scene::results_only(s);
     let dir = std::env::temp_dir().join(format!("saxum-pilot-{}", std::process::id()));
     let opts = crate::run::RunOptions {
         out: Some(dir.clone()),
@@ -145,15 +143,11 @@ pub fn pilot(loaded: &crate::scene::LoadedScene) -> Result<Pilot, String> {
     let wall_s = t0.elapsed().as_secs_f64();
     let _ = std::fs::remove_dir_all(&dir);
     let r = result.map_err(|e| format!("pilot run: {e}"))?;
-    let stop = serde_json::to_value(r.summary.stop)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_else(|| format!("{:?}", r.summary.stop));
     Ok(Pilot {
         particles: r.summary.particles,
         steps: r.summary.steps,
         time: r.summary.time,
-        stop,
+        stop: r.summary.stop,
         wall_s,
     })
 }

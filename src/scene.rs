@@ -21,6 +21,15 @@ pub type Scene = saxum_core::scene::Scene<Method, EffectConfig>;
 /// A scene with the file it came from.
 pub type LoadedScene = saxum_core::scene::LoadedScene<Method, EffectConfig>;
 
+/// Makes `s` write only what a run's results are read from (`curve.csv`, the summary and
+/// the analysis): no VTU snapshots, strain snapshots or figures. For runs whose folder is a
+/// by-product (calibration evaluations, the pilot of `saxum info --pilot`).
+pub fn results_only(s: &mut Scene) {
+    s.output.snapshot_every = None;
+    s.output.strain_every = None;
+    s.output.plots = false;
+}
+
 /// Reads, parses and validates a scene file.
 pub fn load(path: &Path) -> Result<LoadedScene, SceneError> {
     saxum_core::scene::load(path)

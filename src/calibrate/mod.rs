@@ -143,16 +143,6 @@ fn test_scene(lc: &LoadedCalibration, k: usize, values: &[f64]) -> Result<Scene,
     Ok(s)
 }
 
-/// An evaluation's run writes what the targets are read from (`curve.csv`, the summary and
-/// the analysis) and no VTU snapshots, strain snapshots or figures; the calibrated scenes keep
-/// the test scene's own output settings.
-fn evaluation_scene(mut s: Scene) -> Scene {
-    s.output.snapshot_every = None;
-    s.output.strain_every = None;
-    s.output.plots = false;
-    s
-}
-
 /// The calibration of the confirmation: the file's tests with the confirmation's overrides
 /// after their own sets, the file's targets (None without a confirmation or without tests).
 fn confirmation(lc: &LoadedCalibration) -> Option<LoadedCalibration> {
@@ -439,7 +429,10 @@ impl Evaluate for Runs<'_> {
             let ed = self.eval_dir(values);
             std::fs::create_dir_all(&ed).map_err(|e| format!("{}: {e}", ed.display()))?;
             for (k, t) in c.tests.iter().enumerate() {
-                let s = evaluation_scene(test_scene(self.lc, k, values)?);
+                // An evaluation writes what the targets read; the calibrated scenes keep
+                // the test scene's own output settings.
+                let mut s = test_scene(self.lc, k, values)?;
+                crate::scene::results_only(&mut s);
                 let file = ed.join(format!("{}.ron", t.name));
                 write_atomic(&file, s.to_ron().as_bytes())
                     .map_err(|e| format!("{}: {e}", file.display()))?;
